@@ -1,0 +1,1 @@
+//! Serial-chain kinematics (being written).
