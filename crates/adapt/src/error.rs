@@ -55,7 +55,9 @@ pub enum AdaptError {
         source: std::io::Error,
     },
     /// Inverse kinematics did not reach the target within its iteration budget.
-    #[error("inverse kinematics did not converge: position error {position_error_m} m, orientation error {orientation_error_rad} rad after {iterations} iterations")]
+    #[error(
+        "inverse kinematics did not converge: position error {position_error_m} m, orientation error {orientation_error_rad} rad after {iterations} iterations"
+    )]
     IkNotConverged {
         /// Remaining position error, m.
         position_error_m: f64,
@@ -63,6 +65,13 @@ pub enum AdaptError {
         orientation_error_rad: f64,
         /// Iterations used.
         iterations: usize,
+    },
+    /// A numerical routine failed on finite input: an eigen-decomposition did
+    /// not converge, or a result overflowed to a non-finite value.
+    #[error("numerical failure in {what}")]
+    NumericalFailure {
+        /// Which computation failed.
+        what: &'static str,
     },
 }
 

@@ -6,3 +6,7 @@ pub mod error;
 pub mod kinematics;
 
 pub use error::{AdaptError, Result};
+pub use kinematics::{
+    Chain, ChainWorkspace, IkOptions, IkReport, JointKind, damped_least_squares,
+    damped_pseudo_inverse, damped_pseudo_inverse_position,
+};

@@ -1,0 +1,469 @@
+//! Multi-DOF periodic DMP, eqs. (1)–(5).
+
+use crate::error::{DmpError, Result, all_finite, check_len, finite, positive};
+use crate::kernels::Kernels;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
+
+/// Parameters of a [`PeriodicDmp`]: the fixed description, sized once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DmpConfig {
+    /// Number of degrees of freedom (task-space coordinates or joints).
+    pub dof: usize,
+    /// Number of kernels `N` of eq. (3).
+    pub n_kernels: usize,
+    /// Kernel width `h_i` of eq. (4); `None` gives the default `2.5 N`.
+    pub kernel_width: Option<f64>,
+    /// `α_z` of eq. (1).
+    pub alpha_z: f64,
+    /// `β_z` of eq. (1). `α_z = 4 β_z` is critically damped.
+    pub beta_z: f64,
+    /// Time constant, s, with which [`PeriodicDmp::set_goal`],
+    /// [`PeriodicDmp::set_frequency`] and [`PeriodicDmp::set_amplitude`] take
+    /// effect (first-order approach to the new value); 0 for immediate.
+    pub modulation_time_constant: f64,
+}
+
+impl DmpConfig {
+    /// `dof` DOFs and `n_kernels` kernels with the defaults: `h = 2.5 N`,
+    /// `α_z = 8`, `β_z = 2` (critically damped), modulation time constant 0.5 s.
+    #[must_use]
+    pub fn new(dof: usize, n_kernels: usize) -> Self {
+        Self {
+            dof,
+            n_kernels,
+            kernel_width: None,
+            alpha_z: 8.0,
+            beta_z: 2.0,
+            modulation_time_constant: 0.5,
+        }
+    }
+
+    /// The kernel width actually used.
+    #[must_use]
+    pub fn width(&self) -> f64 {
+        self.kernel_width
+            .unwrap_or_else(|| Kernels::default_width(self.n_kernels))
+    }
+
+    /// Checks every parameter, naming the first that is wrong.
+    pub fn validate(&self) -> Result<()> {
+        if self.dof == 0 {
+            return Err(DmpError::InvalidParameter {
+                name: "dof",
+                reason: "must be at least 1".into(),
+            });
+        }
+        if self.n_kernels == 0 {
+            return Err(DmpError::InvalidParameter {
+                name: "n_kernels",
+                reason: "must be at least 1".into(),
+            });
+        }
+        if self.dof > 1024 || self.n_kernels > 4096 {
+            return Err(DmpError::InvalidParameter {
+                name: "n_kernels",
+                reason: format!(
+                    "at most 1024 DOFs and 4096 kernels, got {} x {}",
+                    self.dof, self.n_kernels
+                ),
+            });
+        }
+        positive("kernel_width", self.width())?;
+        positive("alpha_z", self.alpha_z)?;
+        positive("beta_z", self.beta_z)?;
+        crate::error::non_negative("modulation_time_constant", self.modulation_time_constant)?;
+        Ok(())
+    }
+}
+
+/// A periodic dynamic movement primitive with any number of DOFs sharing one
+/// phase:
+///
+/// ```text
+/// ż = Ω (α_z (β_z (g − y) − z) + f(φ) + C)     (1), with the coupling C of (23), (28)
+/// ẏ = Ω z                                       (2)
+/// f(φ) = r Σ w_i Γ_i(φ) / Σ Γ_i(φ)              (3)
+/// φ̇ = Ω                                         (5)
+/// ```
+///
+/// `y` is the position, `Ω z` the velocity; `g` the goal (centre of the
+/// oscillation), `r` the amplitude, `Ω` the frequency in rad/s.
+/// [`PeriodicDmp::step`] integrates one control cycle with semi-implicit Euler
+/// (velocity first, then position with the new velocity) and allocates nothing.
+///
+/// # Example
+/// ```
+/// use perimo_dmp::{DmpConfig, PeriodicDmp};
+/// let mut dmp = PeriodicDmp::new(DmpConfig::new(2, 25), std::f64::consts::TAU).unwrap();
+/// dmp.weights_mut()[0] = 1.0; // kernel 0 of DOF 0
+/// for _ in 0..500 {
+///     dmp.step(0.002, &[]).unwrap();
+/// }
+/// assert!(dmp.y().iter().all(|v| v.is_finite()));
+/// ```
+#[derive(Debug, Clone)]
+pub struct PeriodicDmp {
+    cfg: DmpConfig,
+    kernels: Kernels,
+    weights: Vec<f64>,
+    goal: Vec<f64>,
+    goal_target: Vec<f64>,
+    amplitude: Vec<f64>,
+    amplitude_target: Vec<f64>,
+    omega: f64,
+    omega_target: f64,
+    phi: f64,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    zdot: Vec<f64>,
+    forcing: Vec<f64>,
+    psi: Vec<f64>,
+    psi_sum: f64,
+    periods: u64,
+}
+
+impl PeriodicDmp {
+    /// A DMP with all weights 0, goal 0, amplitude 1, at rest at phase 0,
+    /// running at frequency `omega` (rad/s, > 0).
+    pub fn new(config: DmpConfig, omega: f64) -> Result<Self> {
+        config.validate()?;
+        positive("omega", omega)?;
+        let kernels = Kernels::new(config.n_kernels, config.width())?;
+        let (d, n) = (config.dof, config.n_kernels);
+        let mut dmp = Self {
+            kernels,
+            weights: vec![0.0; d * n],
+            goal: vec![0.0; d],
+            goal_target: vec![0.0; d],
+            amplitude: vec![1.0; d],
+            amplitude_target: vec![1.0; d],
+            omega,
+            omega_target: omega,
+            phi: 0.0,
+            y: vec![0.0; d],
+            z: vec![0.0; d],
+            zdot: vec![0.0; d],
+            forcing: vec![0.0; d],
+            psi: vec![0.0; n],
+            psi_sum: 0.0,
+            periods: 0,
+            cfg: config,
+        };
+        dmp.refresh_activations();
+        Ok(dmp)
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn config(&self) -> &DmpConfig {
+        &self.cfg
+    }
+
+    /// The kernels of eq. (4).
+    #[must_use]
+    pub fn kernels(&self) -> &Kernels {
+        &self.kernels
+    }
+
+    /// Number of DOFs.
+    #[must_use]
+    pub fn dof(&self) -> usize {
+        self.cfg.dof
+    }
+
+    /// Number of kernels `N`.
+    #[must_use]
+    pub fn n_kernels(&self) -> usize {
+        self.cfg.n_kernels
+    }
+
+    fn refresh_activations(&mut self) {
+        self.psi_sum = self.kernels.activations(self.phi, &mut self.psi);
+    }
+
+    /// Advances one control cycle of `dt` seconds. `coupling` is the external
+    /// term `C` added inside eq. (1) per DOF (the force feedback `d(F)` of (23),
+    /// the gesture field `C_y` of (28)); pass `&[]` for none. Invalid input is
+    /// rejected and leaves the state unchanged.
+    pub fn step(&mut self, dt: f64, coupling: &[f64]) -> Result<()> {
+        positive("dt", dt)?;
+        if !coupling.is_empty() {
+            check_len("coupling", self.cfg.dof, coupling.len())?;
+            all_finite("coupling", coupling)?;
+        }
+        // Smooth modulation of Ω, g, r towards their targets.
+        let tc = self.cfg.modulation_time_constant;
+        let a = if tc > 0.0 {
+            1.0 - (-dt / tc).exp()
+        } else {
+            1.0
+        };
+        self.omega += a * (self.omega_target - self.omega);
+        for (g, t) in self.goal.iter_mut().zip(&self.goal_target) {
+            *g += a * (t - *g);
+        }
+        for (r, t) in self.amplitude.iter_mut().zip(&self.amplitude_target) {
+            *r += a * (t - *r);
+        }
+        let omega = self.omega;
+        let (az, bz) = (self.cfg.alpha_z, self.cfg.beta_z);
+        let n = self.cfg.n_kernels;
+        let inv_sum = 1.0 / self.psi_sum.max(f64::MIN_POSITIVE);
+        for d in 0..self.cfg.dof {
+            let w = &self.weights[d * n..(d + 1) * n];
+            let wsum: f64 = w.iter().zip(&self.psi).map(|(w, p)| w * p).sum();
+            let f = self.amplitude[d] * wsum * inv_sum; // (3)
+            self.forcing[d] = f;
+            let c = coupling.get(d).copied().unwrap_or(0.0);
+            let zd = omega * (az * (bz * (self.goal[d] - self.y[d]) - self.z[d]) + f + c); // (1)
+            self.zdot[d] = zd;
+            self.z[d] += dt * zd;
+            self.y[d] += dt * omega * self.z[d]; // (2)
+        }
+        self.phi += dt * omega; // (5)
+        if self.phi >= TAU {
+            self.phi -= TAU * (self.phi / TAU).floor();
+            self.periods += 1;
+        }
+        self.refresh_activations();
+        Ok(())
+    }
+
+    /// Offline rollout of `out.len() / dof` steps of `dt` from a copy of the
+    /// current state, positions written row-major (`out[k * dof + d]`); `self`
+    /// is not changed. No coupling term.
+    pub fn rollout(&self, dt: f64, out: &mut [f64]) -> Result<()> {
+        positive("dt", dt)?;
+        let d = self.cfg.dof;
+        if !out.len().is_multiple_of(d) {
+            return Err(DmpError::SizeMismatch {
+                what: "rollout buffer (a multiple of dof)",
+                expected: (out.len() / d + 1) * d,
+                got: out.len(),
+            });
+        }
+        let mut sim = self.clone();
+        for row in out.chunks_exact_mut(d) {
+            sim.step(dt, &[])?;
+            row.copy_from_slice(&sim.y);
+        }
+        Ok(())
+    }
+
+    /// The forcing term `f(φ)` of DOF `dof` at any phase, eq. (3), without
+    /// touching the state.
+    #[must_use]
+    pub fn forcing_at(&self, dof: usize, phase: f64, scratch: &mut [f64]) -> f64 {
+        let n = self.cfg.n_kernels;
+        let sum = self.kernels.activations(phase, &mut scratch[..n]);
+        let w = &self.weights[dof * n..(dof + 1) * n];
+        let wsum: f64 = w.iter().zip(scratch.iter()).map(|(w, p)| w * p).sum();
+        self.amplitude[dof] * wsum / sum.max(f64::MIN_POSITIVE)
+    }
+
+    /// Positions `y`.
+    #[must_use]
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Scaled velocities `z` (the velocity is `Ω z`).
+    #[must_use]
+    pub fn z(&self) -> &[f64] {
+        &self.z
+    }
+
+    /// Velocity of DOF `d`, `ẏ = Ω z`.
+    #[must_use]
+    pub fn velocity(&self, d: usize) -> f64 {
+        self.omega * self.z[d]
+    }
+
+    /// Acceleration of DOF `d` at the last step, `ÿ = Ω ż`.
+    #[must_use]
+    pub fn acceleration(&self, d: usize) -> f64 {
+        self.omega * self.zdot[d]
+    }
+
+    /// The forcing term `f` of each DOF at the last step.
+    #[must_use]
+    pub fn forcing(&self) -> &[f64] {
+        &self.forcing
+    }
+
+    /// Sets the state `y`, `z` (e.g. to where the demonstration ended).
+    pub fn set_state(&mut self, y: &[f64], z: &[f64]) -> Result<()> {
+        check_len("y", self.cfg.dof, y.len())?;
+        check_len("z", self.cfg.dof, z.len())?;
+        all_finite("y", y)?;
+        all_finite("z", z)?;
+        self.y.copy_from_slice(y);
+        self.z.copy_from_slice(z);
+        Ok(())
+    }
+
+    /// Phase `φ` in `[0, 2π)`.
+    #[must_use]
+    pub fn phase(&self) -> f64 {
+        self.phi
+    }
+
+    /// Completed periods since construction.
+    #[must_use]
+    pub fn periods(&self) -> u64 {
+        self.periods
+    }
+
+    /// Sets the phase (wrapped into `[0, 2π)`), e.g. to follow an oscillator
+    /// while learning.
+    pub fn set_phase(&mut self, phase: f64) -> Result<()> {
+        finite("phase", phase)?;
+        self.phi = phase.rem_euclid(TAU);
+        self.refresh_activations();
+        Ok(())
+    }
+
+    /// Kernel activations `Γ_i(φ)` at the current phase.
+    #[must_use]
+    pub fn activations(&self) -> &[f64] {
+        &self.psi
+    }
+
+    /// `Σ Γ_i(φ)` at the current phase.
+    #[must_use]
+    pub fn activation_sum(&self) -> f64 {
+        self.psi_sum
+    }
+
+    /// Current frequency `Ω`, rad/s.
+    #[must_use]
+    pub fn frequency(&self) -> f64 {
+        self.omega
+    }
+
+    /// Sets the frequency target `Ω` (> 0, rad/s); reached smoothly.
+    pub fn set_frequency(&mut self, omega: f64) -> Result<()> {
+        self.omega_target = positive("omega", omega)?;
+        Ok(())
+    }
+
+    /// Sets the frequency at once (no smoothing), e.g. while learning.
+    pub fn set_frequency_immediate(&mut self, omega: f64) -> Result<()> {
+        self.omega_target = positive("omega", omega)?;
+        self.omega = omega;
+        Ok(())
+    }
+
+    /// Current goal `g` per DOF.
+    #[must_use]
+    pub fn goal(&self) -> &[f64] {
+        &self.goal
+    }
+
+    /// Sets the goal target `g` per DOF (the centre of the motion); reached smoothly.
+    pub fn set_goal(&mut self, goal: &[f64]) -> Result<()> {
+        check_len("goal", self.cfg.dof, goal.len())?;
+        all_finite("goal", goal)?;
+        self.goal_target.copy_from_slice(goal);
+        Ok(())
+    }
+
+    /// Sets the goal at once.
+    pub fn set_goal_immediate(&mut self, goal: &[f64]) -> Result<()> {
+        self.set_goal(goal)?;
+        self.goal.copy_from_slice(goal);
+        Ok(())
+    }
+
+    /// Sets the goal of one DOF at once (used while learning; `g` is finite).
+    pub(crate) fn set_goal_dof_immediate(&mut self, dof: usize, g: f64) {
+        self.goal[dof] = g;
+        self.goal_target[dof] = g;
+    }
+
+    /// Current amplitude `r` per DOF.
+    #[must_use]
+    pub fn amplitude(&self) -> &[f64] {
+        &self.amplitude
+    }
+
+    /// Sets the amplitude target `r` per DOF (finite, > 0); reached smoothly.
+    pub fn set_amplitude(&mut self, r: &[f64]) -> Result<()> {
+        check_len("amplitude", self.cfg.dof, r.len())?;
+        for &v in r {
+            positive("amplitude", v)?;
+        }
+        self.amplitude_target.copy_from_slice(r);
+        Ok(())
+    }
+
+    /// Sets the amplitude at once.
+    pub fn set_amplitude_immediate(&mut self, r: &[f64]) -> Result<()> {
+        self.set_amplitude(r)?;
+        self.amplitude.copy_from_slice(r);
+        Ok(())
+    }
+
+    /// All weights, row-major: `weights()[d * N + i]` is `w_i` of DOF `d`.
+    #[must_use]
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// Mutable weights (row-major, see [`PeriodicDmp::weights`]).
+    pub fn weights_mut(&mut self) -> &mut [f64] {
+        &mut self.weights
+    }
+
+    /// Activations and mutable weights at once (for the regression).
+    pub(crate) fn activations_and_weights_mut(&mut self) -> (&[f64], &mut [f64]) {
+        (&self.psi, &mut self.weights)
+    }
+
+    /// One period of the DMP's limit cycle: the DMP (a copy; `self` is not
+    /// changed) first runs `settle_periods` periods at its current frequency,
+    /// then `out.len() / dof` samples equally spaced in phase over the next
+    /// period are written row-major; sample `k` is at phase `2π k / samples`.
+    pub fn limit_cycle(&self, settle_periods: usize, out: &mut [f64]) -> Result<()> {
+        let d = self.cfg.dof;
+        let samples = out.len() / d;
+        if samples == 0 || !out.len().is_multiple_of(d) {
+            return Err(DmpError::SizeMismatch {
+                what: "limit cycle buffer (a positive multiple of dof)",
+                expected: d * 100,
+                got: out.len(),
+            });
+        }
+        let mut sim = self.clone();
+        sim.omega = sim.omega_target;
+        sim.goal.copy_from_slice(&self.goal_target);
+        sim.amplitude.copy_from_slice(&self.amplitude_target);
+        // Sample spacing in time, integrated in sub-steps of at most 1 ms.
+        let dt = TAU / (sim.omega * samples as f64);
+        let sub = (dt / 1e-3).ceil().max(1.0) as usize;
+        let h = dt / sub as f64;
+        // Settle, then start exactly at phase 0.
+        let settle =
+            settle_periods * samples + ((TAU - sim.phi) / (sim.omega * dt)).round() as usize;
+        for _ in 0..settle * sub {
+            sim.step(h, &[])?;
+        }
+        sim.set_phase(0.0)?;
+        for row in out.chunks_exact_mut(d) {
+            row.copy_from_slice(&sim.y);
+            for _ in 0..sub {
+                sim.step(h, &[])?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The weights of one DOF.
+    #[must_use]
+    pub fn weights_of(&self, dof: usize) -> &[f64] {
+        let n = self.cfg.n_kernels;
+        &self.weights[dof * n..(dof + 1) * n]
+    }
+}

@@ -1,0 +1,440 @@
+//! Adaptive frequency oscillator with an adaptive Fourier series, eqs. (6)–(11)
+//! (Petrič et al. 2011, as used by Gams et al. 2016 §2.1).
+
+use crate::error::{DmpError, Result, finite, non_negative, positive};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
+
+/// Parameters of an [`AdaptiveOscillator`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OscillatorConfig {
+    /// Coupling strength `K` of eqs. (6)–(7) (per period when
+    /// [`OscillatorConfig::normalise`] is on, 1/s otherwise).
+    pub coupling_strength: f64,
+    /// Learning constant `η` of eqs. (10)–(11) (per period when
+    /// [`OscillatorConfig::normalise`] is on, 1/s otherwise).
+    pub learning_rate: f64,
+    /// Order `M` of the Fourier series (9): harmonics `a = 0..=M`.
+    pub order: usize,
+    /// Initial frequency estimate `Ω(0)`, rad/s.
+    pub initial_frequency: f64,
+    /// Lowest frequency the estimate may take, rad/s.
+    pub min_frequency: f64,
+    /// Highest frequency the estimate may take, rad/s.
+    pub max_frequency: f64,
+    /// Longest Euler sub-step, s. A call to [`AdaptiveOscillator::step`] with a
+    /// longer `dt` (a 100 Hz motion-capture sample, say) is integrated in
+    /// `ceil(dt / max_substep)` equal sub-steps, holding the input constant.
+    pub max_substep: f64,
+    /// Converged when the relative change of `Ω` over one period stays below this.
+    pub convergence_tolerance: f64,
+    /// ... for this many consecutive periods.
+    pub convergence_periods: usize,
+    /// Make `K` and `η` independent of the signal's units and frequency:
+    /// the error `e_o` of eq. (8) that drives (6)–(7) is divided by a running
+    /// estimate of the input's amplitude, and `K`, `η` are taken per period
+    /// (multiplied by `Ω / 2π`), so the lock-in takes the same number of
+    /// periods at 0.3 Hz as at 2 Hz and the same for metres or radians. The
+    /// Fourier coefficients stay in the signal's units. With `false` the
+    /// equations are used exactly as printed (`K`, `η` in 1/s).
+    pub normalise: bool,
+    /// Seed `Ω` from the signal before adapting it. The oscillator of eqs.
+    /// (6)–(11) is a local method: started far from the true frequency it can
+    /// lock to a harmonic or run into the frequency limits. With `bootstrap`,
+    /// the first periods of the input are watched by a peak-tracking crossing
+    /// detector (hysteresis at ±30 % of the tracked amplitude); the time between
+    /// two upward crossings seeds `Ω`, the Fourier coefficients are reset, and
+    /// for one period the series learns with the phase coupling (6) on and
+    /// `Ω` held; from then on eqs. (6)–(11) run unchanged. With `false`, `Ω` starts at
+    /// `initial_frequency` and adapts from the first sample, as in the paper.
+    pub bootstrap: bool,
+}
+
+impl Default for OscillatorConfig {
+    fn default() -> Self {
+        Self {
+            coupling_strength: 5.0,
+            learning_rate: 2.0,
+            order: 10,
+            initial_frequency: TAU * 1.0,
+            min_frequency: TAU * 0.1,
+            max_frequency: TAU * 5.0,
+            max_substep: 1e-3,
+            convergence_tolerance: 5e-3,
+            convergence_periods: 2,
+            normalise: true,
+            bootstrap: true,
+        }
+    }
+}
+
+impl OscillatorConfig {
+    /// Checks every parameter, naming the first that is wrong.
+    pub fn validate(&self) -> Result<()> {
+        non_negative("coupling_strength", self.coupling_strength)?;
+        non_negative("learning_rate", self.learning_rate)?;
+        positive("min_frequency", self.min_frequency)?;
+        positive("max_frequency", self.max_frequency)?;
+        positive("max_substep", self.max_substep)?;
+        positive("convergence_tolerance", self.convergence_tolerance)?;
+        if self.order > 64 {
+            return Err(DmpError::InvalidParameter {
+                name: "order",
+                reason: format!("at most 64 harmonics, got {}", self.order),
+            });
+        }
+        if self.min_frequency >= self.max_frequency {
+            return Err(DmpError::InvalidParameter {
+                name: "min_frequency",
+                reason: format!(
+                    "must be below max_frequency ({} >= {})",
+                    self.min_frequency, self.max_frequency
+                ),
+            });
+        }
+        finite("initial_frequency", self.initial_frequency)?;
+        if !(self.min_frequency..=self.max_frequency).contains(&self.initial_frequency) {
+            return Err(DmpError::InvalidParameter {
+                name: "initial_frequency",
+                reason: format!(
+                    "{} rad/s is outside [{}, {}]",
+                    self.initial_frequency, self.min_frequency, self.max_frequency
+                ),
+            });
+        }
+        if self.convergence_periods == 0 {
+            return Err(DmpError::InvalidParameter {
+                name: "convergence_periods",
+                reason: "must be at least 1".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Extracts the frequency and phase of a periodic signal online.
+///
+/// ```text
+/// φ̇  = Ω − K e_o sin φ                    (6)
+/// Ω̇  = −K e_o sin φ                       (7)
+/// e_o = y_demo − ŷ                          (8)
+/// ŷ  = Σ_{a=0..M} α_a cos(aφ) + β_a sin(aφ) (9)
+/// α̇_a = η cos(aφ) e_o,  β̇_a = η sin(aφ) e_o (10), (11)
+/// ```
+///
+/// Integrated with explicit Euler at the call rate, in sub-steps no longer than
+/// [`OscillatorConfig::max_substep`]. `Ω` is clamped to the configured range.
+/// The harmonics `cos(aφ), sin(aφ)` come from one `sin_cos` per sub-step by the
+/// angle-addition recurrence, so a step allocates nothing.
+///
+/// For a multi-DOF demonstration one signal drives the oscillator (see
+/// [`crate::DriveSignal`]); the phase it produces is shared by all DOFs.
+///
+/// # Example
+/// ```
+/// use perimo_dmp::{AdaptiveOscillator, OscillatorConfig};
+/// let mut osc = AdaptiveOscillator::new(OscillatorConfig::default()).unwrap();
+/// let f = 0.8; // Hz
+/// let dt = 0.002;
+/// for k in 0..20_000 {
+///     let t = k as f64 * dt;
+///     osc.step((std::f64::consts::TAU * f * t).sin(), dt).unwrap();
+/// }
+/// assert!((osc.frequency_hz() - f).abs() / f < 0.01);
+/// ```
+#[derive(Debug, Clone)]
+pub struct AdaptiveOscillator {
+    cfg: OscillatorConfig,
+    phi: f64,
+    omega: f64,
+    alpha: Vec<f64>,
+    beta: Vec<f64>,
+    estimate: f64,
+    error: f64,
+    scale: f64,
+    periods: u64,
+    omega_at_last_wrap: f64,
+    calm_periods: usize,
+    converged: bool,
+    boot: Bootstrap,
+    /// Seconds left during which `K = 0` after the bootstrap, so the Fourier
+    /// series can learn the signal at the seeded frequency first.
+    settle_left: f64,
+}
+
+/// Peak-tracking crossing detector that seeds `Ω` (see `OscillatorConfig::bootstrap`).
+#[derive(Debug, Clone, Default)]
+struct Bootstrap {
+    started: bool,
+    done: bool,
+    t: f64,
+    hi: f64,
+    lo: f64,
+    armed: bool,
+    crossings: u32,
+    last_crossing: f64,
+    period_sum: f64,
+    span_at_crossing: f64,
+    lp: [f64; 2],
+}
+
+impl Bootstrap {
+    /// Feeds one sample; returns a period estimate once two full periods were seen.
+    fn feed(&mut self, y_raw: f64, dt: f64, cutoff: f64) -> Option<f64> {
+        const DECAY_S: f64 = 10.0;
+        if !self.started {
+            self.started = true;
+            self.hi = y_raw;
+            self.lo = y_raw;
+            self.lp = [y_raw, y_raw];
+        }
+        // Two cascaded first-order low-passes at the highest allowed frequency:
+        // the detector needs the fundamental only, not the sensor noise.
+        let a = 1.0 - (-cutoff * dt).exp();
+        self.lp[0] += a * (y_raw - self.lp[0]);
+        self.lp[1] += a * (self.lp[0] - self.lp[1]);
+        let y = self.lp[1];
+        self.t += dt;
+        let span = self.hi - self.lo;
+        self.hi = y.max(self.hi - span * dt / DECAY_S);
+        self.lo = y.min(self.lo + span * dt / DECAY_S);
+        let mid = 0.5 * (self.hi + self.lo);
+        let band = 0.3 * 0.5 * (self.hi - self.lo);
+        if band <= 0.0 {
+            return None;
+        }
+        if y < mid - band {
+            self.armed = true;
+        } else if self.armed && y > mid + band {
+            self.armed = false;
+            // A crossing seen while the envelope was still growing is not to be
+            // trusted (the first swings, noise on a small band): start over.
+            let span = self.hi - self.lo;
+            if span > 1.2 * self.span_at_crossing {
+                self.crossings = 0;
+                self.period_sum = 0.0;
+            }
+            self.span_at_crossing = span;
+            self.crossings += 1;
+            if self.crossings >= 2 {
+                self.period_sum += self.t - self.last_crossing;
+            }
+            self.last_crossing = self.t;
+            if self.crossings >= 3 {
+                self.done = true;
+                return Some(self.period_sum / f64::from(self.crossings - 1));
+            }
+        }
+        None
+    }
+}
+
+impl AdaptiveOscillator {
+    /// A new oscillator at phase 0, frequency `initial_frequency`, all
+    /// Fourier coefficients 0.
+    pub fn new(config: OscillatorConfig) -> Result<Self> {
+        config.validate()?;
+        let m = config.order + 1;
+        Ok(Self {
+            phi: 0.0,
+            omega: config.initial_frequency,
+            alpha: vec![0.0; m],
+            beta: vec![0.0; m],
+            estimate: 0.0,
+            error: 0.0,
+            scale: 0.0,
+            periods: 0,
+            omega_at_last_wrap: config.initial_frequency,
+            calm_periods: 0,
+            converged: false,
+            boot: Bootstrap {
+                done: !config.bootstrap,
+                ..Bootstrap::default()
+            },
+            settle_left: 0.0,
+            cfg: config,
+        })
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn config(&self) -> &OscillatorConfig {
+        &self.cfg
+    }
+
+    /// Advances by `dt` seconds with input `y_demo`. Non-finite input or a
+    /// non-positive `dt` is rejected and leaves the state unchanged.
+    pub fn step(&mut self, y_demo: f64, dt: f64) -> Result<()> {
+        finite("y_demo", y_demo)?;
+        positive("dt", dt)?;
+        if !self.boot.done
+            && let Some(period) = self.boot.feed(y_demo, dt, self.cfg.max_frequency)
+        {
+            self.seed(TAU / period, 0.5 * (self.boot.hi + self.boot.lo));
+        }
+        let n = (dt / self.cfg.max_substep).ceil().clamp(1.0, 1e6) as usize;
+        let h = dt / n as f64;
+        for _ in 0..n {
+            self.substep(y_demo, h);
+        }
+        Ok(())
+    }
+
+    /// Restarts adaptation from frequency `omega` and offset `mean`.
+    fn seed(&mut self, omega: f64, mean: f64) {
+        self.omega = omega.clamp(self.cfg.min_frequency, self.cfg.max_frequency);
+        self.omega_at_last_wrap = self.omega;
+        self.alpha.iter_mut().for_each(|a| *a = 0.0);
+        self.beta.iter_mut().for_each(|b| *b = 0.0);
+        self.alpha[0] = mean;
+        self.scale = 0.5 * (self.boot.hi - self.boot.lo);
+        self.calm_periods = 0;
+        self.converged = false;
+        // Let the series learn for one period before the error may move Ω.
+        self.settle_left = TAU / self.omega;
+    }
+
+    /// True while the bootstrap is still looking for the first periods.
+    #[must_use]
+    pub fn bootstrapping(&self) -> bool {
+        !self.boot.done
+    }
+
+    fn substep(&mut self, y: f64, h: f64) {
+        let (s1, c1) = self.phi.sin_cos();
+        // ŷ, eq. (9), with cos(aφ), sin(aφ) by recurrence.
+        let (mut ca, mut sa) = (1.0, 0.0);
+        let mut yhat = 0.0;
+        for (a, b) in self.alpha.iter().zip(&self.beta) {
+            yhat += a * ca + b * sa;
+            let c_next = ca * c1 - sa * s1;
+            sa = sa * c1 + ca * s1;
+            ca = c_next;
+        }
+        let e = y - yhat; // eq. (8)
+        self.estimate = yhat;
+        self.error = e;
+        // Running amplitude of the oscillating part, for the normalisation.
+        let dev = (y - self.alpha[0]).abs();
+        if self.scale == 0.0 {
+            self.scale = dev;
+        }
+        let rate = (h * 0.5 * self.omega / TAU).min(1.0);
+        self.scale += rate * (dev - self.scale);
+        let en = if self.cfg.normalise {
+            // The floor keeps a constant input from dividing by zero.
+            e / self.scale.max(1e-9 * (1.0 + self.alpha[0].abs()))
+        } else {
+            e
+        };
+        // During the bootstrap Ω is held; the phase and series still run.
+        self.settle_left -= h;
+        let k = if !self.boot.done {
+            0.0
+        } else if self.cfg.normalise {
+            self.cfg.coupling_strength * self.omega / TAU
+        } else {
+            self.cfg.coupling_strength
+        };
+        let k_omega = if self.settle_left > 0.0 { 0.0 } else { k };
+        let dphi = self.omega - k * en * s1; // (6)
+        let domega = -k_omega * en * s1; // (7)
+        let eta = if self.cfg.normalise {
+            self.cfg.learning_rate * self.omega / TAU
+        } else {
+            self.cfg.learning_rate
+        } * h
+            * e;
+        let (mut ca, mut sa) = (1.0, 0.0);
+        for (a, b) in self.alpha.iter_mut().zip(self.beta.iter_mut()) {
+            *a += eta * ca; // (10)
+            *b += eta * sa; // (11)
+            let c_next = ca * c1 - sa * s1;
+            sa = sa * c1 + ca * s1;
+            ca = c_next;
+        }
+        self.omega =
+            (self.omega + h * domega).clamp(self.cfg.min_frequency, self.cfg.max_frequency);
+        self.phi += h * dphi;
+        if self.phi >= TAU {
+            self.phi -= TAU * (self.phi / TAU).floor();
+            self.on_period();
+        } else if self.phi < 0.0 {
+            self.phi -= TAU * (self.phi / TAU).floor();
+        }
+    }
+
+    fn on_period(&mut self) {
+        self.periods += 1;
+        let change = (self.omega - self.omega_at_last_wrap).abs() / self.omega;
+        self.omega_at_last_wrap = self.omega;
+        let pinned = self.omega <= self.cfg.min_frequency || self.omega >= self.cfg.max_frequency;
+        if self.boot.done && !pinned && change < self.cfg.convergence_tolerance {
+            self.calm_periods += 1;
+        } else {
+            self.calm_periods = 0;
+        }
+        self.converged = self.calm_periods >= self.cfg.convergence_periods;
+    }
+
+    /// Phase `φ` in `[0, 2π)`, rad.
+    #[must_use]
+    pub fn phase(&self) -> f64 {
+        self.phi
+    }
+
+    /// Frequency estimate `Ω`, rad/s.
+    #[must_use]
+    pub fn frequency(&self) -> f64 {
+        self.omega
+    }
+
+    /// Frequency estimate in Hz, `Ω / 2π`.
+    #[must_use]
+    pub fn frequency_hz(&self) -> f64 {
+        self.omega / TAU
+    }
+
+    /// The Fourier series' estimate `ŷ` of the input at the last step, eq. (9).
+    #[must_use]
+    pub fn estimate(&self) -> f64 {
+        self.estimate
+    }
+
+    /// The error `e_o = y_demo − ŷ` at the last step, eq. (8).
+    #[must_use]
+    pub fn error(&self) -> f64 {
+        self.error
+    }
+
+    /// Fourier coefficients `α_a`, `a = 0..=M`.
+    #[must_use]
+    pub fn alpha(&self) -> &[f64] {
+        &self.alpha
+    }
+
+    /// Fourier coefficients `β_a`, `a = 0..=M`.
+    #[must_use]
+    pub fn beta(&self) -> &[f64] {
+        &self.beta
+    }
+
+    /// Completed periods (wraps of `φ` through 2π) since construction.
+    #[must_use]
+    pub fn periods(&self) -> u64 {
+        self.periods
+    }
+
+    /// True once the relative change of `Ω` over a period has stayed below
+    /// `convergence_tolerance` for `convergence_periods` consecutive periods.
+    #[must_use]
+    pub fn converged(&self) -> bool {
+        self.converged
+    }
+
+    /// Back to the initial state.
+    pub fn reset(&mut self) {
+        *self = Self::new(self.cfg.clone()).expect("config was validated at construction");
+    }
+}
