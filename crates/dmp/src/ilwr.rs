@@ -160,6 +160,33 @@ impl Ilwr {
         Ok(())
     }
 
+    /// Imitation, eqs. (12)–(15), for one DOF only (the others are untouched):
+    /// used by the Changing-the-reference method, which learns the resolved
+    /// reference in the directions that `S_F` selects.
+    pub fn update_imitation_dof(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        dof: usize,
+        y: f64,
+        yd: f64,
+        ydd: f64,
+    ) -> Result<()> {
+        self.check(dmp)?;
+        if dof >= self.dof {
+            return Err(DmpError::SizeMismatch {
+                what: "dof index (must be < dof)",
+                expected: self.dof,
+                got: dof,
+            });
+        }
+        finite("y", y)?;
+        finite("yd", yd)?;
+        finite("ydd", ydd)?;
+        let f_targ = Self::forcing_target(dmp, dof, y, yd, ydd);
+        self.update_dof(dmp, dof, Target::Imitation(f_targ));
+        Ok(())
+    }
+
     /// Eqs. (13)–(14) with an error signal `e_j` in place of (15) for one DOF:
     /// the hook of the Direct (22) and Derived (24) methods and of coaching
     /// (25), (26), (32), (37). With `e = 0` the weights do not change.

@@ -1,0 +1,72 @@
+//! Proves that pushing into (and popping from) the real-time queue
+//! allocates nothing: a counting global allocator wraps the system one.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use perimo::mcaplog::{ForceRecord, LogRecord};
+use perimo::rtqueue::channel;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator, only counting calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn hundred_thousand_pushes_allocate_nothing() {
+    // Only this test runs in this binary, so no other thread allocates while
+    // it counts (the harness's own thread is idle until the test returns).
+    let (mut tx, mut rx) = channel::<LogRecord>(1024);
+    let rec = |i: u64| {
+        LogRecord::Force(ForceRecord {
+            timestamp_ns: i,
+            measured: [i as f64, 0.0, -1.0],
+            desired: [0.0, 0.0, 6.0],
+        })
+    };
+    // Warm up.
+    assert!(tx.push(rec(0)));
+    assert!(rx.pop().is_some());
+
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut pushed = 0u64;
+    let mut popped = 0u64;
+    for i in 0..100_000u64 {
+        if tx.push(rec(i)) {
+            pushed += 1;
+        }
+        // Drain every 2048 pushes: half the pushes in between hit a full
+        // queue, which must not allocate either.
+        if i % 2048 == 2047 {
+            while rx.pop().is_some() {
+                popped += 1;
+            }
+        }
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "push/pop allocated");
+    assert!(tx.dropped() > 0, "the full-queue path was not exercised");
+    assert_eq!(pushed + tx.dropped(), 100_000);
+    assert!(popped <= pushed);
+}
