@@ -1,0 +1,106 @@
+//! Steps per second of each arm in contact with a tilted table at 1 kHz.
+//!
+//! Run in release: `cargo run --release -p perimo-sim --example steps_per_second`
+//!
+//! Each arm presses its sponge (6 N in torque/impedance mode; a 0.105 rad
+//! shoulder offset in ARMAR-III's position mode) on a table tilted by
+//! 0.1 rad about y and 0.05 rad about x, while its target slides ±4 cm
+//! left–right at 0.5 Hz, so friction is sliding. Timed: 10 s of simulated
+//! time after 1 s of warm-up. Two rows per arm: the default 2 rapier solver
+//! iterations and rapier's own default of 4. Also prints heap allocations
+//! per step (all of them inside rapier's multibody solver).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
+
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn command(robot: RobotModel, world: &World, t: f64) -> Command {
+    let home = robot.home_configuration();
+    let y = 0.04 * (std::f64::consts::TAU * 0.5 * t).sin();
+    match world.config().control {
+        ControlMode::JointPosition { .. } => {
+            let mut q = home;
+            q[0] += 0.105;
+            q[2] += y; // upper-arm rotation sweeps the tool sideways
+            Command::JointPosition { q }
+        }
+        _ => {
+            let p = world.kinematics().tool_tip_pose(&home);
+            let q = p.rotation.quaternion();
+            let mut cmd = ImpedanceCommand::hold(
+                [p.translation.x, p.translation.y + y, p.translation.z],
+                [q.w, q.i, q.j, q.k],
+            );
+            cmd.stiffness[2] = 0.0;
+            cmd.feedforward_wrench[2] = -6.0;
+            Command::CartesianImpedance(cmd)
+        }
+    }
+}
+
+fn main() -> Result<(), perimo_sim::SimError> {
+    let rate = 1000.0;
+    println!("arm        iters  steps/s   x real time  allocs/step  mean |F| (N)  contact");
+    for (robot, iterations) in RobotModel::ALL.iter().flat_map(|r| [(*r, 4), (*r, 2)]) {
+        let mut config = SimConfig::for_robot(robot);
+        config.rate_hz = rate;
+        config.solver_iterations = iterations;
+        let c = robot.nominal_wiping_center();
+        config.surface = Surface::Tilted {
+            height: c[2],
+            angle_x_rad: 0.05,
+            angle_y_rad: 0.1,
+            center: [c[0], c[1]],
+        };
+        let mut world = World::new(config)?;
+        let warm = rate as usize;
+        for _ in 0..warm {
+            let cmd = command(robot, &world, world.time());
+            world.step(&cmd)?;
+        }
+        let n = 10 * rate as usize;
+        let mut force = 0.0;
+        let mut contact = 0usize;
+        let a0 = ALLOCS.load(Ordering::Relaxed);
+        let start = Instant::now();
+        for _ in 0..n {
+            let cmd = command(robot, &world, world.time());
+            world.step(&cmd)?;
+            let s = world.state();
+            force += s.wrench_base[..3].iter().map(|f| f * f).sum::<f64>().sqrt();
+            contact += usize::from(s.in_contact);
+        }
+        let elapsed = start.elapsed().as_secs_f64();
+        let allocs = (ALLOCS.load(Ordering::Relaxed) - a0) as f64 / n as f64;
+        let sps = n as f64 / elapsed;
+        println!(
+            "{:<10} {:>5}  {:>8.0}   {:>10.1}  {:>11.1}  {:>12.2}  {:>6.1} %",
+            format!("{robot:?}"),
+            iterations,
+            sps,
+            sps / rate,
+            allocs,
+            force / n as f64,
+            100.0 * contact as f64 / n as f64
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,405 @@
+//! Simulated people: a demonstrator for learning and two kinds of coach.
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Normal};
+
+use crate::error::SimError;
+
+/// The wiping pattern a demonstrator draws with the sponge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum WipingPattern {
+    /// Back and forth along y: `(cx, cy + A_y sin φ, cz)`.
+    LeftRight,
+    /// An ellipse: `(cx + A_x cos φ, cy + A_y sin φ, cz)`.
+    Circle,
+    /// A figure eight: `(cx + A_x sin 2φ, cy + A_y sin φ, cz)`.
+    FigureEight,
+}
+
+/// A person moving the sponge through a periodic pattern, tracked by motion
+/// capture (paper §5.2: Optitrack markers on the sponge).
+///
+/// The frequency drifts slowly, `f(t) = f₀ (1 + δ sin(2π t / T_d))`, so the
+/// phase is `φ(t) = 2π f₀ (t + δ T_d (1 − cos(2π t / T_d)) / 2π)` in closed
+/// form; samples carry white Gaussian noise.
+///
+/// # Example
+/// ```
+/// use perimo_sim::{Demonstrator, WipingPattern};
+/// let mut d = Demonstrator::new(WipingPattern::LeftRight, [0.55, 0.0, 0.15], [0.0, 0.1], 1.0).unwrap();
+/// let rec = d.record(2.0);
+/// assert_eq!(rec.positions.len(), 240); // 120 Hz mocap
+/// ```
+#[derive(Debug, Clone)]
+pub struct Demonstrator {
+    /// The pattern.
+    pub pattern: WipingPattern,
+    /// Centre of the motion (m, base frame).
+    pub center: [f64; 3],
+    /// Amplitudes (A_x, A_y) (m).
+    pub amplitude: [f64; 2],
+    /// Mean frequency f₀ (Hz), human: 0.5–1.5.
+    pub frequency_hz: f64,
+    /// Relative frequency drift δ (0.05 = ±5 %).
+    pub frequency_drift: f64,
+    /// Period of the drift T_d (s).
+    pub drift_period_s: f64,
+    /// Standard deviation of the measurement noise per axis (m).
+    pub noise_std_m: f64,
+    /// Motion-capture sample rate (Hz).
+    pub sample_rate_hz: f64,
+    rng: StdRng,
+    noise: Normal<f64>,
+}
+
+/// A recorded demonstration, sampled at the motion-capture rate.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording {
+    /// Sample times (s).
+    pub times: Vec<f64>,
+    /// Measured sponge positions (m, base frame).
+    pub positions: Vec<[f64; 3]>,
+    /// True instantaneous frequency at each sample (Hz).
+    pub frequencies_hz: Vec<f64>,
+}
+
+impl Demonstrator {
+    /// A demonstrator with 3 % drift over 20 s, 1 mm noise, 120 Hz mocap, seed 0.
+    ///
+    /// # Errors
+    /// [`SimError::OutOfRange`] if the frequency is not in 0.05–5 Hz or an
+    /// amplitude is negative or larger than 1 m, [`SimError::NonFinite`].
+    pub fn new(
+        pattern: WipingPattern,
+        center: [f64; 3],
+        amplitude: [f64; 2],
+        frequency_hz: f64,
+    ) -> Result<Self, SimError> {
+        crate::config::finite("demonstrator.center", &center)?;
+        for a in amplitude {
+            crate::config::range("demonstrator.amplitude", a, 0.0, 1.0)?;
+        }
+        crate::config::range("demonstrator.frequency_hz", frequency_hz, 0.05, 5.0)?;
+        Ok(Self {
+            pattern,
+            center,
+            amplitude,
+            frequency_hz,
+            frequency_drift: 0.03,
+            drift_period_s: 20.0,
+            noise_std_m: 0.001,
+            sample_rate_hz: 120.0,
+            rng: StdRng::seed_from_u64(0),
+            noise: Normal::new(0.0, 0.001).expect("0.001 is a valid standard deviation"),
+        })
+    }
+
+    /// Sets drift δ and its period, noise and sample rate, and reseeds.
+    ///
+    /// # Errors
+    /// [`SimError::OutOfRange`] for δ ∉ [0, 0.5], T_d ≤ 0, noise ∉ [0, 0.1] m,
+    /// rate ∉ [10, 1000] Hz.
+    pub fn with_imperfections(
+        mut self,
+        frequency_drift: f64,
+        drift_period_s: f64,
+        noise_std_m: f64,
+        sample_rate_hz: f64,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        crate::config::range("demonstrator.frequency_drift", frequency_drift, 0.0, 0.5)?;
+        crate::config::range("demonstrator.drift_period_s", drift_period_s, 0.1, 1.0e6)?;
+        crate::config::range("demonstrator.noise_std_m", noise_std_m, 0.0, 0.1)?;
+        crate::config::range("demonstrator.sample_rate_hz", sample_rate_hz, 10.0, 1000.0)?;
+        self.frequency_drift = frequency_drift;
+        self.drift_period_s = drift_period_s;
+        self.noise_std_m = noise_std_m;
+        self.sample_rate_hz = sample_rate_hz;
+        self.noise = Normal::new(0.0, noise_std_m).expect("checked above: finite and >= 0");
+        self.rng = StdRng::seed_from_u64(seed);
+        Ok(self)
+    }
+
+    /// True instantaneous frequency f(t) (Hz).
+    #[must_use]
+    pub fn true_frequency_hz(&self, t: f64) -> f64 {
+        let w = std::f64::consts::TAU / self.drift_period_s;
+        self.frequency_hz * (1.0 + self.frequency_drift * (w * t).sin())
+    }
+
+    /// True phase φ(t) (rad, unwrapped), the integral of 2π f.
+    #[must_use]
+    pub fn true_phase(&self, t: f64) -> f64 {
+        let w = std::f64::consts::TAU / self.drift_period_s;
+        std::f64::consts::TAU
+            * self.frequency_hz
+            * (t + self.frequency_drift * (1.0 - (w * t).cos()) / w)
+    }
+
+    /// Noise-free sponge position at time `t` (m).
+    #[must_use]
+    pub fn true_position(&self, t: f64) -> [f64; 3] {
+        let phi = self.true_phase(t);
+        let [cx, cy, cz] = self.center;
+        let [ax, ay] = self.amplitude;
+        match self.pattern {
+            WipingPattern::LeftRight => [cx, cy + ay * phi.sin(), cz],
+            WipingPattern::Circle => [cx + ax * phi.cos(), cy + ay * phi.sin(), cz],
+            WipingPattern::FigureEight => [cx + ax * (2.0 * phi).sin(), cy + ay * phi.sin(), cz],
+        }
+    }
+
+    /// One motion-capture measurement at time `t`: the true position plus noise.
+    pub fn sample(&mut self, t: f64) -> [f64; 3] {
+        let mut p = self.true_position(t);
+        for v in &mut p {
+            *v += self.noise.sample(&mut self.rng);
+        }
+        p
+    }
+
+    /// Records `duration_s` seconds at the sample rate, starting at t = 0.
+    pub fn record(&mut self, duration_s: f64) -> Recording {
+        let n = (duration_s.max(0.0) * self.sample_rate_hz).round() as usize;
+        let mut rec = Recording {
+            times: Vec::with_capacity(n),
+            positions: Vec::with_capacity(n),
+            frequencies_hz: Vec::with_capacity(n),
+        };
+        for i in 0..n {
+            let t = i as f64 / self.sample_rate_hz;
+            rec.times.push(t);
+            let p = self.sample(t);
+            rec.positions.push(p);
+            rec.frequencies_hz.push(self.true_frequency_hz(t));
+        }
+        rec
+    }
+}
+
+/// One force pulse of a [`PushCoach`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PushPulse {
+    /// Direction of the push (base frame; normalised when used).
+    pub direction: [f64; 3],
+    /// Peak force (N).
+    pub magnitude_n: f64,
+    /// Start of the pulse as a fraction of the period, in [0, 1).
+    pub phase_start: f64,
+    /// End of the pulse as a fraction of the period (may wrap past 1 when < start).
+    pub phase_end: f64,
+}
+
+/// A person pushing on the tool at chosen parts of the period (paper §5.3,
+/// Fig. 9). Each pulse is a half sine over its phase window, active in
+/// periods `first_period ≤ k < last_period`, where `k = ⌊φ / 2π⌋`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PushCoach {
+    /// The pulses.
+    pub pulses: Vec<PushPulse>,
+    /// First period index in which the coach pushes.
+    pub first_period: u64,
+    /// Period index at which the coach stops.
+    pub last_period: u64,
+}
+
+impl PushCoach {
+    /// A coach with the given pulses active in periods `[first_period, last_period)`.
+    ///
+    /// # Errors
+    /// [`SimError::NonFinite`] / [`SimError::OutOfRange`] for a bad pulse.
+    pub fn new(
+        pulses: Vec<PushPulse>,
+        first_period: u64,
+        last_period: u64,
+    ) -> Result<Self, SimError> {
+        for p in &pulses {
+            crate::config::finite("push.direction", &p.direction)?;
+            if p.direction.iter().map(|d| d * d).sum::<f64>() < 1e-12 {
+                return Err(SimError::OutOfRange {
+                    what: "push.direction norm",
+                    value: 0.0,
+                    min: 1e-6,
+                    max: f64::INFINITY,
+                });
+            }
+            crate::config::range("push.magnitude_n", p.magnitude_n, 0.0, 500.0)?;
+            crate::config::range("push.phase_start", p.phase_start, 0.0, 1.0)?;
+            crate::config::range("push.phase_end", p.phase_end, 0.0, 1.0)?;
+        }
+        Ok(Self {
+            pulses,
+            first_period,
+            last_period,
+        })
+    }
+
+    /// The push force (N, base frame) at time `t` and unwrapped phase `phase` (rad).
+    /// `t` is unused by the pulses themselves; it is there so scripted coaches
+    /// share the signature.
+    #[must_use]
+    pub fn force_at(&self, _t: f64, phase: f64) -> [f64; 3] {
+        let mut f = [0.0; 3];
+        if !phase.is_finite() || phase < 0.0 {
+            return f;
+        }
+        let cycles = phase / std::f64::consts::TAU;
+        let k = cycles.floor();
+        if k < self.first_period as f64 || k >= self.last_period as f64 {
+            return f;
+        }
+        let frac = cycles - k;
+        for p in &self.pulses {
+            let width = (p.phase_end - p.phase_start).rem_euclid(1.0);
+            let into = (frac - p.phase_start).rem_euclid(1.0);
+            if width > 0.0 && into < width {
+                let s = p.magnitude_n * (std::f64::consts::PI * into / width).sin();
+                let norm = p.direction.iter().map(|d| d * d).sum::<f64>().sqrt();
+                for (fi, di) in f.iter_mut().zip(p.direction) {
+                    *fi += s * di / norm;
+                }
+            }
+        }
+        f
+    }
+}
+
+/// Which hand of the coach.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Hand {
+    /// Left hand (pulls the trajectory towards the coach, eq. 34).
+    Left,
+    /// Right hand (pushes the trajectory away, eq. 33).
+    Right,
+}
+
+/// The hand gesture (paper Fig. 11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum GestureKind {
+    /// No gesture.
+    None,
+    /// 1-finger pointing: a new goal (centre of wiping).
+    OneFingerPoint,
+    /// 2-finger pointing: pull the motion towards the hand.
+    TwoFingerPull,
+    /// Fist: push the motion away from the hand.
+    FistPush,
+    /// Open hand: slow the motion down.
+    OpenHand,
+}
+
+/// One timed segment of a [`GestureCoach`] script.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GestureSegment {
+    /// Start time (s).
+    pub start_s: f64,
+    /// End time (s).
+    pub end_s: f64,
+    /// The hand that gestures.
+    pub hand: Hand,
+    /// The gesture.
+    pub gesture: GestureKind,
+    /// Wrist position of that hand (m, base frame).
+    pub wrist: [f64; 3],
+    /// Elbow position of that hand (m, base frame).
+    pub elbow: [f64; 3],
+    /// The pointed-at target (for [`GestureKind::OneFingerPoint`]).
+    pub target: Option<[f64; 3]>,
+}
+
+/// What a body tracker reports at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GestureFrame {
+    /// Time (s).
+    pub time: f64,
+    /// The hand making the gesture, if any.
+    pub active_hand: Option<Hand>,
+    /// The gesture.
+    pub gesture: GestureKind,
+    /// Left wrist (m, base frame).
+    pub left_wrist: [f64; 3],
+    /// Left elbow (m, base frame).
+    pub left_elbow: [f64; 3],
+    /// Right wrist (m, base frame).
+    pub right_wrist: [f64; 3],
+    /// Right elbow (m, base frame).
+    pub right_elbow: [f64; 3],
+    /// Pointed-at target, if any.
+    pub target: Option<[f64; 3]>,
+}
+
+/// A scripted visual coach (paper §5.3 Fig. 10, §5.4 Fig. 12): outside its
+/// segments both hands rest at the coach's sides.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GestureCoach {
+    /// The script, in any order (the first segment containing `t` wins).
+    pub segments: Vec<GestureSegment>,
+    /// Resting (wrist, elbow) of the left hand.
+    pub rest_left: ([f64; 3], [f64; 3]),
+    /// Resting (wrist, elbow) of the right hand.
+    pub rest_right: ([f64; 3], [f64; 3]),
+}
+
+impl GestureCoach {
+    /// A coach standing at x ≈ 1.2 m facing the robot (so the coach's left
+    /// hand is at −y, the right at +y), hands resting low.
+    ///
+    /// # Errors
+    /// [`SimError::NonFinite`] / [`SimError::OutOfRange`] for a segment with
+    /// non-finite positions or `end_s < start_s`.
+    pub fn new(segments: Vec<GestureSegment>) -> Result<Self, SimError> {
+        for s in &segments {
+            crate::config::finite("gesture.wrist", &s.wrist)?;
+            crate::config::finite("gesture.elbow", &s.elbow)?;
+            crate::config::finite("gesture.time", &[s.start_s, s.end_s])?;
+            if let Some(t) = s.target {
+                crate::config::finite("gesture.target", &t)?;
+            }
+            if s.end_s < s.start_s {
+                return Err(SimError::OutOfRange {
+                    what: "gesture.end_s",
+                    value: s.end_s,
+                    min: s.start_s,
+                    max: f64::INFINITY,
+                });
+            }
+        }
+        Ok(Self {
+            segments,
+            rest_left: ([1.2, -0.25, -0.3], [1.25, -0.25, -0.05]),
+            rest_right: ([1.2, 0.25, -0.3], [1.25, 0.25, -0.05]),
+        })
+    }
+
+    /// The tracker frame at time `t`.
+    #[must_use]
+    pub fn sample(&self, t: f64) -> GestureFrame {
+        let mut frame = GestureFrame {
+            time: t,
+            active_hand: None,
+            gesture: GestureKind::None,
+            left_wrist: self.rest_left.0,
+            left_elbow: self.rest_left.1,
+            right_wrist: self.rest_right.0,
+            right_elbow: self.rest_right.1,
+            target: None,
+        };
+        if let Some(s) = self.segments.iter().find(|s| s.start_s <= t && t < s.end_s) {
+            frame.active_hand = Some(s.hand);
+            frame.gesture = s.gesture;
+            frame.target = s.target;
+            match s.hand {
+                Hand::Left => {
+                    frame.left_wrist = s.wrist;
+                    frame.left_elbow = s.elbow;
+                }
+                Hand::Right => {
+                    frame.right_wrist = s.wrist;
+                    frame.right_elbow = s.elbow;
+                }
+            }
+        }
+        frame
+    }
+}

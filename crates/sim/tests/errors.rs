@@ -1,0 +1,197 @@
+//! Bad inputs give clear errors, never a panic or a silent NaN; a
+//! simulation that goes non-finite is detected and reported.
+
+mod common;
+
+use perimo_sim::{Command, ImpedanceCommand, RobotModel, SimConfig, SimError, Surface, World};
+
+fn config_with_urdf(text: &str, name: &str) -> SimConfig {
+    let path = common::temp_path(name);
+    std::fs::write(&path, text).expect("temp file");
+    let mut c = SimConfig::for_robot(RobotModel::KukaLwr4);
+    c.urdf_path = Some(path);
+    c
+}
+
+fn lwr_text() -> String {
+    std::fs::read_to_string(RobotModel::KukaLwr4.urdf_path()).expect("URDF")
+}
+
+#[test]
+fn missing_file() {
+    let mut c = SimConfig::for_robot(RobotModel::KukaLwr4);
+    c.urdf_path = Some("/nonexistent/perimo/arm.urdf".into());
+    match World::new(c) {
+        Err(SimError::UrdfIo { path, .. }) => assert!(path.ends_with("arm.urdf")),
+        other => panic!("expected UrdfIo, got {:?}", other.err()),
+    }
+}
+
+#[test]
+fn not_a_urdf() {
+    let c = config_with_urdf("<robot name=\"x\"><link name=\"a\"></robot>", "bad.urdf");
+    assert!(matches!(World::new(c), Err(SimError::UrdfParse { .. })));
+    let c = config_with_urdf("this is not xml", "garbage.urdf");
+    assert!(matches!(World::new(c), Err(SimError::UrdfParse { .. })));
+}
+
+#[test]
+fn zero_mass_link() {
+    // link_3 is the first link of mass 2.5 kg.
+    let text = lwr_text().replacen("<mass value=\"2.5\"/>", "<mass value=\"0\"/>", 1);
+    let c = config_with_urdf(&text, "zero-mass.urdf");
+    match World::new(c) {
+        Err(SimError::InvalidMass { link, mass, .. }) => {
+            assert_eq!(link, "link_3");
+            assert_eq!(mass, 0.0);
+        }
+        other => panic!("expected InvalidMass, got {:?}", other.err()),
+    }
+}
+
+#[test]
+fn missing_frame_and_wrong_joint_type() {
+    let text = lwr_text().replace("<link name=\"tool_tip\"/>", "");
+    let c = config_with_urdf(&text, "no-tip.urdf");
+    assert!(matches!(
+        World::new(c),
+        Err(SimError::MissingFrame { kind: "link", .. })
+    ));
+    let text = lwr_text().replace(
+        "<joint name=\"joint_4\" type=\"revolute\">",
+        "<joint name=\"joint_4\" type=\"continuous\">",
+    );
+    let c = config_with_urdf(&text, "continuous.urdf");
+    assert!(matches!(
+        World::new(c),
+        Err(SimError::WrongJointType { .. })
+    ));
+}
+
+#[test]
+fn non_finite_number_in_urdf() {
+    let text = lwr_text().replacen("xyz=\"0 0 0.2\"", "xyz=\"0 0 NaN\"", 1);
+    let c = config_with_urdf(&text, "nan.urdf");
+    let e = World::new(c).err().expect("must fail");
+    assert!(
+        matches!(e, SimError::NonFinite { .. } | SimError::UrdfParse { .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_configuration() {
+    let mut c = SimConfig::for_robot(RobotModel::KukaLwr4);
+    c.rate_hz = 0.0;
+    assert!(matches!(
+        c.validate(),
+        Err(SimError::OutOfRange {
+            what: "rate_hz",
+            ..
+        })
+    ));
+    let mut c = SimConfig::for_robot(RobotModel::KukaLwr4);
+    c.sponge.stiffness_n_per_m = f64::NAN;
+    assert!(matches!(World::new(c), Err(SimError::NonFinite { .. })));
+    let mut c = SimConfig::for_robot(RobotModel::KukaLwr4);
+    c.surface = Surface::Sphere {
+        radius: -1.0,
+        center: [0.5, 0.0],
+        top_height: 0.1,
+    };
+    assert!(matches!(World::new(c), Err(SimError::OutOfRange { .. })));
+    let mut c = SimConfig::for_robot(RobotModel::KukaLwr4);
+    c.initial_q = Some([0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]); // joint 2 limit ±120°
+    assert!(matches!(
+        World::new(c),
+        Err(SimError::JointLimit {
+            joint: "joint_2",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn bad_commands_leave_the_world_unchanged() {
+    let mut world = World::new(SimConfig::default()).expect("world");
+    let cmd = common::press_command(&world, 6.0);
+    common::run(&mut world, &cmd, 10);
+    let before = *world.state();
+    let t = world.time();
+
+    let Command::CartesianImpedance(good) = cmd else {
+        unreachable!()
+    };
+    let mut nan = good;
+    nan.position[1] = f64::NAN;
+    let e = world.step(&Command::CartesianImpedance(nan)).unwrap_err();
+    assert!(matches!(e, SimError::NonFinite { index: 1, .. }), "{e}");
+    let mut inf = good;
+    inf.feedforward_wrench[2] = f64::INFINITY;
+    assert!(world.step(&Command::CartesianImpedance(inf)).is_err());
+    let mut neg = good;
+    neg.stiffness[0] = -10.0;
+    assert!(matches!(
+        world.step(&Command::CartesianImpedance(neg)),
+        Err(SimError::OutOfRange { .. })
+    ));
+    assert!(matches!(
+        world.step(&Command::JointPosition { q: [0.0; 7] }),
+        Err(SimError::CommandMismatch { .. })
+    ));
+    assert!(world.set_external_force([f64::NAN, 0.0, 0.0]).is_err());
+    assert_eq!(world.time(), t);
+    assert_eq!(*world.state(), before);
+    // Still steps fine afterwards.
+    world.step(&cmd).expect("good command");
+}
+
+#[test]
+fn joint_command_outside_limits() {
+    let mut world = World::new(SimConfig::for_robot(RobotModel::Armar3)).expect("world");
+    let mut q = RobotModel::Armar3.home_configuration();
+    q[3] = 1.0; // elbow limit is [−150°, 5°]
+    assert!(matches!(
+        world.step(&Command::JointPosition { q }),
+        Err(SimError::JointLimit {
+            joint: "joint_4",
+            ..
+        })
+    ));
+    q[3] = f64::NAN;
+    assert!(matches!(
+        world.step(&Command::JointPosition { q }),
+        Err(SimError::NonFinite { index: 3, .. })
+    ));
+}
+
+#[test]
+fn divergence_is_detected_and_sticky() {
+    let mut world = World::new(SimConfig::default()).expect("world");
+    let s = *world.state();
+    let cmd =
+        Command::CartesianImpedance(ImpedanceCommand::hold(s.tool_position, s.tool_orientation));
+    common::run(&mut world, &cmd, 5);
+    // A finite but absurd push (1e30 N) blows the f32 physics up.
+    world
+        .set_external_force([1.0e30, 0.0, 0.0])
+        .expect("finite");
+    let mut err = None;
+    for _ in 0..50 {
+        if let Err(e) = world.step(&cmd) {
+            err = Some(e);
+            break;
+        }
+    }
+    let e = err.expect("divergence must be reported");
+    assert!(matches!(e, SimError::Diverged { .. }), "{e}");
+    // The last good state is kept and it is finite.
+    let s = world.state();
+    assert!(s.q.iter().chain(&s.wrench_base).all(|v| v.is_finite()));
+    // Every further step fails.
+    world.set_external_force([0.0; 3]).expect("finite");
+    assert!(matches!(world.step(&cmd), Err(SimError::Diverged { .. })));
+    // reset() recovers.
+    world.reset().expect("reset");
+    world.step(&cmd).expect("after reset");
+}

@@ -1,0 +1,162 @@
+//! The simulated demonstrator and coaches.
+#![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
+
+use perimo_sim::{
+    Demonstrator, GestureCoach, GestureKind, GestureSegment, Hand, PushCoach, PushPulse,
+    WipingPattern,
+};
+
+#[test]
+fn demonstrator_frequency_drift_and_noise() {
+    let d = Demonstrator::new(WipingPattern::LeftRight, [0.55, 0.0, 0.15], [0.0, 0.1], 1.0)
+        .expect("valid")
+        .with_imperfections(0.05, 20.0, 0.002, 100.0, 42)
+        .expect("valid");
+    // f(t) = f0 (1 + δ sin(2π t / T)): max at T/4.
+    assert!((d.true_frequency_hz(5.0) - 1.05).abs() < 1e-12);
+    assert!((d.true_frequency_hz(15.0) - 0.95).abs() < 1e-12);
+    // Phase is the integral of 2π f (finite-difference check).
+    let h = 1e-5;
+    for t in [0.3, 4.0, 11.7] {
+        let dphi = (d.true_phase(t + h) - d.true_phase(t - h)) / (2.0 * h);
+        assert!((dphi - std::f64::consts::TAU * d.true_frequency_hz(t)).abs() < 1e-6);
+    }
+    let mut d2 = d.clone();
+    let rec = d2.record(10.0);
+    assert_eq!(rec.times.len(), 1000);
+    assert!((rec.times[1] - 0.01).abs() < 1e-12);
+    // Noise: residual std ≈ 2 mm per axis.
+    let mut sum2 = 0.0;
+    for (t, p) in rec.times.iter().zip(&rec.positions) {
+        let truth = d.true_position(*t);
+        sum2 += (0..3).map(|a| (p[a] - truth[a]).powi(2)).sum::<f64>();
+    }
+    let std = (sum2 / (3.0 * rec.times.len() as f64)).sqrt();
+    assert!((std - 0.002).abs() < 0.0002, "noise std {std}");
+    // Left–right stays on the line x = cx within the noise.
+    assert!(rec.positions.iter().all(|p| (p[0] - 0.55).abs() < 0.01));
+}
+
+#[test]
+fn patterns_have_their_shape() {
+    let c = [0.5, 0.1, 0.2];
+    for pattern in [
+        WipingPattern::LeftRight,
+        WipingPattern::Circle,
+        WipingPattern::FigureEight,
+    ] {
+        let d = Demonstrator::new(pattern, c, [0.05, 0.1], 0.8)
+            .expect("valid")
+            .with_imperfections(0.0, 10.0, 0.0, 120.0, 0)
+            .expect("valid");
+        let period = 1.0 / 0.8;
+        for k in 0..10 {
+            let t = k as f64 * 0.11;
+            let (a, b) = (d.true_position(t), d.true_position(t + period));
+            for i in 0..3 {
+                assert!((a[i] - b[i]).abs() < 1e-12, "{pattern:?} not periodic");
+            }
+        }
+        let p = d.true_position(period / 4.0);
+        match pattern {
+            WipingPattern::LeftRight => assert!((p[1] - 0.2).abs() < 1e-12),
+            WipingPattern::Circle => {
+                assert!((p[0] - 0.5).abs() < 1e-12 && (p[1] - 0.2).abs() < 1e-12)
+            }
+            WipingPattern::FigureEight => {
+                assert!((p[0] - 0.5).abs() < 1e-12 && (p[1] - 0.2).abs() < 1e-12)
+            }
+        }
+    }
+    assert!(Demonstrator::new(WipingPattern::Circle, c, [0.1, 0.1], f64::NAN).is_err());
+    assert!(Demonstrator::new(WipingPattern::Circle, c, [-0.1, 0.1], 1.0).is_err());
+}
+
+#[test]
+fn push_coach_pulses_in_their_phase_window() {
+    let coach = PushCoach::new(
+        vec![PushPulse {
+            direction: [2.0, 0.0, 0.0],
+            magnitude_n: 10.0,
+            phase_start: 0.2,
+            phase_end: 0.3,
+        }],
+        2,
+        4,
+    )
+    .expect("valid");
+    let tau = std::f64::consts::TAU;
+    // Period 2, middle of the window: full magnitude along +x (normalised).
+    let f = coach.force_at(0.0, tau * 2.25);
+    assert!((f[0] - 10.0).abs() < 1e-9 && f[1] == 0.0 && f[2] == 0.0);
+    // Outside the window, before the first and after the last period: zero.
+    assert_eq!(coach.force_at(0.0, tau * 2.5), [0.0; 3]);
+    assert_eq!(coach.force_at(0.0, tau * 1.25), [0.0; 3]);
+    assert_eq!(coach.force_at(0.0, tau * 4.25), [0.0; 3]);
+    // Half-sine: at a quarter of the window, magnitude · sin(π/4).
+    let f = coach.force_at(0.0, tau * 3.225);
+    assert!((f[0] - 10.0 * (std::f64::consts::PI / 4.0).sin()).abs() < 1e-9);
+    // A window wrapping past the period end.
+    let wrap = PushCoach::new(
+        vec![PushPulse {
+            direction: [0.0, 1.0, 0.0],
+            magnitude_n: 4.0,
+            phase_start: 0.9,
+            phase_end: 0.1,
+        }],
+        0,
+        10,
+    )
+    .expect("valid");
+    assert!((wrap.force_at(0.0, tau * 3.0)[1] - 4.0).abs() < 1e-9);
+    assert!(
+        PushCoach::new(
+            vec![PushPulse {
+                direction: [0.0; 3],
+                magnitude_n: 1.0,
+                phase_start: 0.0,
+                phase_end: 0.5
+            }],
+            0,
+            1
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn gesture_coach_script() {
+    let seg = GestureSegment {
+        start_s: 5.0,
+        end_s: 10.0,
+        hand: Hand::Left,
+        gesture: GestureKind::TwoFingerPull,
+        wrist: [0.8, -0.1, 0.0],
+        elbow: [1.0, -0.15, -0.1],
+        target: None,
+    };
+    let point = GestureSegment {
+        start_s: 12.0,
+        end_s: 14.0,
+        hand: Hand::Right,
+        gesture: GestureKind::OneFingerPoint,
+        wrist: [0.9, 0.2, 0.0],
+        elbow: [1.1, 0.25, -0.1],
+        target: Some([0.6, 0.05, 0.15]),
+    };
+    let coach = GestureCoach::new(vec![seg, point]).expect("valid");
+    let f = coach.sample(1.0);
+    assert_eq!(f.gesture, GestureKind::None);
+    assert_eq!(f.active_hand, None);
+    let f = coach.sample(7.0);
+    assert_eq!(f.active_hand, Some(Hand::Left));
+    assert_eq!(f.gesture, GestureKind::TwoFingerPull);
+    assert_eq!(f.left_wrist, seg.wrist);
+    assert_eq!(f.right_wrist, coach.rest_right.0);
+    let f = coach.sample(13.0);
+    assert_eq!(f.target, Some([0.6, 0.05, 0.15]));
+    assert_eq!(coach.sample(10.0).gesture, GestureKind::None); // end exclusive
+    let mut bad = seg;
+    bad.wrist[0] = f64::NAN;
+    assert!(GestureCoach::new(vec![bad]).is_err());
+}
