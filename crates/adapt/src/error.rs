@@ -54,6 +54,9 @@ pub enum AdaptError {
         #[source]
         source: std::io::Error,
     },
+    /// An error from the DMP crate (a size or value the DMP rejected).
+    #[error(transparent)]
+    Dmp(perimo_dmp::DmpError),
     /// Inverse kinematics did not reach the target within its iteration budget.
     #[error(
         "inverse kinematics did not converge: position error {position_error_m} m, orientation error {orientation_error_rad} rad after {iterations} iterations"
@@ -73,6 +76,12 @@ pub enum AdaptError {
         /// Which computation failed.
         what: &'static str,
     },
+}
+
+impl From<perimo_dmp::DmpError> for AdaptError {
+    fn from(e: perimo_dmp::DmpError) -> Self {
+        AdaptError::Dmp(e)
+    }
 }
 
 /// Result alias of `perimo-adapt`.

@@ -27,15 +27,22 @@ pub struct DmpConfig {
 
 impl DmpConfig {
     /// `dof` DOFs and `n_kernels` kernels with the defaults: `h = 2.5 N`,
-    /// `α_z = 8`, `β_z = 2` (critically damped), modulation time constant 0.5 s.
+    /// `α_z = 48`, `β_z = 12` (critically damped, as Ude et al. 2010),
+    /// modulation time constant 0.5 s.
+    ///
+    /// High gains keep the DMP's own lag (a critically damped pair at
+    /// `Ω α_z / 2` rad/s) well above the harmonics the kernels can represent,
+    /// which the force adaptation laws need to stay stable (see
+    /// `perimo_adapt::adaptation`); [`PeriodicDmp::step`] sub-steps so that
+    /// they integrate accurately at the control rate.
     #[must_use]
     pub fn new(dof: usize, n_kernels: usize) -> Self {
         Self {
             dof,
             n_kernels,
             kernel_width: None,
-            alpha_z: 8.0,
-            beta_z: 2.0,
+            alpha_z: 48.0,
+            beta_z: 12.0,
             modulation_time_constant: 0.5,
         }
     }
@@ -91,7 +98,9 @@ impl DmpConfig {
 /// `y` is the position, `Ω z` the velocity; `g` the goal (centre of the
 /// oscillation), `r` the amplitude, `Ω` the frequency in rad/s.
 /// [`PeriodicDmp::step`] integrates one control cycle with semi-implicit Euler
-/// (velocity first, then position with the new velocity) and allocates nothing.
+/// (velocity first, then position with the new velocity), the forcing term
+/// held over the cycle and the linear part in sub-steps of at most
+/// `0.1 / (Ω α_z)` s, and allocates nothing.
 ///
 /// # Example
 /// ```
@@ -211,16 +220,23 @@ impl PeriodicDmp {
         let (az, bz) = (self.cfg.alpha_z, self.cfg.beta_z);
         let n = self.cfg.n_kernels;
         let inv_sum = 1.0 / self.psi_sum.max(f64::MIN_POSITIVE);
+        let sub = (dt * omega * az / 0.1).ceil().clamp(1.0, 1000.0) as usize;
+        let h = dt / sub as f64;
         for d in 0..self.cfg.dof {
             let w = &self.weights[d * n..(d + 1) * n];
             let wsum: f64 = w.iter().zip(&self.psi).map(|(w, p)| w * p).sum();
             let f = self.amplitude[d] * wsum * inv_sum; // (3)
             self.forcing[d] = f;
             let c = coupling.get(d).copied().unwrap_or(0.0);
-            let zd = omega * (az * (bz * (self.goal[d] - self.y[d]) - self.z[d]) + f + c); // (1)
+            let (mut y, mut z, mut zd) = (self.y[d], self.z[d], 0.0);
+            for _ in 0..sub {
+                zd = omega * (az * (bz * (self.goal[d] - y) - z) + f + c); // (1)
+                z += h * zd;
+                y += h * omega * z; // (2)
+            }
             self.zdot[d] = zd;
-            self.z[d] += dt * zd;
-            self.y[d] += dt * omega * self.z[d]; // (2)
+            self.z[d] = z;
+            self.y[d] = y;
         }
         self.phi += dt * omega; // (5)
         if self.phi >= TAU {
@@ -383,6 +399,23 @@ impl PeriodicDmp {
         self.goal_target[dof] = g;
     }
 
+    /// Shifts DOF `dof` by `delta`: goal, goal target and position together, so
+    /// the motion continues unchanged around a moved centre (no transient).
+    pub fn shift_dof(&mut self, dof: usize, delta: f64) -> Result<()> {
+        finite("delta", delta)?;
+        if dof >= self.cfg.dof {
+            return Err(DmpError::SizeMismatch {
+                what: "dof index (must be < dof)",
+                expected: self.cfg.dof,
+                got: dof,
+            });
+        }
+        self.goal[dof] += delta;
+        self.goal_target[dof] += delta;
+        self.y[dof] += delta;
+        Ok(())
+    }
+
     /// Current amplitude `r` per DOF.
     #[must_use]
     pub fn amplitude(&self) -> &[f64] {
@@ -415,11 +448,6 @@ impl PeriodicDmp {
     /// Mutable weights (row-major, see [`PeriodicDmp::weights`]).
     pub fn weights_mut(&mut self) -> &mut [f64] {
         &mut self.weights
-    }
-
-    /// Activations and mutable weights at once (for the regression).
-    pub(crate) fn activations_and_weights_mut(&mut self) -> (&[f64], &mut [f64]) {
-        (&self.psi, &mut self.weights)
     }
 
     /// One period of the DMP's limit cycle: the DMP (a copy; `self` is not

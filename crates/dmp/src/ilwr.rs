@@ -81,6 +81,7 @@ pub struct Ilwr {
     dof: usize,
     n: usize,
     p: Vec<f64>,
+    psi: Vec<f64>,
 }
 
 impl Ilwr {
@@ -95,6 +96,7 @@ impl Ilwr {
         }
         Ok(Self {
             p: vec![config.initial_p; dof * n_kernels],
+            psi: vec![0.0; n_kernels],
             cfg: config,
             dof,
             n: n_kernels,
@@ -204,17 +206,51 @@ impl Ilwr {
         Ok(())
     }
 
+    /// Like [`Ilwr::update_with_error`], but the error is attributed to the
+    /// kernels at `phase` instead of the DMP's current phase: for an error
+    /// that was measured earlier in the period, or comes out of a filter with
+    /// a known delay (the Derived method compensates its derivative filter's
+    /// delay this way).
+    pub fn update_with_error_at_phase(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        dof: usize,
+        e: f64,
+        phase: f64,
+    ) -> Result<()> {
+        self.check(dmp)?;
+        if dof >= self.dof {
+            return Err(DmpError::SizeMismatch {
+                what: "dof index (must be < dof)",
+                expected: self.dof,
+                got: dof,
+            });
+        }
+        finite("e", e)?;
+        finite("phase", phase)?;
+        dmp.kernels().activations(phase, &mut self.psi);
+        self.apply_at(dmp, dof, Target::Error(e), false);
+        Ok(())
+    }
+
     fn update_dof(&mut self, dmp: &mut PeriodicDmp, d: usize, target: Target) {
+        self.apply_at(dmp, d, target, true);
+    }
+
+    /// Eqs. (13)–(14) for DOF `d`, with the activations at the DMP's current
+    /// phase (`current`) or those already in `self.psi`.
+    fn apply_at(&mut self, dmp: &mut PeriodicDmp, d: usize, target: Target, current: bool) {
+        if current {
+            self.psi.copy_from_slice(dmp.activations());
+        }
         let n = self.n;
         let r = dmp.amplitude()[d];
         let r2 = r * r;
         let lambda = self.cfg.forgetting_factor;
         let (lo, hi) = (self.cfg.p_floor, self.cfg.p_ceiling);
-        // Split borrows: activations are read while weights are written.
-        let (psi, weights) = dmp.activations_and_weights_mut();
+        let w = &mut dmp.weights_mut()[d * n..(d + 1) * n];
         let p = &mut self.p[d * n..(d + 1) * n];
-        let w = &mut weights[d * n..(d + 1) * n];
-        for ((wi, pi), &g) in w.iter_mut().zip(p.iter_mut()).zip(psi) {
+        for ((wi, pi), &g) in w.iter_mut().zip(p.iter_mut()).zip(&self.psi) {
             let pn = (*pi / (lambda + g * r2 * *pi)).clamp(lo, hi); // (14)
             *pi = pn;
             let e = match target {

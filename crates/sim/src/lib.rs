@@ -32,9 +32,14 @@
 //!   ~5e-7 m. The reported tool pose comes from the f64 [`ArmKinematics`] of
 //!   the measured joint angles, as a real robot reports its pose.
 //! - **Allocation**: perimo-sim's own per-step code allocates nothing, but
-//!   rapier 0.36.1's multibody solver allocates about 11 times per step
-//!   (LU factorisations in `Multibody::update_mass_matrix`): a known,
-//!   bounded limitation (see `tests/step_allocates_nothing.rs`).
+//!   rapier 0.36.1 allocates 11 times per step in a release build (2 solver
+//!   iterations; 19 with 4): two `LU` factorisations of copied matrices per
+//!   solver iteration in `Multibody::update_mass_matrix`, two solver
+//!   `DVector`s, and one `StageSync` per step. The last is built for any
+//!   scene with an awake dynamic body, so an impulse-joint arm would still
+//!   allocate (1 per step, measured by `examples/rapier_allocation_floor.rs`):
+//!   no public rapier configuration reaches zero. A [`Surface::Moving`] adds
+//!   one (rapier's body-change list). See `tests/step_allocates_nothing.rs`.
 //!
 //! ## Frames
 //! All three URDFs name their frames `base_link`, `link_1` … `link_7`,

@@ -1,0 +1,543 @@
+//! Adaptation of a periodic DMP to the environment through force feedback
+//! (Gams et al. 2016, §3, Table 1): changing the reference (16)–(21), the
+//! Direct method (22)–(23) and the Derived method (24).
+//!
+//! # Sign convention
+//!
+//! perimo measures the force that the *environment exerts on the tool*, in
+//! the base frame, with `z` up: pressing down on a table reads `+z`. The
+//! desired force `F_0` is given the same way (6 N of contact on a table is
+//! `F_0 = (0, 0, 6)`). Moving the tool against the measured force (along
+//! `−F`) increases the contact force. The paper writes its laws with `z_p`
+//! pointing *into* the surface (Fig. 4: "p_z direction (downwards)"), so its
+//! `+k (F_0 − F)` correction is `−k (F_0 − F)` here. Each law below says which
+//! sign it uses; the tests check that every law is stabilising.
+//!
+//! # One call per control cycle
+//!
+//! Every law has the same shape: [`ForceAdaptation::update`] advances the DMP
+//! one cycle (it calls [`PeriodicDmp::step`] itself, adding any extra coupling
+//! the caller passes, e.g. a coaching term), applies the force feedback,
+//! updates the weights through [`Ilwr`], and leaves the position to command in
+//! [`ForceAdaptation::command`]. Buffers are sized at construction: a cycle
+//! allocates nothing.
+
+use crate::error::{AdaptError, Result};
+use perimo_dmp::{Ilwr, PeriodicDmp};
+use serde::{Deserialize, Serialize};
+
+/// Which adaptation law (Table 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Changing the reference of DMP learning, velocity-resolved admittance (16)–(21).
+    ChangeReference,
+    /// Force error as the learning error, (22), with optional feedback (23).
+    Direct,
+    /// Force error turned into the accelerations of the DMP's spring–mass system, (24).
+    Derived,
+}
+
+impl Method {
+    /// The three methods, in the paper's order.
+    pub const ALL: [Method; 3] = [Method::ChangeReference, Method::Direct, Method::Derived];
+
+    /// The name used on the command line and in logs.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::ChangeReference => "change-reference",
+            Method::Direct => "direct",
+            Method::Derived => "derived",
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = AdaptError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "change-reference" | "changing-the-reference" | "chgref" => Ok(Method::ChangeReference),
+            "direct" => Ok(Method::Direct),
+            "derived" => Ok(Method::Derived),
+            other => Err(AdaptError::InvalidParameter {
+                name: "method",
+                reason: format!("`{other}` is not one of change-reference, direct, derived"),
+            }),
+        }
+    }
+}
+
+/// Parameters shared by the three laws, and each law's gains. Per-DOF vectors
+/// have one entry per DMP DOF (3 for a tool position, 6 with orientation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptationConfig {
+    /// The law.
+    pub method: Method,
+    /// Force selection `S_F`: the DOFs whose motion is adapted to the force.
+    /// For a table: only `z`.
+    pub selection: Vec<bool>,
+    /// Largest force error fed back, N: `|F_0 − F_m|` is clamped to this in
+    /// every law (paper §3.1: "limited the force feedback to a maximum absolute value").
+    pub max_force_error: f64,
+    /// Changing the reference: integral gain `k_i` per DOF, m/(N s), eq. (19).
+    pub k_i: Vec<f64>,
+    /// Changing the reference: proportional gain `k_p` per DOF, m/N, eq. (19).
+    pub k_p: Vec<f64>,
+    /// Changing the reference: the fastest the integral part may move the
+    /// reference, m/s; without contact it moves at this speed against `F_0`
+    /// (the limited approach speed of §5.2).
+    pub approach_speed: f64,
+    /// Contact is taken as made along a selected DOF when `|F_m|` there exceeds
+    /// this, N. Without contact no law learns: the command moves against `F_0`
+    /// at exactly `approach_speed` (seeking contact), and Direct and Derived
+    /// fold that approach offset into the DMP's goal when contact is made.
+    pub contact_threshold_n: f64,
+    /// Direct and Derived: learning gain `k_l` of eqs. (22) and (24). For
+    /// Direct it scales the force error into a forcing-term error (1/N); for
+    /// Derived it turns the force error into the position change it asks for
+    /// (m/N: `1/k_env` would ask for the whole change at once).
+    pub k_l: f64,
+    /// Direct: gain `k_fb` of the acceleration-level feedback `d(F)` of eq. (23); 0 for none.
+    pub k_fb: f64,
+    /// Derived and Changing the reference: cutoff of the critically damped
+    /// second-order filter that gives the first and second derivatives of the
+    /// noisy signal they differentiate, Hz.
+    pub derivative_cutoff_hz: f64,
+}
+
+impl AdaptationConfig {
+    /// Defaults for a `dof`-DOF task-space DMP adapting its `z` (DOF 2, or the
+    /// last DOF when `dof < 3`) with `method`.
+    ///
+    /// The gains suit a contact of about 2 kN/m, a DMP with the default gains
+    /// and the regression's default forgetting, at 500 Hz: `k_i = 2e-3 m/(N s)`
+    /// (6 N of error moves the reference at 12 mm/s), `k_p = 2e-4 m/N`,
+    /// `k_l = 0.15` (Direct) or `5e-4 m/N` (Derived), approach speed 20 mm/s,
+    /// force error clamped to 10 N, derivative filter at 5 Hz. They are the
+    /// gains of the Fig. 2 experiment (`fig2`), where each method is stable
+    /// and shows the paper's behaviour.
+    #[must_use]
+    pub fn new(dof: usize, method: Method) -> Self {
+        let mut selection = vec![false; dof];
+        if dof > 0 {
+            selection[2.min(dof - 1)] = true;
+        }
+        Self {
+            method,
+            selection,
+            max_force_error: 10.0,
+            k_i: vec![2e-3; dof],
+            k_p: vec![2e-4; dof],
+            approach_speed: 0.02,
+            contact_threshold_n: 1.0,
+            k_l: match method {
+                Method::Derived => 5e-4,
+                _ => 0.15,
+            },
+            k_fb: 0.0,
+            derivative_cutoff_hz: 5.0,
+        }
+    }
+
+    /// Checks every parameter against a DMP of `dof` DOFs.
+    pub fn validate(&self, dof: usize) -> Result<()> {
+        let len = |what: &'static str, got: usize| {
+            if got == dof {
+                Ok(())
+            } else {
+                Err(AdaptError::SizeMismatch {
+                    what,
+                    expected: dof,
+                    got,
+                })
+            }
+        };
+        len("selection", self.selection.len())?;
+        len("k_i", self.k_i.len())?;
+        len("k_p", self.k_p.len())?;
+        nonneg_vec("k_i", &self.k_i)?;
+        nonneg_vec("k_p", &self.k_p)?;
+        positive("max_force_error", self.max_force_error)?;
+        positive("approach_speed", self.approach_speed)?;
+        nonneg("contact_threshold_n", self.contact_threshold_n)?;
+        nonneg("k_l", self.k_l)?;
+        nonneg("k_fb", self.k_fb)?;
+        positive("derivative_cutoff_hz", self.derivative_cutoff_hz)?;
+        Ok(())
+    }
+}
+
+pub(crate) fn positive(name: &'static str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(AdaptError::InvalidParameter {
+            name,
+            reason: format!("must be finite and > 0, got {v}"),
+        })
+    }
+}
+
+pub(crate) fn nonneg(name: &'static str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(AdaptError::InvalidParameter {
+            name,
+            reason: format!("must be finite and >= 0, got {v}"),
+        })
+    }
+}
+
+fn nonneg_vec(name: &'static str, v: &[f64]) -> Result<()> {
+    v.iter().try_for_each(|&x| nonneg(name, x))
+}
+
+pub(crate) fn check_input(what: &'static str, expected: usize, v: &[f64]) -> Result<()> {
+    if v.len() != expected {
+        return Err(AdaptError::SizeMismatch {
+            what,
+            expected,
+            got: v.len(),
+        });
+    }
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(AdaptError::NonFinite { what })
+    }
+}
+
+/// Critically damped second-order state-variable filter giving a smoothed
+/// signal and its first two derivatives:
+///
+/// ```text
+/// x'' = ω_c² (u − x) − 2 ω_c x'
+/// ```
+///
+/// Its transfer function to `x` is `ω_c² / (s + ω_c)²`: unit gain at DC, a lag
+/// of about `2/ω_c` s, and noise above `ω_c` attenuated by 40 dB/decade in `x`,
+/// 20 dB/decade in `x'`, and passed flat (not amplified without bound, as a
+/// finite difference would) in `x''`. Integrated in sub-steps of at most
+/// `0.1/ω_c` so it is stable for any control rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DerivativeFilter {
+    wc: f64,
+    x: f64,
+    xd: f64,
+    xdd: f64,
+    primed: bool,
+}
+
+impl DerivativeFilter {
+    /// A filter with cutoff `cutoff_hz` (> 0).
+    pub fn new(cutoff_hz: f64) -> Result<Self> {
+        positive("derivative_cutoff_hz", cutoff_hz)?;
+        Ok(Self {
+            wc: std::f64::consts::TAU * cutoff_hz,
+            x: 0.0,
+            xd: 0.0,
+            xdd: 0.0,
+            primed: false,
+        })
+    }
+
+    /// Feeds one sample `u` after `dt` s; returns `(x, x', x'')`.
+    pub fn update(&mut self, u: f64, dt: f64) -> (f64, f64, f64) {
+        if !self.primed {
+            self.primed = true;
+            self.x = u;
+        }
+        let sub = (dt * self.wc / 0.1).ceil().clamp(1.0, 1000.0) as usize;
+        let h = dt / sub as f64;
+        for _ in 0..sub {
+            self.xdd = self.wc * self.wc * (u - self.x) - 2.0 * self.wc * self.xd;
+            self.xd += h * self.xdd;
+            self.x += h * self.xd;
+        }
+        (self.x, self.xd, self.xdd)
+    }
+
+    /// Back to unprimed (the next sample initialises the state).
+    pub fn reset(&mut self) {
+        self.x = 0.0;
+        self.xd = 0.0;
+        self.xdd = 0.0;
+        self.primed = false;
+    }
+}
+
+/// One force sample for [`ForceAdaptation::update`]: measured and desired
+/// force per DMP DOF, N, in the convention of the module docs.
+#[derive(Debug, Clone, Copy)]
+pub struct ForceSample<'a> {
+    /// Measured force `F_m` per DOF (the environment on the tool).
+    pub measured: &'a [f64],
+    /// Desired force `F_0` per DOF; may vary along the period (Fig. 7).
+    pub desired: &'a [f64],
+}
+
+/// What a cycle did, for logs and monitors.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AdaptStatus {
+    /// True when every selected DOF is in contact (see `contact_threshold_n`).
+    pub in_contact: bool,
+    /// Largest clamped force error `|F_0 − F_m|` over the selected DOFs, N.
+    pub force_error: f64,
+    /// Largest learning error `e_j` fed to the regression this cycle.
+    pub learning_error: f64,
+    /// True when a force error hit the clamp.
+    pub clamped: bool,
+}
+
+/// A force adaptation law (Table 1) bound to one DMP size.
+///
+/// # Example
+/// ```
+/// use perimo_adapt::{AdaptationConfig, ForceAdaptation, ForceSample, Method};
+/// use perimo_dmp::{DmpConfig, Ilwr, IlwrConfig, PeriodicDmp};
+///
+/// let mut dmp = PeriodicDmp::new(DmpConfig::new(3, 25), 6.0).unwrap();
+/// let mut ilwr = Ilwr::for_dmp(&dmp, IlwrConfig::default()).unwrap();
+/// let cfg = AdaptationConfig::new(3, Method::ChangeReference);
+/// let mut law = ForceAdaptation::new(cfg, 3).unwrap();
+/// // In contact (4 N) but below the desired 6 N: the command moves down (−z).
+/// let force = ForceSample { measured: &[0.0, 0.0, 4.0], desired: &[0.0, 0.0, 6.0] };
+/// law.update(&mut dmp, &mut ilwr, &force, &[], 0.002).unwrap();
+/// assert!(law.command()[2] < dmp.y()[2]);
+/// ```
+#[derive(Debug, Clone)]
+pub struct ForceAdaptation {
+    cfg: AdaptationConfig,
+    dof: usize,
+    /// Integral term per DOF, m (Changing the reference).
+    integral: Vec<f64>,
+    /// Feedback offset added to the DMP output, m (Changing the reference).
+    offset: Vec<f64>,
+    filters: Vec<DerivativeFilter>,
+    coupling: Vec<f64>,
+    command: Vec<f64>,
+    feedback_on: bool,
+    learning_on: bool,
+}
+
+impl ForceAdaptation {
+    /// A law for a DMP of `dof` DOFs; the configuration is validated.
+    pub fn new(config: AdaptationConfig, dof: usize) -> Result<Self> {
+        config.validate(dof)?;
+        let filter = DerivativeFilter::new(config.derivative_cutoff_hz)?;
+        Ok(Self {
+            dof,
+            integral: vec![0.0; dof],
+            offset: vec![0.0; dof],
+            filters: vec![filter; dof],
+            coupling: vec![0.0; dof],
+            command: vec![0.0; dof],
+            feedback_on: true,
+            learning_on: true,
+            cfg: config,
+        })
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn config(&self) -> &AdaptationConfig {
+        &self.cfg
+    }
+
+    /// The law.
+    #[must_use]
+    pub fn method(&self) -> Method {
+        self.cfg.method
+    }
+
+    /// Switches the force feedback (the offset of Changing the reference, the
+    /// `d(F)` term of Direct) and the learning on or off. With both off the
+    /// command is the DMP's feed-forward output alone, as in the paper's §6
+    /// check that the learned feed-forward keeps contact by itself.
+    pub fn set_enabled(&mut self, feedback: bool, learning: bool) {
+        self.feedback_on = feedback;
+        self.learning_on = learning;
+        if !feedback {
+            self.offset.iter_mut().for_each(|v| *v = 0.0);
+        }
+    }
+
+    /// Forgets the feedback state (integral, filters); the DMP's weights stay.
+    pub fn reset(&mut self) {
+        self.integral.iter_mut().for_each(|v| *v = 0.0);
+        self.offset.iter_mut().for_each(|v| *v = 0.0);
+        self.filters.iter_mut().for_each(DerivativeFilter::reset);
+    }
+
+    /// The position to command, per DOF: the DMP output plus, for Changing the
+    /// reference, the feedback offset.
+    #[must_use]
+    pub fn command(&self) -> &[f64] {
+        &self.command
+    }
+
+    /// The feedback share of the command per DOF, m (command − DMP output).
+    #[must_use]
+    pub fn feedback(&self) -> &[f64] {
+        &self.offset
+    }
+
+    /// One control cycle of `dt` s: steps the DMP (with `extra_coupling` added
+    /// inside eq. (1), `&[]` for none), applies the law and updates the weights.
+    /// Input of the wrong size or non-finite is rejected and changes nothing.
+    pub fn update(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        ilwr: &mut Ilwr,
+        force: &ForceSample<'_>,
+        extra_coupling: &[f64],
+        dt: f64,
+    ) -> Result<AdaptStatus> {
+        let d = self.dof;
+        if dmp.dof() != d {
+            return Err(AdaptError::SizeMismatch {
+                what: "dmp dof",
+                expected: d,
+                got: dmp.dof(),
+            });
+        }
+        check_input("measured force", d, force.measured)?;
+        check_input("desired force", d, force.desired)?;
+        if !extra_coupling.is_empty() {
+            check_input("coupling", d, extra_coupling)?;
+        }
+        positive("dt", dt)?;
+        let mut status = AdaptStatus::default();
+        let max = self.cfg.max_force_error;
+
+        // Acceleration-level feedback d(F) = k_fb (F_0 − F) of (23), Direct
+        // only, against the measured force (see the module's sign convention).
+        for j in 0..d {
+            let mut c = extra_coupling.get(j).copied().unwrap_or(0.0);
+            if self.cfg.method == Method::Direct && self.feedback_on && self.cfg.selection[j] {
+                let e = (force.desired[j] - force.measured[j]).clamp(-max, max);
+                c -= self.cfg.k_fb * e;
+            }
+            self.coupling[j] = c;
+        }
+        dmp.step(dt, &self.coupling).map_err(dmp_error)?;
+
+        status.in_contact = true;
+        for j in 0..d {
+            self.command[j] = dmp.y()[j];
+            if !self.cfg.selection[j] {
+                continue;
+            }
+            let raw = force.desired[j] - force.measured[j];
+            let e_f = raw.clamp(-max, max); // (17), (20), clamped
+            status.clamped |= raw.abs() > max;
+            status.force_error = status.force_error.max(e_f.abs());
+            let contact = force.measured[j].abs() > self.cfg.contact_threshold_n;
+            status.in_contact &= contact;
+            if !self.feedback_on {
+                continue;
+            }
+            if !contact {
+                // Seek contact: move against F_0 at the approach speed, learn nothing.
+                let dir = if force.desired[j] >= 0.0 { 1.0 } else { -1.0 };
+                self.integral[j] += dir * self.cfg.approach_speed * dt;
+                let p = if self.cfg.method == Method::ChangeReference {
+                    self.cfg.k_p[j] * e_f
+                } else {
+                    0.0
+                };
+                self.offset[j] = -(self.integral[j] + p);
+                self.command[j] = dmp.y()[j] + self.offset[j];
+                continue;
+            }
+            let e_j = match self.cfg.method {
+                Method::ChangeReference => {
+                    // (18)/(21): y_r = y + S_F (∫ k_i e_f dt + k_p e_f), with the
+                    // integral's rate limited to the approach speed. Sign: see
+                    // the module docs (the paper's z_p points into the surface).
+                    let rate = (self.cfg.k_i[j] * e_f)
+                        .clamp(-self.cfg.approach_speed, self.cfg.approach_speed);
+                    self.integral[j] += rate * dt;
+                    self.offset[j] = -(self.integral[j] + self.cfg.k_p[j] * e_f);
+                    self.command[j] = dmp.y()[j] + self.offset[j];
+                    if self.learning_on {
+                        // y_r takes the place of y_demo in (12): its velocity and
+                        // acceleration are the DMP's own plus the filtered
+                        // derivatives of the offset.
+                        let (_, od, odd) = self.filters[j].update(self.offset[j], dt);
+                        let y_r = self.command[j];
+                        let yd = dmp.velocity(j) + od;
+                        let ydd = dmp.acceleration(j) + odd;
+                        ilwr.update_imitation_dof(dmp, j, y_r, yd, ydd)
+                            .map_err(dmp_error)?;
+                    }
+                    // As the DMP learns y_r, the contact moves with it, the force
+                    // error turns and the integral bleeds off: in steady state
+                    // the offset (the feedback share) is zero and the DMP alone
+                    // holds the contact (§6).
+                    self.offset[j]
+                }
+                Method::Direct | Method::Derived => {
+                    if self.offset[j] != 0.0 {
+                        // Contact made: the approach offset becomes part of the
+                        // DMP (goal and state move together, no jump).
+                        self.transfer_offset(dmp, j)?;
+                        self.command[j] = dmp.y()[j];
+                    }
+                    if self.cfg.method == Method::Direct {
+                        -self.cfg.k_l * e_f // (22), sign of the module docs
+                    } else {
+                        // (24): the force error as a position change, k_2 ȳ = k_l k_env (y_0 − y),
+                        // which for an elastic contact is q = k_l (F_0 − F) up to the sign
+                        // convention, turned into the forcing increment that moves the
+                        // DMP's output by q: δf = q̈/Ω² + α_z q̇/Ω + α_z β_z q (from (1)–(2)
+                        // by linearity; the paper's g − k_2 ȳ with g = 0, since q is a change).
+                        let q_raw = -self.cfg.k_l * e_f;
+                        let (q, qd, qdd) = self.filters[j].update(q_raw, dt);
+                        let c = dmp.config();
+                        let omega = dmp.frequency();
+                        qdd / (omega * omega) + c.alpha_z * qd / omega + c.alpha_z * c.beta_z * q
+                    }
+                }
+            };
+            status.learning_error = status.learning_error.max(e_j.abs());
+            if self.learning_on {
+                match self.cfg.method {
+                    Method::ChangeReference => {}
+                    Method::Direct => ilwr.update_with_error(dmp, j, e_j).map_err(dmp_error)?,
+                    Method::Derived => {
+                        // The derivative filter delays q by about 2/ω_c: give the
+                        // correction to the kernels of the phase it was measured at.
+                        let delay = 2.0 / (std::f64::consts::TAU * self.cfg.derivative_cutoff_hz);
+                        let phase = dmp.phase() - dmp.frequency() * delay;
+                        ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
+                            .map_err(dmp_error)?;
+                    }
+                }
+            }
+        }
+        Ok(status)
+    }
+
+    /// Moves DOF `j`'s approach offset into the DMP's goal and state.
+    fn transfer_offset(&mut self, dmp: &mut PeriodicDmp, j: usize) -> Result<()> {
+        let off = self.offset[j];
+        dmp.shift_dof(j, off).map_err(dmp_error)?;
+        self.offset[j] = 0.0;
+        self.integral[j] = 0.0;
+        Ok(())
+    }
+}
+
+pub(crate) fn dmp_error(e: perimo_dmp::DmpError) -> AdaptError {
+    AdaptError::Dmp(e)
+}

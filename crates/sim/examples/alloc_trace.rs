@@ -1,0 +1,114 @@
+//! Diagnostic: the backtrace of every heap allocation made during warm
+//! `World::step`s (after 1000 steps of warm-up pressing on a tilted table),
+//! printed on stderr.
+//!
+//! `cargo run -p perimo-sim --example alloc_trace -- [lwr|cbi|armar3] [steps] [moving] [push]`
+//!
+//! `moving` puts the arm on [`Surface::Moving`]; `push` adds a coach's push.
+//! What it shows with rapier3d 0.36.1 (per step, 2 solver iterations):
+//! 4 per solver iteration in `Multibody::update_mass_matrix` (two `LU`s of
+//! `into_owned` copies, each with its permutation vector), 2 `DVector`s in
+//! the staged solver's `init_solver_buffers`, 1 `StageSync::new`; in a dev
+//! build 3 more from rapier's `debug_validate_*`; with a moving surface 1
+//! more (rapier's body-change list, taken and dropped every step). None in
+//! perimo-sim's own code.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use perimo_sim::{Command, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
+
+struct Tracing;
+static ARMED: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    static IN_HOOK: Cell<bool> = const { Cell::new(false) };
+}
+
+fn hook(size: usize) {
+    if !ARMED.load(Ordering::Relaxed) {
+        return;
+    }
+    // Capturing and printing a backtrace allocates: the guard stops the recursion.
+    let _ = IN_HOOK.try_with(|g| {
+        if g.get() {
+            return;
+        }
+        g.set(true);
+        let bt = std::backtrace::Backtrace::force_capture();
+        eprintln!("=== allocation of {size} bytes\n{bt}");
+        g.set(false);
+    });
+}
+
+unsafe impl GlobalAlloc for Tracing {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        hook(layout.size());
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        hook(new_size);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Tracing = Tracing;
+
+fn main() -> Result<(), perimo_sim::SimError> {
+    let args: Vec<String> = std::env::args().collect();
+    let robot = match args.get(1).map(String::as_str) {
+        Some("armar3") => RobotModel::Armar3,
+        Some("cbi") => RobotModel::Cbi,
+        _ => RobotModel::KukaLwr4,
+    };
+    let steps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let flag = |name: &str| args.iter().any(|a| a == name);
+    let mut config = SimConfig::for_robot(robot);
+    let c = robot.nominal_wiping_center();
+    config.surface = if flag("moving") {
+        Surface::Moving {
+            height: c[2],
+            amplitude: 0.01,
+            period_s: 4.0,
+        }
+    } else {
+        Surface::Tilted {
+            height: c[2],
+            angle_x_rad: 0.05,
+            angle_y_rad: -0.05,
+            center: [c[0], c[1]],
+        }
+    };
+    let mut world = World::new(config)?;
+    let s = *world.state();
+    let cmd = match world.config().control {
+        perimo_sim::ControlMode::JointPosition { .. } => {
+            let mut q = robot.home_configuration();
+            q[0] += 0.105;
+            Command::JointPosition { q }
+        }
+        _ => {
+            let mut cmd = ImpedanceCommand::hold(s.tool_position, s.tool_orientation);
+            cmd.stiffness[2] = 0.0;
+            cmd.feedforward_wrench[2] = -6.0;
+            Command::CartesianImpedance(cmd)
+        }
+    };
+    if flag("push") {
+        world.set_external_force([3.0, -2.0, 1.0])?;
+    }
+    for _ in 0..1000 {
+        world.step(&cmd)?;
+    }
+    eprintln!("{robot:?}, in contact: {}", world.state().in_contact);
+    ARMED.store(true, Ordering::Relaxed);
+    for _ in 0..steps {
+        world.step(&cmd)?;
+    }
+    ARMED.store(false, Ordering::Relaxed);
+    Ok(())
+}

@@ -1,0 +1,182 @@
+//! Heap allocations per `PhysicsWorld::step` of plain rapier3d scenes, with
+//! no perimo code in the loop: the floor under `World::step`.
+//!
+//! Run: `cargo run --release -p perimo-sim --example rapier_allocation_floor`
+//! (a dev build adds rapier's `debug_validate_*` checks, 1–3 more per step).
+//!
+//! Measured with rapier3d 0.36.1, release:
+//!
+//! | scene | allocations per step |
+//! | --- | --- |
+//! | one free dynamic box | 1 (`StageSync::new`) |
+//! | 7-link impulse-joint chain with motors | 1 (up to 4 while CCD sweeps run) |
+//! | LWR-4 URDF on impulse joints, sponge on a table | 1 |
+//! | `World` (LWR-4 multibody, 2 solver iterations), for comparison | 11 |
+//!
+//! Every step with an awake island builds a fresh `StageSync` (a `Vec` of
+//! one cache-padded cursor per worker, `staged_island_solver/sync.rs`), so no
+//! articulation — multibody or impulse joints — steps without allocating.
+//! Set `TRACE=1` to print the backtrace of every allocation of one more step
+//! per scene on stderr.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use rapier3d::prelude::*;
+
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+static TRACE: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    static IN_HOOK: Cell<bool> = const { Cell::new(false) };
+}
+
+fn hook() {
+    ALLOCS.fetch_add(1, Ordering::Relaxed);
+    if TRACE.load(Ordering::Relaxed) {
+        // Capturing a backtrace allocates: the guard stops the recursion.
+        let _ = IN_HOOK.try_with(|g| {
+            if !g.get() {
+                g.set(true);
+                eprintln!(
+                    "=== allocation\n{}",
+                    std::backtrace::Backtrace::force_capture()
+                );
+                g.set(false);
+            }
+        });
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        hook();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        hook();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Warms up 1000 steps, then prints the min..max allocations over 200 steps.
+fn count(name: &str, w: &mut PhysicsWorld) {
+    for _ in 0..1000 {
+        w.step();
+    }
+    let mut min = u64::MAX;
+    let mut max = 0;
+    for _ in 0..200 {
+        let a = ALLOCS.load(Ordering::Relaxed);
+        w.step();
+        let d = ALLOCS.load(Ordering::Relaxed) - a;
+        min = min.min(d);
+        max = max.max(d);
+    }
+    println!("{name:<44} allocations per step {min}..{max}");
+    if std::env::var_os("TRACE").is_some() {
+        eprintln!("##### {name}");
+        TRACE.store(true, Ordering::Relaxed);
+        w.step();
+        TRACE.store(false, Ordering::Relaxed);
+    }
+}
+
+/// Arm colliders in group 2 touch only group 1 (the table): no self-contacts.
+fn arm_groups() -> InteractionGroups {
+    InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And)
+}
+
+fn main() {
+    // 1. One dynamic box in free space.
+    let mut w = PhysicsWorld {
+        gravity: Vector::ZERO,
+        ..PhysicsWorld::default()
+    };
+    let b = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .can_sleep(false)
+            .angvel(Vector::new(0.1, 0.0, 0.0)),
+    );
+    w.colliders
+        .insert_with_parent(ColliderBuilder::cuboid(0.05, 0.05, 0.05), b, &mut w.bodies);
+    count("one free dynamic box", &mut w);
+
+    // 2. A chain of 7 revolute impulse joints with position motors, under gravity.
+    let mut w = PhysicsWorld::default();
+    let mut parent = w
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, 1.0)));
+    for i in 0..7u8 {
+        let child = w.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .can_sleep(false)
+                .translation(Vector::new(0.1 * f32::from(i + 1), 0.0, 1.0)),
+        );
+        w.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(0.04, 0.04, 0.04).collision_groups(arm_groups()),
+            child,
+            &mut w.bodies,
+        );
+        let axis = if i % 2 == 0 { Vector::Y } else { Vector::Z };
+        let j = RevoluteJointBuilder::new(axis)
+            .local_anchor1(Vector::new(0.1, 0.0, 0.0))
+            .motor_position(0.0, 100.0, 10.0);
+        w.impulse_joints.insert(parent, child, j, true);
+        parent = child;
+    }
+    count("7-link impulse-joint chain", &mut w);
+
+    // 3. The LWR-4 URDF as rigid bodies on impulse joints held by position
+    //    motors, no gravity, the sponge pressed 2 mm into a table.
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/kuka_lwr4.urdf");
+    let options = rapier3d_urdf::UrdfLoaderOptions {
+        make_roots_fixed: true,
+        rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+        collider_blueprint: ColliderBuilder::default().collision_groups(arm_groups()),
+        ..Default::default()
+    };
+    let (robot, _) = rapier3d_urdf::UrdfRobot::from_file(urdf, options, None).expect("LWR-4 URDF");
+    let mut w = PhysicsWorld {
+        gravity: Vector::ZERO,
+        ..PhysicsWorld::default()
+    };
+    let handles =
+        robot.insert_using_impulse_joints(&mut w.bodies, &mut w.colliders, &mut w.impulse_joints);
+    // The URDF zero pose points the arm straight up: the sponge is on top.
+    let top = w
+        .colliders
+        .iter()
+        .map(|(_, c)| c.compute_aabb().maxs.z)
+        .fold(f32::MIN, f32::max);
+    for j in &handles.joints {
+        if let Some(joint) = w.impulse_joints.get_mut(j.joint, false) {
+            joint.data.contacts_enabled = false;
+            joint
+                .data
+                .set_motor_position(JointAxis::AngX, 0.0, 5000.0, 100.0);
+        }
+    }
+    let table = w
+        .bodies
+        .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, top - 0.002 + 0.05)));
+    w.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(2.0, 2.0, 0.05),
+        table,
+        &mut w.bodies,
+    );
+    count("LWR-4 on impulse joints, sponge on a table", &mut w);
+    let touching = w
+        .narrow_phase
+        .contact_pairs()
+        .filter(|p| p.has_any_active_contact())
+        .count();
+    println!("  (contact pairs touching: {touching})");
+}
