@@ -1,7 +1,10 @@
 //! perimo: a real-time controller that learns, adapts and lets a person coach
 //! periodic motion primitives (Gams et al. 2016).
 //!
-//! This library holds the daemon's I/O infrastructure:
+//! - [`controller`]: the controller (phases, safety, one allocation-free step per cycle),
+//! - [`config`]: the daemon's TOML configuration file,
+//! - [`daemon`]: `perimo run` (the fixed-rate daemon) and `perimo sim-server`,
+//! - [`scenario`]: the `perimo wipe` scenario on the built-in simulator, and its metrics,
 //!
 //! - [`msg`]: `#[repr(C)]` shared-memory message types with validation,
 //! - [`transport`]: typed, polling iceoryx2 publish–subscribe ports,
@@ -10,7 +13,11 @@
 //! - [`mcaplog`]: an MCAP logger with Foxglove-compatible JSON schemas.
 #![warn(missing_docs)]
 
+pub mod config;
+pub mod controller;
+pub mod daemon;
 pub mod mcaplog;
 pub mod msg;
 pub mod rtqueue;
+pub mod scenario;
 pub mod transport;

@@ -814,11 +814,11 @@ pub fn phase_name(p: ControllerPhase) -> &'static str {
     match p {
         ControllerPhase::Idle => "idle",
         ControllerPhase::Demonstrate => "demonstrate",
-        ControllerPhase::Learn => "learn",
+        ControllerPhase::Reproduce => "reproduce",
         ControllerPhase::SeekContact => "seek_contact",
         ControllerPhase::Adapt => "adapt",
         ControllerPhase::Coach => "coach",
-        ControllerPhase::Fault => "fault",
+        ControllerPhase::Hold => "hold",
     }
 }
 

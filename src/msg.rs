@@ -323,16 +323,16 @@ pub enum ControllerPhase {
     Idle = 0,
     /// Recording a demonstration.
     Demonstrate = 1,
-    /// Learning the frequency and the DMP weights.
-    Learn = 2,
+    /// Replaying the learned skill in free space.
+    Reproduce = 2,
     /// Approaching the surface at limited speed until contact.
     SeekContact = 3,
     /// In contact, adapting to the surface by force feedback.
     Adapt = 4,
     /// Being coached by a person.
     Coach = 5,
-    /// Stopped after a fault; holds the last safe command.
-    Fault = 6,
+    /// Safe stop: holds the last safe command until reset.
+    Hold = 6,
 }
 
 impl ControllerPhase {
@@ -345,11 +345,11 @@ impl ControllerPhase {
         match v {
             0 => Some(ControllerPhase::Idle),
             1 => Some(ControllerPhase::Demonstrate),
-            2 => Some(ControllerPhase::Learn),
+            2 => Some(ControllerPhase::Reproduce),
             3 => Some(ControllerPhase::SeekContact),
             4 => Some(ControllerPhase::Adapt),
             5 => Some(ControllerPhase::Coach),
-            6 => Some(ControllerPhase::Fault),
+            6 => Some(ControllerPhase::Hold),
             _ => None,
         }
     }

@@ -70,11 +70,11 @@ class ControllerPhase(enum.IntEnum):
 
     IDLE = 0
     DEMONSTRATE = 1
-    LEARN = 2
+    REPRODUCE = 2
     SEEK_CONTACT = 3
     ADAPT = 4
     COACH = 5
-    FAULT = 6
+    HOLD = 6
 
 
 class CommandMode(enum.IntEnum):

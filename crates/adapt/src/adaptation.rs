@@ -120,7 +120,7 @@ impl AdaptationConfig {
     /// The gains suit a contact of about 2 kN/m, a DMP with the default gains
     /// and the regression's default forgetting, at 500 Hz: `k_i = 2e-3 m/(N s)`
     /// (6 N of error moves the reference at 12 mm/s), `k_p = 2e-4 m/N`,
-    /// `k_l = 0.15` (Direct) or `5e-4 m/N` (Derived), approach speed 20 mm/s,
+    /// `k_l = 0.15` (Direct) or `5e-4 m/N` (Derived), approach speed 10 mm/s,
     /// force error clamped to 10 N, derivative filter at 5 Hz. They are the
     /// gains of the Fig. 2 experiment (`fig2`), where each method is stable
     /// and shows the paper's behaviour.
@@ -136,7 +136,7 @@ impl AdaptationConfig {
             max_force_error: 10.0,
             k_i: vec![2e-3; dof],
             k_p: vec![2e-4; dof],
-            approach_speed: 0.02,
+            approach_speed: 0.01,
             contact_threshold_n: 1.0,
             k_l: match method {
                 Method::Derived => 5e-4,
@@ -323,6 +323,7 @@ pub struct ForceAdaptation {
     /// Feedback offset added to the DMP output, m (Changing the reference).
     offset: Vec<f64>,
     filters: Vec<DerivativeFilter>,
+    seeking: Vec<bool>,
     coupling: Vec<f64>,
     command: Vec<f64>,
     feedback_on: bool,
@@ -339,6 +340,7 @@ impl ForceAdaptation {
             integral: vec![0.0; dof],
             offset: vec![0.0; dof],
             filters: vec![filter; dof],
+            seeking: vec![false; dof],
             coupling: vec![0.0; dof],
             command: vec![0.0; dof],
             feedback_on: true,
@@ -376,6 +378,7 @@ impl ForceAdaptation {
         self.integral.iter_mut().for_each(|v| *v = 0.0);
         self.offset.iter_mut().for_each(|v| *v = 0.0);
         self.filters.iter_mut().for_each(DerivativeFilter::reset);
+        self.seeking.iter_mut().for_each(|s| *s = false);
     }
 
     /// The position to command, per DOF: the DMP output plus, for Changing the
@@ -448,6 +451,7 @@ impl ForceAdaptation {
             }
             if !contact {
                 // Seek contact: move against F_0 at the approach speed, learn nothing.
+                self.seeking[j] = true;
                 let dir = if force.desired[j] >= 0.0 { 1.0 } else { -1.0 };
                 self.integral[j] += dir * self.cfg.approach_speed * dt;
                 let p = if self.cfg.method == Method::ChangeReference {
@@ -458,6 +462,14 @@ impl ForceAdaptation {
                 self.offset[j] = -(self.integral[j] + p);
                 self.command[j] = dmp.y()[j] + self.offset[j];
                 continue;
+            }
+            if self.seeking[j] {
+                // Contact made: the approach offset becomes part of the DMP
+                // (goal and state move together, no jump), so that every law
+                // starts adapting from the height where contact was found.
+                self.seeking[j] = false;
+                self.transfer_offset(dmp, j)?;
+                self.command[j] = dmp.y()[j];
             }
             let e_j = match self.cfg.method {
                 Method::ChangeReference => {
@@ -487,12 +499,6 @@ impl ForceAdaptation {
                     self.offset[j]
                 }
                 Method::Direct | Method::Derived => {
-                    if self.offset[j] != 0.0 {
-                        // Contact made: the approach offset becomes part of the
-                        // DMP (goal and state move together, no jump).
-                        self.transfer_offset(dmp, j)?;
-                        self.command[j] = dmp.y()[j];
-                    }
                     if self.cfg.method == Method::Direct {
                         -self.cfg.k_l * e_f // (22), sign of the module docs
                     } else {

@@ -35,9 +35,11 @@ pub fn apply_coaching(dmp: &mut PeriodicDmp, ilwr: &mut Ilwr, errors: &[f64]) ->
 /// The coach's force is told apart from the contact and friction forces by
 /// direction: only the DOFs in `selection` are coached (for wiping a table,
 /// `x` and `y`, while `z` carries the contact), and a dead band larger than
-/// the friction of the sponge on the surface (`μ F_z`, about 3 N at 6 N of
-/// contact with μ = 0.5) keeps the friction of wiping from coaching the
-/// motion: `e_j = k_l (F_j − sign(F_j) deadband)` when `|F_j| > deadband`, else 0.
+/// the friction of the sponge on the surface keeps the friction of wiping
+/// from coaching the motion. The dead band is `deadband_n + μ |F_c|`, with
+/// `F_c` the force along the DOFs that are not coached (the contact) and `μ`
+/// an upper bound of the friction coefficient (`friction_coefficient`):
+/// `e_j = k_l (F_j − sign(F_j) band)` when `|F_j| > band`, else 0.
 /// The force is the one the coach exerts on the tool (base frame): a push
 /// towards `+x` moves that part of the motion towards `+x`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,18 +49,22 @@ pub struct ForceCoaching {
     pub selection: Vec<bool>,
     /// Gain `k_l` of eq. (26), 1/N.
     pub k_l: f64,
-    /// Forces below this are friction and contact, not coaching, N.
+    /// Forces below this (plus the friction allowance) are not coaching, N.
     pub deadband_n: f64,
+    /// Upper bound of the sponge's friction coefficient on the surface.
+    pub friction_coefficient: f64,
 }
 
 impl ForceCoaching {
-    /// Coaching in `x` and `y` of a `dof`-DOF task-space DMP, `k_l = 1`, dead band 4 N.
+    /// Coaching in `x` and `y` of a `dof`-DOF task-space DMP, `k_l = 1`, dead
+    /// band 2 N plus 0.7 times the contact force (6 N of contact: 6.2 N).
     #[must_use]
     pub fn new(dof: usize) -> Self {
         Self {
             selection: (0..dof).map(|j| j < 2).collect(),
             k_l: 1.0,
-            deadband_n: 4.0,
+            deadband_n: 2.0,
+            friction_coefficient: 0.7,
         }
     }
 
@@ -72,7 +78,8 @@ impl ForceCoaching {
             });
         }
         nonneg("k_l", self.k_l)?;
-        nonneg("deadband_n", self.deadband_n)
+        nonneg("deadband_n", self.deadband_n)?;
+        nonneg("friction_coefficient", self.friction_coefficient)
     }
 
     /// Writes `e_j` per DOF into `out` from the measured `force`; returns
@@ -87,12 +94,18 @@ impl ForceCoaching {
                 got: out.len(),
             });
         }
+        let contact: f64 = (0..d)
+            .filter(|&j| !self.selection[j])
+            .map(|j| force[j] * force[j])
+            .sum::<f64>()
+            .sqrt();
+        let band = self.deadband_n + self.friction_coefficient * contact;
         let mut active = false;
         for j in 0..d {
             let f = force[j];
-            out[j] = if self.selection[j] && f.abs() > self.deadband_n {
+            out[j] = if self.selection[j] && f.abs() > band {
                 active = true;
-                self.k_l * (f - f.signum() * self.deadband_n)
+                self.k_l * (f - f.signum() * band)
             } else {
                 0.0
             };
@@ -182,7 +195,8 @@ impl PositionErrorCoaching {
 /// `p` is the distance from the tool to the nearest marker on the coach's
 /// hand; which of the two markers is higher decides the branch (push or
 /// pull). The field grows like `1/p²`: `p` is floored at `min_distance` so a
-/// marker on the tool gives a large but finite error.
+/// marker on the tool gives a large but finite error. The result is scaled by
+/// `gain` (see there).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MarkerField {
@@ -196,6 +210,12 @@ pub struct MarkerField {
     pub divisor: f64,
     /// Smallest distance used, m.
     pub min_distance: f64,
+    /// Multiplies the field's value into the regression's error. The
+    /// constants above are the paper's and give errors of order 0.01; perimo's
+    /// forcing term is in units of `α_z β_z` times metres (576 with the
+    /// default gains), so the default gain of 100 makes a marker 2–4 cm from the
+    /// tool move the motion by millimetres per period. 1 is eq. (27) as printed.
+    pub gain: f64,
 }
 
 impl Default for MarkerField {
@@ -206,6 +226,7 @@ impl Default for MarkerField {
             offset: 0.1,
             divisor: 40.0,
             min_distance: 0.005,
+            gain: 100.0,
         }
     }
 }
@@ -217,7 +238,8 @@ impl MarkerField {
         nonneg("strength", self.strength)?;
         nonneg("offset", self.offset)?;
         positive("divisor", self.divisor)?;
-        positive("min_distance", self.min_distance)
+        positive("min_distance", self.min_distance)?;
+        nonneg("gain", self.gain)
     }
 
     /// The error of eq. (27) for the tool at `tool` and the coach's markers
@@ -244,11 +266,12 @@ impl MarkerField {
         }
         let p = p.max(self.min_distance);
         let field = self.strength / (p * p);
-        Ok(if markers[0][2] > markers[1][2] {
-            (field - self.offset) / self.divisor
-        } else {
-            (-field - self.offset) / self.divisor
-        })
+        Ok(self.gain
+            * if markers[0][2] > markers[1][2] {
+                (field - self.offset) / self.divisor
+            } else {
+                (-field - self.offset) / self.divisor
+            })
     }
 }
 
@@ -318,7 +341,10 @@ pub struct GestureConfig {
     pub xi_right: f64,
     /// Largest `‖C_y‖`. With the paper's `β = −10/π`, `exp(−βϕ)` reaches
     /// `e^10 ≈ 22 000` when the tool moves away from the field centre; the
-    /// coupling is clamped to this norm so it stays within what the robot can do.
+    /// coupling is clamped to this norm so it stays within what the robot can
+    /// do. With the default DMP gains (`α_z β_z = 576`) a coupling of 5 holds
+    /// the motion about 9 mm off its path and, learned as the coaching error,
+    /// moves it by about a centimetre per period.
     pub max_coupling: f64,
     /// Frequency factor while the open hand is shown (§5.4), in (0, 1].
     pub slow_down_factor: f64,
@@ -328,7 +354,7 @@ pub struct GestureConfig {
 
 impl GestureConfig {
     /// Paper defaults for a `dof`-DOF task-space DMP: `γ = 10`, `η = 10`,
-    /// `r_m = 0.15`, `β = −10/π`, `ξ = 0.1 m`, `‖C_y‖ ≤ 20`, slow-down to 50 %,
+    /// `r_m = 0.15`, `β = −10/π`, `ξ = 0.1 m`, `‖C_y‖ ≤ 5`, slow-down to 50 %,
     /// pointing moves `x` and `y` of the goal.
     #[must_use]
     pub fn new(dof: usize) -> Self {
@@ -339,7 +365,7 @@ impl GestureConfig {
             beta: -10.0 / PI,
             xi_left: 0.1,
             xi_right: 0.1,
-            max_coupling: 20.0,
+            max_coupling: 5.0,
             slow_down_factor: 0.5,
             goal_selection: (0..dof).map(|j| j < 2).collect(),
         }

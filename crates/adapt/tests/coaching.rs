@@ -110,7 +110,10 @@ fn position_error_coaching_follows_the_compliant_displacement() {
 
 #[test]
 fn marker_field_matches_eq_27() {
-    let m = MarkerField::default();
+    let m = MarkerField {
+        gain: 1.0,
+        ..MarkerField::default()
+    };
     let tool = [0.0, 0.0, 0.0];
     // Out of range.
     assert_eq!(

@@ -45,7 +45,7 @@ fn no_contact_moves_the_reference_down_at_the_approach_speed() {
         law.update(&mut dmp, &mut ilwr, &f, &[], 0.002).unwrap();
     }
     let moved = z0 - law.command()[2];
-    // 1 s at the approach speed (20 mm/s), plus ChangeRef's proportional step k_p F_0.
+    // 1 s at the approach speed, plus ChangeRef's proportional step k_p F_0.
     let expected = law.config().approach_speed * steps as f64 * 0.002 + 2e-4 * 6.0;
     assert!(
         (moved - expected).abs() < 1e-6,
@@ -62,7 +62,11 @@ fn no_contact_moves_the_reference_down_at_the_approach_speed() {
             law.update(&mut dmp, &mut ilwr, &f, &[], 0.002).unwrap();
         }
         let moved = z0 - law.command()[2];
-        assert!((moved - 0.02).abs() < 1e-6, "{m}: moved {moved}");
+        let expected = law.config().approach_speed * steps as f64 * 0.002;
+        assert!(
+            (moved - expected).abs() < 1e-6,
+            "{m}: moved {moved}, expected {expected}"
+        );
     }
 }
 

@@ -336,7 +336,9 @@ impl PeriodicDmp {
     /// while learning.
     pub fn set_phase(&mut self, phase: f64) -> Result<()> {
         finite("phase", phase)?;
-        self.phi = phase.rem_euclid(TAU);
+        // rem_euclid of a tiny negative number rounds to exactly 2π.
+        let p = phase.rem_euclid(TAU);
+        self.phi = if p >= TAU { 0.0 } else { p };
         self.refresh_activations();
         Ok(())
     }

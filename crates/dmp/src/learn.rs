@@ -64,6 +64,15 @@ pub struct LearnerConfig {
     /// Periods learned after the frequency has converged before
     /// [`Learner::ready`] says the skill is complete.
     pub min_learned_periods: u64,
+    /// Smallest standard deviation of the drive DOF (in its units) that counts
+    /// as motion: below it the oscillator is not run, so a demonstrator who
+    /// stands still (or a sensor that only sees noise) teaches nothing.
+    #[serde(default = "default_min_amplitude")]
+    pub min_amplitude: f64,
+}
+
+fn default_min_amplitude() -> f64 {
+    0.005
 }
 
 impl LearnerConfig {
@@ -78,6 +87,7 @@ impl LearnerConfig {
             derivatives: DerivativeFilter::FourierSeries,
             drive_selection_s: 1.0,
             min_learned_periods: 2,
+            min_amplitude: default_min_amplitude(),
         }
     }
 
@@ -98,6 +108,7 @@ impl LearnerConfig {
             positive("cutoff_hz", cutoff_hz)?;
         }
         crate::error::non_negative("drive_selection_s", self.drive_selection_s)?;
+        crate::error::non_negative("min_amplitude", self.min_amplitude)?;
         Ok(())
     }
 }
@@ -201,6 +212,10 @@ impl Learner {
             return Ok(());
         };
 
+        if self.osc.bootstrapping() && self.var[drive].sqrt() < self.cfg.min_amplitude {
+            // No motion yet: nothing to learn from.
+            return Ok(());
+        }
         let phi = self.osc.phase();
         let omega = self.osc.frequency();
         if self.was_bootstrapping && !self.osc.bootstrapping() {

@@ -281,3 +281,14 @@ fn bad_arguments_are_rejected() {
     let mut small = PeriodicDmp::new(DmpConfig::new(2, 4), 1.0).unwrap();
     assert!(ilwr.update_with_error(&mut small, 0, 1.0).is_err());
 }
+
+/// Regression: `set_phase(-1.8e-140)` gave exactly 2π (rem_euclid rounds a
+/// tiny negative up to the modulus), outside the documented [0, 2π).
+#[test]
+fn set_phase_of_a_tiny_negative_stays_below_two_pi() {
+    let mut dmp = PeriodicDmp::new(DmpConfig::new(1, 5), 1.0).unwrap();
+    for p in [-1.8e-140, -f64::MIN_POSITIVE, -1e-17, -0.0, TAU, 2.0 * TAU] {
+        dmp.set_phase(p).unwrap();
+        assert!((0.0..TAU).contains(&dmp.phase()), "{p} -> {}", dmp.phase());
+    }
+}

@@ -294,6 +294,20 @@ impl World {
         if let Some(c) = physics.colliders.get_mut(sponge_collider) {
             c.set_friction(config.sponge.friction as f32);
             c.set_restitution(0.0);
+            // A sponge's edges are soft: round the box's edges (same outer
+            // size, 7 mm border radius), so that on a curved surface the
+            // contact rolls along the edge instead of jumping between the
+            // corners of a sharp box.
+            if let Some(cub) = c.shape().as_cuboid() {
+                let he = cub.half_extents;
+                let r = 0.007f32.min(he.x).min(he.y).min(he.z) * 0.999;
+                c.set_shape(rapier3d::geometry::SharedShape::round_cuboid(
+                    he.x - r,
+                    he.y - r,
+                    he.z - r,
+                    r,
+                ));
+            }
         }
 
         let mut world = Self {

@@ -1,0 +1,378 @@
+//! numpy arrays in and out, and Python values to and from the crates' serde types.
+//!
+//! Inputs: anything `numpy.asarray` makes a real array of (ndarray of any real
+//! dtype, list, tuple, scalar) is converted to a C-contiguous float64 array
+//! and copied, so a batch call can release the GIL without another thread
+//! changing the data under it. Complex, object and string arrays are
+//! rejected. Shapes are checked here, with the argument's name in the error.
+//! Outputs: new, writeable float64 arrays.
+
+use numpy::ndarray::{Array2, Array3};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods,
+};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use serde_json::Value;
+
+use crate::error::{Error, Result};
+
+/// An input array, copied into row-major float64 storage.
+pub struct Array {
+    pub data: Vec<f64>,
+    pub shape: Vec<usize>,
+}
+
+/// Converts `obj` to a float64 array.
+pub fn array(obj: &Bound<'_, PyAny>, what: &str) -> Result<Array> {
+    let py = obj.py();
+    if let Ok(a) = obj.cast::<PyArrayDyn<f64>>() {
+        let ro = a
+            .try_readonly()
+            .map_err(|e| Error::Param(format!("`{what}`: {e}")))?;
+        let shape = ro.shape().to_vec();
+        let data = match ro.as_slice() {
+            Ok(s) => s.to_vec(),
+            Err(_) => ro.as_array().iter().copied().collect(),
+        };
+        return Ok(Array { data, shape });
+    }
+    let np = py.import("numpy")?;
+    if obj.is_instance(&np.getattr("ndarray")?)? {
+        let kind: String = obj.getattr("dtype")?.getattr("kind")?.extract()?;
+        if !matches!(kind.as_str(), "b" | "i" | "u" | "f") {
+            let dtype = obj.getattr("dtype")?.str()?.to_string();
+            return Err(Error::Param(format!(
+                "`{what}` must be a real (float64) array, got dtype {dtype}"
+            )));
+        }
+    }
+    let converted = np
+        .getattr("ascontiguousarray")?
+        .call1((obj, np.getattr("float64")?))
+        .map_err(|e| {
+            Error::Param(format!(
+                "`{what}` must be a float64 array-like, got {}: {e}",
+                obj.get_type()
+                    .name()
+                    .map_or_else(|_| "?".to_owned(), |n| n.to_string())
+            ))
+        })?;
+    let a = converted
+        .cast::<PyArrayDyn<f64>>()
+        .map_err(|e| Error::Param(format!("`{what}`: {e}")))?;
+    let ro = a
+        .try_readonly()
+        .map_err(|e| Error::Param(format!("`{what}`: {e}")))?;
+    let shape = ro.shape().to_vec();
+    let data = ro.as_array().iter().copied().collect();
+    Ok(Array { data, shape })
+}
+
+/// Checks that every value is finite, naming `what`: batch calls check
+/// their whole input first, so a bad sample changes nothing.
+pub fn all_finite(values: &[f64], what: &str) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(Error::Param(format!(
+            "non-finite value in `{what}` (flat index {i}: {})",
+            values[i]
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// A vector of exactly `len` entries, shape `(len,)`.
+pub fn vector(obj: &Bound<'_, PyAny>, what: &str, len: usize) -> Result<Vec<f64>> {
+    let a = array(obj, what)?;
+    if a.shape != [len] {
+        return Err(Error::Shape {
+            what: what.to_owned(),
+            expected: format!("({len},)"),
+            got: a.shape,
+        });
+    }
+    Ok(a.data)
+}
+
+/// A fixed-size vector, shape `(N,)`.
+pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, what: &str) -> Result<[f64; N]> {
+    let v = vector(obj, what, N)?;
+    let mut out = [0.0; N];
+    out.copy_from_slice(&v);
+    Ok(out)
+}
+
+/// A 1-D vector of any length.
+pub fn any_vector(obj: &Bound<'_, PyAny>, what: &str) -> Result<Vec<f64>> {
+    let a = array(obj, what)?;
+    if a.shape.len() != 1 {
+        return Err(Error::Shape {
+            what: what.to_owned(),
+            expected: "(N,)".to_owned(),
+            got: a.shape,
+        });
+    }
+    Ok(a.data)
+}
+
+/// A 2-D array with `cols` columns (any number of rows): `(data, rows)`.
+pub fn matrix(obj: &Bound<'_, PyAny>, what: &str, cols: usize) -> Result<(Vec<f64>, usize)> {
+    let a = array(obj, what)?;
+    match a.shape[..] {
+        [rows, c] if c == cols => Ok((a.data, rows)),
+        _ => Err(Error::Shape {
+            what: what.to_owned(),
+            expected: format!("(N, {cols})"),
+            got: a.shape,
+        }),
+    }
+}
+
+/// A `(rows, cols)` array, or a `(cols,)` vector repeated `rows` times.
+pub fn rows_or_broadcast(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    rows: usize,
+    cols: usize,
+) -> Result<Vec<f64>> {
+    let a = array(obj, what)?;
+    if a.shape == [cols] {
+        return Ok(a.data.repeat(rows));
+    }
+    if a.shape == [rows, cols] {
+        return Ok(a.data);
+    }
+    Err(Error::Shape {
+        what: what.to_owned(),
+        expected: format!("({cols},) or ({rows}, {cols})"),
+        got: a.shape,
+    })
+}
+
+/// A new 1-D array.
+pub fn out1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v)
+}
+
+/// A new `(rows, cols)` array from row-major data.
+pub fn out2<'py>(
+    py: Python<'py>,
+    v: Vec<f64>,
+    rows: usize,
+    cols: usize,
+) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_vec((rows, cols), v)
+        .expect("callers pass rows * cols values")
+        .into_pyarray(py)
+}
+
+/// A new `(a, b, c)` array from row-major data.
+pub fn out3<'py>(
+    py: Python<'py>,
+    v: Vec<f64>,
+    shape: (usize, usize, usize),
+) -> Bound<'py, PyArray3<f64>> {
+    Array3::from_shape_vec(shape, v)
+        .expect("callers pass a * b * c values")
+        .into_pyarray(py)
+}
+
+/// A float as Python prints it (`5.0`, not Rust's `5`).
+pub fn f(v: f64) -> String {
+    if v.is_finite() && v.fract() == 0.0 && v.abs() < 1e16 {
+        format!("{v:.1}")
+    } else if v.is_nan() {
+        "nan".to_owned()
+    } else if v.is_infinite() {
+        if v > 0.0 {
+            "inf".to_owned()
+        } else {
+            "-inf".to_owned()
+        }
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A list of floats as Python prints it.
+pub fn fl(v: &[f64]) -> String {
+    format!(
+        "[{}]",
+        v.iter().map(|x| f(*x)).collect::<Vec<_>>().join(", ")
+    )
+}
+
+/// The Python `repr` of a serde value (dicts, lists), for `__repr__`.
+pub fn py_repr<T: Serialize>(py: Python<'_>, value: &T) -> String {
+    to_py(py, value)
+        .ok()
+        .and_then(|v| v.repr().ok().map(|r| r.to_string()))
+        .unwrap_or_else(|| "?".to_owned())
+}
+
+/// A Python value (dict, list, number, string, bool, None, numpy array or
+/// scalar) as JSON.
+pub fn to_value(obj: &Bound<'_, PyAny>, what: &str) -> Result<Value> {
+    if obj.is_none() {
+        return Ok(Value::Null);
+    }
+    if let Ok(b) = obj.cast::<PyBool>() {
+        return Ok(Value::Bool(b.is_true()));
+    }
+    if let Ok(i) = obj.cast::<PyInt>() {
+        if let Ok(v) = i.extract::<i64>() {
+            return Ok(Value::from(v));
+        }
+        let v: u64 = i
+            .extract()
+            .map_err(|_| Error::Param(format!("`{what}`: integer out of range")))?;
+        return Ok(Value::from(v));
+    }
+    if let Ok(f) = obj.cast::<PyFloat>() {
+        return float_value(f.value(), what);
+    }
+    if let Ok(s) = obj.cast::<PyString>() {
+        return Ok(Value::String(s.extract::<String>()?));
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut map = serde_json::Map::new();
+        for (k, v) in d.iter() {
+            let key: String = k
+                .extract()
+                .map_err(|_| Error::Param(format!("`{what}`: dictionary keys must be strings")))?;
+            let value = to_value(&v, &key)?;
+            map.insert(key, value);
+        }
+        return Ok(Value::Object(map));
+    }
+    if obj.cast::<PyList>().is_ok() || obj.cast::<PyTuple>().is_ok() {
+        let mut items = Vec::new();
+        for item in obj.try_iter()? {
+            items.push(to_value(&item?, what)?);
+        }
+        return Ok(Value::Array(items));
+    }
+    // numpy arrays and scalars: through `tolist()` / `item()`.
+    if obj.hasattr("tolist")? {
+        return to_value(&obj.call_method0("tolist")?, what);
+    }
+    if let Ok(v) = obj.extract::<f64>() {
+        return float_value(v, what);
+    }
+    Err(Error::Param(format!(
+        "`{what}`: cannot use a value of type {}",
+        obj.get_type()
+            .name()
+            .map_or_else(|_| "?".to_owned(), |n| n.to_string())
+    )))
+}
+
+fn float_value(v: f64, what: &str) -> Result<Value> {
+    serde_json::Number::from_f64(v)
+        .map(Value::Number)
+        .ok_or_else(|| Error::Param(format!("`{what}` must be finite, got {v}")))
+}
+
+/// JSON as a Python value (objects become dicts, arrays lists).
+pub fn from_value<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Number(n) => {
+            if let Some(i) = n.as_i64() {
+                i.into_pyobject(py)?.into_any()
+            } else if let Some(u) = n.as_u64() {
+                u.into_pyobject(py)?.into_any()
+            } else {
+                n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any()
+            }
+        }
+        Value::String(s) => PyString::new(py, s).into_any(),
+        Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(from_value(py, item)?)?;
+            }
+            list.into_any()
+        }
+        Value::Object(map) => {
+            let dict = PyDict::new(py);
+            for (k, item) in map {
+                dict.set_item(k, from_value(py, item)?)?;
+            }
+            dict.into_any()
+        }
+    })
+}
+
+/// A serde value as a Python dict (or list, number, string).
+pub fn to_py<'py, T: Serialize>(py: Python<'py>, value: &T) -> Result<Bound<'py, PyAny>> {
+    let v = serde_json::to_value(value)
+        .map_err(|e| Error::Param(format!("cannot convert to Python: {e}")))?;
+    Ok(from_value(py, &v)?)
+}
+
+/// Deserialises a serde type from JSON, naming `what` in the error.
+pub fn from_json_value<T: DeserializeOwned>(v: Value, what: &str) -> Result<T> {
+    serde_json::from_value(v).map_err(|e| Error::Param(format!("invalid {what}: {e}")))
+}
+
+/// Overlays `overrides` onto `base` (objects merge key by key, recursively).
+pub fn merge(base: &mut Value, overrides: Value) {
+    match (base, overrides) {
+        (Value::Object(b), Value::Object(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot @ Value::Object(_)) if v.is_object() => merge(slot, v),
+                    _ => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, o) => *b = o,
+    }
+}
+
+/// `base` (a serde default) with the keyword arguments `kwargs` overlaid,
+/// deserialised: unknown names and wrong types are named in the error.
+pub fn config_from_kwargs<T: Serialize + DeserializeOwned>(
+    base: &T,
+    kwargs: Option<&Bound<'_, PyDict>>,
+    what: &str,
+) -> Result<T> {
+    let mut v = serde_json::to_value(base)
+        .map_err(|e| Error::Param(format!("cannot convert {what}: {e}")))?;
+    let Some(kwargs) = kwargs else {
+        return from_json_value(v, what);
+    };
+    let overrides = to_value(kwargs.as_any(), what)?;
+    if let (Some(b), Some(o)) = (v.as_object(), overrides.as_object())
+        && let Some(k) = o.keys().find(|k| !b.contains_key(*k))
+    {
+        let known: Vec<&str> = b.keys().map(String::as_str).collect();
+        return Err(Error::Param(format!(
+            "invalid {what}: unknown field `{k}`, expected one of {}",
+            known.join(", ")
+        )));
+    }
+    let base = v.clone();
+    merge(&mut v, overrides.clone());
+    serde_json::from_value(v).map_err(|e| {
+        // serde does not say which field had the wrong type: find the
+        // argument that breaks it on its own and name it.
+        let culprit = overrides.as_object().and_then(|o| {
+            o.iter().find_map(|(k, val)| {
+                let mut one = base.clone();
+                merge(&mut one, serde_json::json!({ k.clone(): val.clone() }));
+                serde_json::from_value::<T>(one).err().map(|_| k.clone())
+            })
+        });
+        match culprit {
+            Some(k) => Error::Param(format!("invalid {what}: `{k}`: {e}")),
+            None => Error::Param(format!("invalid {what}: {e}")),
+        }
+    })
+}

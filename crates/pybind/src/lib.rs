@@ -1,0 +1,82 @@
+//! Python bindings of perimo: the `perimo._core` extension module, packaged
+//! by maturin with the pure-Python package in `python/perimo` (see the root
+//! `pyproject.toml`; the stubs are `python/perimo/_core.pyi`).
+//!
+//! - numpy in and out: inputs are converted to float64 and their shapes
+//!   checked, naming the argument (`convert.rs`); outputs are new float64 arrays.
+//! - Per-step calls (`step`, `update`, ...) for interactive use; batch calls
+//!   (`rollout`, `fit`, `learn`, `run_*`, `learn_offline`) run in Rust with
+//!   the GIL released.
+//! - One exception tree under `perimo.PerimoError` and one mapping from the
+//!   crates' errors (`error.rs`); every call into the crates runs inside
+//!   `catch_unwind`, so no panic reaches Python as `PanicException`.
+//! - Threads: a batch call holds its object (pyo3's borrow flag) while the
+//!   GIL is released; another thread that touches the same object meanwhile
+//!   gets pyo3's `RuntimeError` ("already mutably borrowed") at once, never
+//!   a data race or a deadlock. Different objects run in parallel.
+//! - Configuration keyword arguments are the fields of the crates' config
+//!   structs (serde names, the paper's words); `.config` returns them.
+
+mod adapt;
+mod convert;
+mod dmp;
+mod error;
+mod kinematics;
+mod sim;
+
+use pyo3::prelude::*;
+
+/// Panics inside the boundary guard: the test suite checks that this arrives
+/// as `InternalError`, not as pyo3's `PanicException`. Not public API.
+#[pyfunction]
+fn _panic_for_tests() -> error::Result<()> {
+    error::guard(|| -> error::Result<()> { panic!("deliberate panic for the test suite") })
+}
+
+/// The perimo extension module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    error::register(m)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("SKILL_FORMAT", perimo_dmp::SKILL_FORMAT)?;
+    m.add("SKILL_VERSION", perimo_dmp::SKILL_VERSION)?;
+
+    // perimo-dmp (§2)
+    m.add_class::<dmp::PyOscillator>()?;
+    m.add_class::<dmp::PyDmp>()?;
+    m.add_class::<dmp::PyIlwr>()?;
+    m.add_class::<dmp::PyLearner>()?;
+    m.add_class::<dmp::PyLearnReport>()?;
+    m.add_class::<dmp::PySkill>()?;
+    m.add_function(wrap_pyfunction!(dmp::py_learn_offline, m)?)?;
+    m.add_function(wrap_pyfunction!(dmp::read_demonstration_csv, m)?)?;
+    // setattr, not add_function: kept out of `__all__` and the stubs.
+    m.setattr("_panic_for_tests", wrap_pyfunction!(_panic_for_tests, m)?)?;
+
+    // perimo-adapt: kinematics (eq. (37)).
+    m.add_class::<kinematics::PyKinematics>()?;
+    // perimo-adapt: the three force adaptation laws (Table 1). The coaching
+    // laws (coaching.rs) are not bound yet: their API was being written.
+    m.add_class::<adapt::PyForceAdaptation>()?;
+
+    // perimo-sim
+    m.add_class::<sim::PySurface>()?;
+    m.add_class::<sim::PyRobotState>()?;
+    m.add_class::<sim::PyWorld>()?;
+    m.add_class::<sim::PyDemonstrator>()?;
+    m.add_class::<sim::PyPushCoach>()?;
+    m.add_class::<sim::PyGestureCoach>()?;
+    m.add_function(wrap_pyfunction!(sim::robot_urdf_path, m)?)?;
+    m.setattr("_embedded_urdf", wrap_pyfunction!(sim::_embedded_urdf, m)?)?;
+
+    // ---- CONTROLLER (root package `perimo`): NOT BOUND YET ----------------
+    // `run_wipe(...)` and the `Controller` object are being written in the
+    // root package. When they land: add `perimo` (the root crate) to this
+    // crate's [dependencies], a `controller.rs` module here with a
+    // `#[pyclass(name = "Controller")]` whose long calls use
+    // `error::detached`, map its transport errors to `TransportError` in
+    // `error.rs` (the class already exists), register them here, and add
+    // them to `_core.pyi` and `perimo/__init__.py`.
+    // ----------------------------------------------------------------------
+    Ok(())
+}

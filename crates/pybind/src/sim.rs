@@ -1,0 +1,967 @@
+//! The simulator (perimo-sim): `World`, `Surface`, `RobotState`, and the
+//! simulated people `Demonstrator`, `PushCoach`, `GestureCoach`.
+
+use std::path::PathBuf;
+
+use numpy::{PyArray1, PyArray2};
+use perimo_sim::{
+    Command, ControlMode, DOF, Demonstrator, GestureCoach, GestureSegment, ImpedanceCommand,
+    PushCoach, PushPulse, RobotModel, RobotState, SensorParams, SimConfig, SpongeParams, Surface,
+    WipingPattern, World,
+};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::convert::{
+    config_from_kwargs, f, fixed, fl, from_json_value, out1, out2, py_repr, rows_or_broadcast,
+    to_py, to_value,
+};
+use crate::error::{Error, Result, detached, guard};
+
+fn robot_from_name(name: &str) -> Result<RobotModel> {
+    match name {
+        "kuka_lwr4" => Ok(RobotModel::KukaLwr4),
+        "armar3" => Ok(RobotModel::Armar3),
+        "cbi" => Ok(RobotModel::Cbi),
+        other => Err(Error::Param(format!(
+            "unknown robot `{other}`, expected one of kuka_lwr4, armar3, cbi"
+        ))),
+    }
+}
+
+fn robot_name(r: RobotModel) -> &'static str {
+    match r {
+        RobotModel::KukaLwr4 => "kuka_lwr4",
+        RobotModel::Armar3 => "armar3",
+        RobotModel::Cbi => "cbi",
+    }
+}
+
+/// The robots' URDF files, compiled in: perimo-sim finds `robots/` through
+/// the path of its source tree at build time, which is gone when the wheel
+/// is installed from a temporary checkout (`pip install git+...`) or copied
+/// to another machine. Then the compiled-in text is written once to the
+/// temporary directory and used from there.
+const EMBEDDED_URDFS: [(RobotModel, &str); 3] = [
+    (
+        RobotModel::KukaLwr4,
+        include_str!("../../../robots/kuka_lwr4.urdf"),
+    ),
+    (
+        RobotModel::Armar3,
+        include_str!("../../../robots/armar3_right_arm.urdf"),
+    ),
+    (
+        RobotModel::Cbi,
+        include_str!("../../../robots/cbi_right_arm.urdf"),
+    ),
+];
+
+fn embedded_urdf(model: RobotModel) -> &'static str {
+    EMBEDDED_URDFS
+        .iter()
+        .find(|(m, _)| *m == model)
+        .map(|(_, text)| *text)
+        .expect("every RobotModel has an embedded URDF")
+}
+
+/// A readable URDF file of `model`: the source tree's, or the compiled-in copy.
+fn robot_urdf(model: RobotModel) -> Result<PathBuf> {
+    let path = model.urdf_path();
+    if path.is_file() {
+        return Ok(path);
+    }
+    let dir = std::env::temp_dir().join(format!("perimo-{}-robots", env!("CARGO_PKG_VERSION")));
+    let target = dir.join(model.urdf_file_name());
+    let text = embedded_urdf(model);
+    if std::fs::read_to_string(&target).is_ok_and(|t| t == text) {
+        return Ok(target);
+    }
+    let io = |e: std::io::Error| Error::File {
+        path: target.clone(),
+        reason: format!("cannot write the compiled-in URDF: {e}"),
+    };
+    std::fs::create_dir_all(&dir).map_err(io)?;
+    let tmp = dir.join(format!(
+        ".{}.{}",
+        model.urdf_file_name(),
+        std::process::id()
+    ));
+    std::fs::write(&tmp, text).map_err(io)?;
+    std::fs::rename(&tmp, &target).map_err(io)?;
+    Ok(target)
+}
+
+/// Uses the compiled-in URDF when the configuration names none and the
+/// source tree's file is gone.
+fn with_urdf(mut cfg: SimConfig) -> Result<SimConfig> {
+    if cfg.urdf_path.is_none() && !cfg.robot.urdf_path().is_file() {
+        cfg.urdf_path = Some(robot_urdf(cfg.robot)?);
+    }
+    Ok(cfg)
+}
+
+/// Path of a readable URDF file of `robot` ("kuka_lwr4", "armar3", "cbi"),
+/// e.g. for `Kinematics`.
+#[pyfunction]
+pub fn robot_urdf_path(robot: &str) -> Result<String> {
+    Ok(robot_urdf(robot_from_name(robot)?)?.display().to_string())
+}
+
+/// The URDF text compiled into the extension (for the test suite).
+#[pyfunction]
+pub fn _embedded_urdf(robot: &str) -> Result<&'static str> {
+    Ok(embedded_urdf(robot_from_name(robot)?))
+}
+
+// ---------------------------------------------------------------------------
+// Surface
+// ---------------------------------------------------------------------------
+
+/// A rigid surface in the robot's base frame (z up): build one with the
+/// static constructors.
+#[pyclass(module = "perimo._core", name = "Surface", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PySurface {
+    inner: Surface,
+}
+
+fn surface(inner: Surface) -> Result<PySurface> {
+    guard(|| Ok(inner.validate()?))?;
+    Ok(PySurface { inner })
+}
+
+#[pymethods]
+impl PySurface {
+    /// No surface (free space).
+    #[staticmethod]
+    fn none() -> PySurface {
+        PySurface {
+            inner: Surface::None,
+        }
+    }
+    /// A horizontal table whose top is at `height` m.
+    #[staticmethod]
+    fn flat(height: f64) -> Result<PySurface> {
+        surface(Surface::Flat { height })
+    }
+    /// A plane through (`center`, `height`) with normal Ry(angle_y) Rx(angle_x) ẑ.
+    #[staticmethod]
+    #[pyo3(signature = (height, angle_x_rad=0.0, angle_y_rad=0.0, center=(0.0, 0.0)))]
+    fn tilted(
+        height: f64,
+        angle_x_rad: f64,
+        angle_y_rad: f64,
+        center: (f64, f64),
+    ) -> Result<PySurface> {
+        surface(Surface::Tilted {
+            height,
+            angle_x_rad,
+            angle_y_rad,
+            center: [center.0, center.1],
+        })
+    }
+    /// A horizontal cylinder whose highest line is at `top_height`.
+    #[staticmethod]
+    #[pyo3(signature = (radius, top_height, center=(0.0, 0.0), axis_yaw_rad=0.0))]
+    fn cylinder(
+        radius: f64,
+        top_height: f64,
+        center: (f64, f64),
+        axis_yaw_rad: f64,
+    ) -> Result<PySurface> {
+        surface(Surface::Cylinder {
+            radius,
+            axis_yaw_rad,
+            center: [center.0, center.1],
+            top_height,
+        })
+    }
+    /// A sphere whose top is at (`center`, `top_height`).
+    #[staticmethod]
+    #[pyo3(signature = (radius, top_height, center=(0.0, 0.0)))]
+    fn sphere(radius: f64, top_height: f64, center: (f64, f64)) -> Result<PySurface> {
+        surface(Surface::Sphere {
+            radius,
+            center: [center.0, center.1],
+            top_height,
+        })
+    }
+    /// A table at `height` for x < `edge_x`, `height + step_height` beyond.
+    #[staticmethod]
+    fn step(height: f64, step_height: f64, edge_x: f64) -> Result<PySurface> {
+        surface(Surface::Step {
+            height,
+            step_height,
+            edge_x,
+        })
+    }
+    /// A flat table at `height + amplitude sin(2π t / period_s)`.
+    #[staticmethod]
+    fn moving(height: f64, amplitude: f64, period_s: f64) -> Result<PySurface> {
+        surface(Surface::Moving {
+            height,
+            amplitude,
+            period_s,
+        })
+    }
+
+    /// Height of the surface at (x, y) at time t, or None where there is none.
+    #[pyo3(signature = (x, y, t=0.0))]
+    fn height_at(&self, x: f64, y: f64, t: f64) -> Option<f64> {
+        self.inner.height_at(x, y, t)
+    }
+
+    /// Outward unit normal at (x, y, t), shape (3,), or None.
+    #[pyo3(signature = (x, y, t=0.0))]
+    fn normal_at<'py>(
+        &self,
+        py: Python<'py>,
+        x: f64,
+        y: f64,
+        t: f64,
+    ) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.normal_at(x, y, t).map(|n| out1(py, &n))
+    }
+
+    /// The surface as a dict (the configuration's form).
+    fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        let body = match &self.inner {
+            Surface::None => "none()".to_owned(),
+            Surface::Flat { height } => format!("flat(height={})", f(*height)),
+            Surface::Tilted {
+                height,
+                angle_x_rad,
+                angle_y_rad,
+                center,
+            } => format!(
+                "tilted(height={height}, angle_x_rad={angle_x_rad}, angle_y_rad={angle_y_rad}, center=({}, {}))",
+                center[0], center[1]
+            ),
+            Surface::Cylinder {
+                radius,
+                axis_yaw_rad,
+                center,
+                top_height,
+            } => format!(
+                "cylinder(radius={radius}, top_height={top_height}, center=({}, {}), axis_yaw_rad={axis_yaw_rad})",
+                center[0], center[1]
+            ),
+            Surface::Sphere {
+                radius,
+                center,
+                top_height,
+            } => format!(
+                "sphere(radius={radius}, top_height={top_height}, center=({}, {}))",
+                center[0], center[1]
+            ),
+            Surface::Step {
+                height,
+                step_height,
+                edge_x,
+            } => format!("step(height={height}, step_height={step_height}, edge_x={edge_x})"),
+            Surface::Moving {
+                height,
+                amplitude,
+                period_s,
+            } => format!("moving(height={height}, amplitude={amplitude}, period_s={period_s})"),
+            other => format!("{other:?}"),
+        };
+        format!("Surface.{body}")
+    }
+}
+
+// ---------------------------------------------------------------------------
+// RobotState
+// ---------------------------------------------------------------------------
+
+/// What the robot reports after a step (a snapshot).
+#[pyclass(module = "perimo._core", name = "RobotState", frozen)]
+pub struct PyRobotState {
+    inner: RobotState,
+}
+
+#[pymethods]
+impl PyRobotState {
+    /// Simulation time, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time
+    }
+    /// Joint angles, rad, shape (7,).
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.q)
+    }
+    /// Joint velocities, rad/s, shape (7,).
+    #[getter]
+    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.qd)
+    }
+    /// tool_tip position, m, base frame, shape (3,).
+    #[getter]
+    fn tool_position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.tool_position)
+    }
+    /// tool_tip orientation, unit quaternion (w, x, y, z).
+    #[getter]
+    fn tool_orientation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.tool_orientation)
+    }
+    /// tool_tip twist: linear (m/s) then angular (rad/s), shape (6,).
+    #[getter]
+    fn tool_velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.tool_velocity)
+    }
+    /// Measured wrench on the tool, base axes: force N, torque N m, shape (6,).
+    #[getter]
+    fn wrench_base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.wrench_base)
+    }
+    /// The same in ft_sensor axes, shape (6,).
+    #[getter]
+    fn wrench_sensor<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.wrench_sensor)
+    }
+    /// The ideal (noise-free) wrench_base, shape (6,).
+    #[getter]
+    fn wrench_true_base<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.wrench_true_base)
+    }
+    /// Sponge compression, m.
+    #[getter]
+    fn sponge_compression_m(&self) -> f64 {
+        self.inner.sponge_compression_m
+    }
+    /// Whether the sponge touches the surface.
+    #[getter]
+    fn in_contact(&self) -> bool {
+        self.inner.in_contact
+    }
+    /// The state as a dict of floats, lists and bools.
+    fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        let s = &self.inner;
+        format!(
+            "RobotState(time={}, tool_position={}, wrench_base={}, sponge_compression_m={}, in_contact={})",
+            f(s.time),
+            fl(&s.tool_position),
+            fl(&s.wrench_base),
+            f(s.sponge_compression_m),
+            if s.in_contact { "True" } else { "False" },
+        )
+    }
+}
+
+// ---------------------------------------------------------------------------
+// World
+// ---------------------------------------------------------------------------
+
+/// The simulated robot and its environment: one `step_*` call per control
+/// cycle advances 1 / rate_hz s; `run_*` runs many steps with the GIL released.
+#[pyclass(module = "perimo._core", name = "World")]
+pub struct PyWorld {
+    inner: World,
+}
+
+/// Column-stacked record of a run.
+struct Record {
+    n: usize,
+    time: Vec<f64>,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tool_position: Vec<f64>,
+    tool_orientation: Vec<f64>,
+    tool_velocity: Vec<f64>,
+    wrench_base: Vec<f64>,
+    wrench_sensor: Vec<f64>,
+    wrench_true_base: Vec<f64>,
+    sponge_compression_m: Vec<f64>,
+    in_contact: Vec<bool>,
+}
+
+impl Record {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            n: 0,
+            time: Vec::with_capacity(n),
+            q: Vec::with_capacity(n * DOF),
+            qd: Vec::with_capacity(n * DOF),
+            tool_position: Vec::with_capacity(n * 3),
+            tool_orientation: Vec::with_capacity(n * 4),
+            tool_velocity: Vec::with_capacity(n * 6),
+            wrench_base: Vec::with_capacity(n * 6),
+            wrench_sensor: Vec::with_capacity(n * 6),
+            wrench_true_base: Vec::with_capacity(n * 6),
+            sponge_compression_m: Vec::with_capacity(n),
+            in_contact: Vec::with_capacity(n),
+        }
+    }
+
+    fn push(&mut self, s: &RobotState) {
+        self.n += 1;
+        self.time.push(s.time);
+        self.q.extend_from_slice(&s.q);
+        self.qd.extend_from_slice(&s.qd);
+        self.tool_position.extend_from_slice(&s.tool_position);
+        self.tool_orientation.extend_from_slice(&s.tool_orientation);
+        self.tool_velocity.extend_from_slice(&s.tool_velocity);
+        self.wrench_base.extend_from_slice(&s.wrench_base);
+        self.wrench_sensor.extend_from_slice(&s.wrench_sensor);
+        self.wrench_true_base.extend_from_slice(&s.wrench_true_base);
+        self.sponge_compression_m.push(s.sponge_compression_m);
+        self.in_contact.push(s.in_contact);
+    }
+
+    fn into_dict(self, py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let n = self.n;
+        let d = PyDict::new(py);
+        d.set_item("time", PyArray1::from_vec(py, self.time))?;
+        d.set_item("q", out2(py, self.q, n, DOF))?;
+        d.set_item("qd", out2(py, self.qd, n, DOF))?;
+        d.set_item("tool_position", out2(py, self.tool_position, n, 3))?;
+        d.set_item("tool_orientation", out2(py, self.tool_orientation, n, 4))?;
+        d.set_item("tool_velocity", out2(py, self.tool_velocity, n, 6))?;
+        d.set_item("wrench_base", out2(py, self.wrench_base, n, 6))?;
+        d.set_item("wrench_sensor", out2(py, self.wrench_sensor, n, 6))?;
+        d.set_item("wrench_true_base", out2(py, self.wrench_true_base, n, 6))?;
+        d.set_item(
+            "sponge_compression_m",
+            PyArray1::from_vec(py, self.sponge_compression_m),
+        )?;
+        d.set_item("in_contact", PyArray1::from_vec(py, self.in_contact))?;
+        Ok(d)
+    }
+}
+
+fn control_from(obj: &Bound<'_, PyAny>, robot: RobotModel) -> Result<ControlMode> {
+    if let Ok(name) = obj.extract::<String>() {
+        return match name.as_str() {
+            "default" => Ok(robot.default_control_mode()),
+            "joint_position" => Ok(ControlMode::default_joint_position()),
+            "torque_impedance" => Ok(ControlMode::default_torque_impedance()),
+            other => Err(Error::Param(format!(
+                "unknown control `{other}`, expected default, joint_position, \
+                 torque_impedance, or a dict such as {{'JointPosition': {{...}}}}"
+            ))),
+        };
+    }
+    from_json_value(to_value(obj, "control")?, "control")
+}
+
+fn check_rows(steps: usize) -> Result<()> {
+    if steps > 10_000_000 {
+        return Err(Error::Param(format!(
+            "at most 10000000 steps per call, got {steps}"
+        )));
+    }
+    Ok(())
+}
+
+impl PyWorld {
+    fn run(&mut self, py: Python<'_>, commands: Vec<Command>) -> Result<Record> {
+        let world = &mut self.inner;
+        detached(py, move || {
+            let mut rec = Record::with_capacity(commands.len());
+            for c in &commands {
+                world.step(c)?;
+                rec.push(world.state());
+            }
+            Ok(rec)
+        })
+    }
+}
+
+#[pymethods]
+impl PyWorld {
+    /// The simulated `robot` ("kuka_lwr4", "armar3", "cbi") at `rate_hz`
+    /// over `surface` (None: a flat table at the robot's wiping centre).
+    /// `control`: None (the robot's paper mode), "joint_position",
+    /// "torque_impedance", or a dict as in `config`. `sponge`, `sensor`:
+    /// dicts overriding SpongeParams / SensorParams fields.
+    #[new]
+    #[pyo3(signature = (
+        robot="kuka_lwr4", surface=None, rate_hz=500.0, *, control=None, substeps=1,
+        solver_iterations=2, initial_q=None, urdf_path=None, sponge=None, sensor=None, seed=0
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        robot: &str,
+        surface: Option<PyRef<'_, PySurface>>,
+        rate_hz: f64,
+        control: Option<&Bound<'_, PyAny>>,
+        substeps: u32,
+        solver_iterations: u32,
+        initial_q: Option<&Bound<'_, PyAny>>,
+        urdf_path: Option<PathBuf>,
+        sponge: Option<&Bound<'_, PyDict>>,
+        sensor: Option<&Bound<'_, PyDict>>,
+        seed: u64,
+    ) -> Result<Self> {
+        let model = robot_from_name(robot)?;
+        let mut cfg = SimConfig::for_robot(model);
+        if let Some(s) = surface {
+            cfg.surface = s.inner.clone();
+        }
+        cfg.rate_hz = rate_hz;
+        if let Some(c) = control {
+            cfg.control = control_from(c, model)?;
+        }
+        cfg.substeps = substeps;
+        cfg.solver_iterations = solver_iterations;
+        if let Some(q) = initial_q {
+            cfg.initial_q = Some(fixed::<DOF>(q, "initial_q")?);
+        }
+        cfg.urdf_path = urdf_path;
+        cfg.sponge = config_from_kwargs(&SpongeParams::default(), sponge, "sponge")?;
+        cfg.sensor = config_from_kwargs(&SensorParams::default(), sensor, "sensor")?;
+        cfg.seed = seed;
+        let cfg = with_urdf(cfg)?;
+        let inner = detached(py, move || Ok(World::new(cfg)?))?;
+        Ok(Self { inner })
+    }
+
+    /// A world from a full configuration dict (the form `config` returns).
+    #[staticmethod]
+    fn from_config(py: Python<'_>, config: &Bound<'_, PyAny>) -> Result<Self> {
+        let cfg: SimConfig = from_json_value(to_value(config, "config")?, "world config")?;
+        let cfg = with_urdf(cfg)?;
+        let inner = detached(py, move || Ok(World::new(cfg)?))?;
+        Ok(Self { inner })
+    }
+
+    /// One control period with joint position targets `q` (7,), rad.
+    fn step_joint_position(&mut self, q: &Bound<'_, PyAny>) -> Result<()> {
+        let q = fixed::<DOF>(q, "q")?;
+        guard(|| Ok(self.inner.step(&Command::JointPosition { q })?))
+    }
+
+    /// One control period with a Cartesian impedance target at the tool tip:
+    /// `position` (3,) m, `orientation` (4,) quaternion (w, x, y, z),
+    /// `stiffness` (6,) N/m and N m/rad (None: 1000 and 50),
+    /// `damping_ratio`, `feedforward_wrench` (6,) N, N m (None: zero).
+    #[pyo3(signature = (position, orientation, stiffness=None, damping_ratio=0.7, feedforward_wrench=None))]
+    fn step_impedance(
+        &mut self,
+        position: &Bound<'_, PyAny>,
+        orientation: &Bound<'_, PyAny>,
+        stiffness: Option<&Bound<'_, PyAny>>,
+        damping_ratio: f64,
+        feedforward_wrench: Option<&Bound<'_, PyAny>>,
+    ) -> Result<()> {
+        let mut cmd = ImpedanceCommand::hold(
+            fixed::<3>(position, "position")?,
+            fixed::<4>(orientation, "orientation")?,
+        );
+        if let Some(k) = stiffness {
+            cmd.stiffness = fixed::<6>(k, "stiffness")?;
+        }
+        cmd.damping_ratio = damping_ratio;
+        if let Some(w) = feedforward_wrench {
+            cmd.feedforward_wrench = fixed::<6>(w, "feedforward_wrench")?;
+        }
+        guard(|| Ok(self.inner.step(&Command::CartesianImpedance(cmd))?))
+    }
+
+    /// `steps` control periods with joint targets `q`, (7,) held or (steps, 7),
+    /// GIL released. Returns a dict of arrays, one row per step (keys as
+    /// RobotState's attributes).
+    fn run_joint_position<'py>(
+        &mut self,
+        py: Python<'py>,
+        steps: usize,
+        q: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyDict>> {
+        check_rows(steps)?;
+        let q = rows_or_broadcast(q, "q", steps, DOF)?;
+        let commands = q
+            .chunks_exact(DOF)
+            .map(|r| {
+                let mut q = [0.0; DOF];
+                q.copy_from_slice(r);
+                Command::JointPosition { q }
+            })
+            .collect();
+        let rec = self.run(py, commands)?;
+        Ok(rec.into_dict(py)?)
+    }
+
+    /// `steps` control periods under Cartesian impedance targets, GIL
+    /// released: each argument is one row held for every step or one row per
+    /// step ((steps, k)). Returns a dict of arrays as `run_joint_position`.
+    #[pyo3(signature = (steps, position, orientation, stiffness=None, damping_ratio=0.7, feedforward_wrench=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn run_impedance<'py>(
+        &mut self,
+        py: Python<'py>,
+        steps: usize,
+        position: &Bound<'py, PyAny>,
+        orientation: &Bound<'py, PyAny>,
+        stiffness: Option<&Bound<'py, PyAny>>,
+        damping_ratio: f64,
+        feedforward_wrench: Option<&Bound<'py, PyAny>>,
+    ) -> Result<Bound<'py, PyDict>> {
+        check_rows(steps)?;
+        let hold = ImpedanceCommand::hold([0.0; 3], [1.0, 0.0, 0.0, 0.0]);
+        let p = rows_or_broadcast(position, "position", steps, 3)?;
+        let o = rows_or_broadcast(orientation, "orientation", steps, 4)?;
+        let k = match stiffness {
+            Some(k) => rows_or_broadcast(k, "stiffness", steps, 6)?,
+            None => hold.stiffness.repeat(steps),
+        };
+        let w = match feedforward_wrench {
+            Some(w) => rows_or_broadcast(w, "feedforward_wrench", steps, 6)?,
+            None => vec![0.0; steps * 6],
+        };
+        let commands = (0..steps)
+            .map(|i| {
+                let mut c = hold;
+                c.position.copy_from_slice(&p[i * 3..i * 3 + 3]);
+                c.orientation.copy_from_slice(&o[i * 4..i * 4 + 4]);
+                c.stiffness.copy_from_slice(&k[i * 6..i * 6 + 6]);
+                c.feedforward_wrench.copy_from_slice(&w[i * 6..i * 6 + 6]);
+                c.damping_ratio = damping_ratio;
+                Command::CartesianImpedance(c)
+            })
+            .collect();
+        let rec = self.run(py, commands)?;
+        Ok(rec.into_dict(py)?)
+    }
+
+    /// Teleports the arm to joint angles `q` (7,) at rest.
+    fn set_configuration(&mut self, q: &Bound<'_, PyAny>) -> Result<()> {
+        let q = fixed::<DOF>(q, "q")?;
+        guard(|| Ok(self.inner.set_configuration(&q)?))
+    }
+
+    /// Replaces the surface.
+    fn set_surface(&mut self, surface: PyRef<'_, PySurface>) -> Result<()> {
+        let s = surface.inner.clone();
+        guard(|| Ok(self.inner.set_surface(s)?))
+    }
+
+    /// The coach's push (3,) N, base frame, from the next step on.
+    fn set_external_force(&mut self, force: &Bound<'_, PyAny>) -> Result<()> {
+        let f = fixed::<3>(force, "force")?;
+        guard(|| Ok(self.inner.set_external_force(f)?))
+    }
+
+    /// Rebuilds the world at t = 0 (keeping the current surface).
+    fn reset(&mut self, py: Python<'_>) -> Result<()> {
+        let world = &mut self.inner;
+        detached(py, move || Ok(world.reset()?))
+    }
+
+    /// Pose of the tool tip as the (f32) physics places it, 4x4.
+    fn simulated_tool_tip_pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let m = self.inner.simulated_tool_tip_pose().to_homogeneous();
+        let v: Vec<f64> = (0..4)
+            .flat_map(|r| (0..4).map(move |c| (r, c)))
+            .map(|(r, c)| m[(r, c)])
+            .collect();
+        out2(py, v, 4, 4)
+    }
+
+    /// The state after the last step.
+    #[getter]
+    fn state(&self) -> PyRobotState {
+        PyRobotState {
+            inner: *self.inner.state(),
+        }
+    }
+    /// Simulation time, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    /// Control period, s.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+    /// Control rate, Hz.
+    #[getter]
+    fn rate_hz(&self) -> f64 {
+        self.inner.config().rate_hz
+    }
+    /// The robot's name.
+    #[getter]
+    fn robot(&self) -> &'static str {
+        robot_name(self.inner.config().robot)
+    }
+    /// The current surface.
+    #[getter]
+    fn surface(&self) -> PySurface {
+        PySurface {
+            inner: self.inner.config().surface.clone(),
+        }
+    }
+    /// The robot's home configuration, rad, shape (7,).
+    #[getter]
+    fn home_configuration<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.home_configuration())
+    }
+    /// Joint limits [lower, upper], rad, shape (7, 2).
+    #[getter]
+    fn joint_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let v: Vec<f64> = self.inner.kinematics().limits().concat();
+        out2(py, v, DOF, 2)
+    }
+    /// The URDF file in use.
+    #[getter]
+    fn urdf_path(&self) -> String {
+        self.inner.config().urdf().display().to_string()
+    }
+    /// The full configuration, as a dict (`World.from_config` takes it).
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, self.inner.config())
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let c = self.inner.config();
+        format!(
+            "World(robot={:?}, surface={}, rate_hz={}, control={}, substeps={}; time={})",
+            robot_name(c.robot),
+            PySurface {
+                inner: c.surface.clone()
+            }
+            .__repr__(),
+            f(c.rate_hz),
+            py_repr(py, &c.control),
+            c.substeps,
+            f(self.inner.time()),
+        )
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Simulated people
+// ---------------------------------------------------------------------------
+
+fn pattern_from(name: &str) -> Result<WipingPattern> {
+    match name {
+        "left_right" => Ok(WipingPattern::LeftRight),
+        "circle" => Ok(WipingPattern::Circle),
+        "figure_eight" => Ok(WipingPattern::FigureEight),
+        other => Err(Error::Param(format!(
+            "unknown pattern `{other}`, expected left_right, circle, figure_eight"
+        ))),
+    }
+}
+
+fn pattern_name(p: WipingPattern) -> &'static str {
+    match p {
+        WipingPattern::LeftRight => "left_right",
+        WipingPattern::Circle => "circle",
+        WipingPattern::FigureEight => "figure_eight",
+    }
+}
+
+/// A person moving the sponge through a periodic pattern, tracked by motion
+/// capture (§5.2), with slow frequency drift and measurement noise.
+#[pyclass(module = "perimo._core", name = "Demonstrator")]
+pub struct PyDemonstrator {
+    inner: Demonstrator,
+    seed: u64,
+}
+
+#[pymethods]
+impl PyDemonstrator {
+    /// `pattern`: "left_right", "circle" or "figure_eight"; `center` (3,) m;
+    /// `amplitude` (A_x, A_y) m; `frequency_hz`.
+    #[new]
+    #[pyo3(signature = (
+        pattern="left_right", center=(0.55, 0.0, 0.15), amplitude=(0.0, 0.1), frequency_hz=1.0,
+        *, frequency_drift=0.03, drift_period_s=20.0, noise_std_m=0.001, sample_rate_hz=120.0, seed=0
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        pattern: &str,
+        center: (f64, f64, f64),
+        amplitude: (f64, f64),
+        frequency_hz: f64,
+        frequency_drift: f64,
+        drift_period_s: f64,
+        noise_std_m: f64,
+        sample_rate_hz: f64,
+        seed: u64,
+    ) -> Result<Self> {
+        let p = pattern_from(pattern)?;
+        let inner = guard(|| {
+            Ok(Demonstrator::new(
+                p,
+                [center.0, center.1, center.2],
+                [amplitude.0, amplitude.1],
+                frequency_hz,
+            )?
+            .with_imperfections(
+                frequency_drift,
+                drift_period_s,
+                noise_std_m,
+                sample_rate_hz,
+                seed,
+            )?)
+        })?;
+        Ok(Self { inner, seed })
+    }
+
+    /// Records `duration_s` s at the sample rate from t = 0: returns
+    /// `(times (N,), positions (N, 3), frequencies_hz (N,))`.
+    fn record<'py>(&mut self, py: Python<'py>, duration_s: f64) -> Result<Bound<'py, PyTuple>> {
+        if !(0.0..=1.0e5).contains(&duration_s) {
+            return Err(Error::Param(format!(
+                "`duration_s` must be in [0, 1e5], got {duration_s}"
+            )));
+        }
+        let demo = &mut self.inner;
+        let rec = detached(py, move || Ok(demo.record(duration_s)))?;
+        let n = rec.times.len();
+        let pos: Vec<f64> = rec.positions.concat();
+        Ok(PyTuple::new(
+            py,
+            [
+                PyArray1::from_vec(py, rec.times).into_any(),
+                out2(py, pos, n, 3).into_any(),
+                PyArray1::from_vec(py, rec.frequencies_hz).into_any(),
+            ],
+        )?)
+    }
+
+    /// One noisy measurement at time t, shape (3,).
+    fn sample<'py>(&mut self, py: Python<'py>, t: f64) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.sample(t))
+    }
+    /// Noise-free position at time t, shape (3,).
+    fn true_position<'py>(&self, py: Python<'py>, t: f64) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.true_position(t))
+    }
+    /// True phase at time t (rad, unwrapped).
+    fn true_phase(&self, t: f64) -> f64 {
+        self.inner.true_phase(t)
+    }
+    /// True frequency at time t, Hz.
+    fn true_frequency_hz(&self, t: f64) -> f64 {
+        self.inner.true_frequency_hz(t)
+    }
+
+    fn __repr__(&self) -> String {
+        let d = &self.inner;
+        format!(
+            "Demonstrator(pattern={:?}, center={}, amplitude={}, frequency_hz={}, \
+             frequency_drift={}, drift_period_s={}, noise_std_m={}, sample_rate_hz={}, seed={})",
+            pattern_name(d.pattern),
+            fl(&d.center),
+            fl(&d.amplitude),
+            f(d.frequency_hz),
+            f(d.frequency_drift),
+            f(d.drift_period_s),
+            f(d.noise_std_m),
+            f(d.sample_rate_hz),
+            self.seed,
+        )
+    }
+}
+
+/// A person pushing on the tool at chosen parts of the period (§5.3, Fig. 9).
+#[pyclass(module = "perimo._core", name = "PushCoach", frozen)]
+pub struct PyPushCoach {
+    inner: PushCoach,
+}
+
+#[pymethods]
+impl PyPushCoach {
+    /// `pulses`: dicts with keys direction (3,), magnitude_n, phase_start,
+    /// phase_end (fractions of the period); active in periods
+    /// first_period <= k < last_period.
+    #[new]
+    #[pyo3(signature = (pulses, first_period=0, last_period=u64::MAX))]
+    fn new(pulses: &Bound<'_, PyAny>, first_period: u64, last_period: u64) -> Result<Self> {
+        let pulses: Vec<PushPulse> = from_json_value(to_value(pulses, "pulses")?, "pulses")?;
+        let inner = guard(|| Ok(PushCoach::new(pulses, first_period, last_period)?))?;
+        Ok(Self { inner })
+    }
+
+    /// The push force (3,) N at time t and unwrapped phase (rad).
+    fn force_at<'py>(&self, py: Python<'py>, t: f64, phase: f64) -> Bound<'py, PyArray1<f64>> {
+        out1(py, &self.inner.force_at(t, phase))
+    }
+
+    /// Forces for arrays of times and phases (N,): shape (N, 3).
+    fn force_at_batch<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        phase: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray2<f64>>> {
+        let t = crate::convert::any_vector(t, "t")?;
+        let phase = crate::convert::vector(phase, "phase", t.len())?;
+        let v: Vec<f64> = t
+            .iter()
+            .zip(&phase)
+            .flat_map(|(&t, &p)| self.inner.force_at(t, p))
+            .collect();
+        Ok(out2(py, v, t.len(), 3))
+    }
+
+    /// The pulses, as dicts.
+    #[getter]
+    fn pulses<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.inner.pulses)
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "PushCoach(pulses={}, first_period={}, last_period={})",
+            py_repr(py, &self.inner.pulses),
+            self.inner.first_period,
+            self.inner.last_period
+        )
+    }
+}
+
+/// A scripted visual coach (§5.3 Fig. 10, §5.4 Fig. 12).
+#[pyclass(module = "perimo._core", name = "GestureCoach", frozen)]
+pub struct PyGestureCoach {
+    inner: GestureCoach,
+}
+
+#[pymethods]
+impl PyGestureCoach {
+    /// `segments`: dicts with keys start_s, end_s, hand ("Left"/"Right"),
+    /// gesture ("None", "OneFingerPoint", "TwoFingerPull", "FistPush",
+    /// "OpenHand"), wrist (3,), elbow (3,), target (3,) or None.
+    #[new]
+    fn new(segments: &Bound<'_, PyAny>) -> Result<Self> {
+        let segments: Vec<GestureSegment> =
+            from_json_value(to_value(segments, "segments")?, "gesture segments")?;
+        let inner = guard(|| Ok(GestureCoach::new(segments)?))?;
+        Ok(Self { inner })
+    }
+
+    /// The tracker frame at time t, as a dict.
+    fn sample<'py>(&self, py: Python<'py>, t: f64) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.inner.sample(t))
+    }
+
+    /// The script, as dicts.
+    #[getter]
+    fn segments<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.inner.segments)
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "GestureCoach(segments={})",
+            py_repr(py, &self.inner.segments)
+        )
+    }
+}

@@ -1,0 +1,61 @@
+"""Shared fixtures of the perimo Python tests.
+
+The suite runs against the installed package (a wheel built in a fresh
+virtual environment by scripts/python-test), never against the source tree.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+# Seeded property tests: the same examples on every run and machine.
+settings.register_profile(
+    "perimo",
+    derandomize=True,
+    database=None,
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile("perimo")
+
+REPO = Path(__file__).resolve().parents[2]
+ROBOTS = REPO / "robots"
+KUKA_URDF = ROBOTS / "kuka_lwr4.urdf"
+
+TAU = 2.0 * math.pi
+
+
+@pytest.fixture(scope="session")
+def kuka_urdf() -> Path:
+    assert KUKA_URDF.is_file(), f"missing {KUKA_URDF}"
+    return KUKA_URDF
+
+
+@pytest.fixture()
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
+
+
+PLANAR_URDF = """
+<robot name="planar">
+  <link name="base"/> <link name="upper"/> <link name="fore"/> <link name="tip"/>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/> <child link="upper"/> <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+  <joint name="elbow" type="revolute">
+    <origin xyz="0.3 0 0"/>
+    <parent link="upper"/> <child link="fore"/> <axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+  <joint name="tool" type="fixed">
+    <origin xyz="0.2 0 0"/> <parent link="fore"/> <child link="tip"/>
+  </joint>
+</robot>
+"""

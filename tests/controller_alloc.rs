@@ -1,0 +1,124 @@
+//! The controller's step allocates nothing, in every phase: a counting global
+//! allocator watches the demonstration, the reproduction, seeking, adapting
+//! and coaching (gestures, pushes, markers) against a simple elastic table.
+
+use perimo::controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
+use perimo_adapt::{GestureFrame, GestureKind, Method};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::f64::consts::TAU;
+
+struct Counting;
+thread_local! {
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+    static ON: Cell<bool> = const { Cell::new(false) };
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if ON.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if ON.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+#[global_allocator]
+static A: Counting = Counting;
+
+/// A point robot that follows the command exactly, over an elastic table
+/// (1000 N/m) at z = 0.1, with a little friction.
+fn feedback(t: f64, pos: [f64; 3], vel: [f64; 3], push: f64) -> Feedback {
+    let fz = if pos[2] < 0.1 {
+        1000.0 * (0.1 - pos[2])
+    } else {
+        0.0
+    };
+    Feedback {
+        time: t,
+        tool_position: pos,
+        tool_orientation: [0.0, 1.0, 0.0, 0.0],
+        tool_velocity: vel,
+        wrench: [push, -0.3 * fz * vel[1].signum(), fz, 0.0, 0.0, 0.0],
+        q: [0.0; 7],
+    }
+}
+
+#[test]
+fn every_phase_of_the_control_step_allocates_nothing() {
+    let cfg = ControllerConfig::new(Method::Derived, 500.0);
+    let mut c = Controller::new(cfg).unwrap();
+    let mut out = Output::default();
+    let dt = 0.002;
+    let mut pos = [0.55, 0.0, 0.15];
+    let mut vel = [0.0; 3];
+    let gesture = GestureFrame {
+        left_wrist: [0.85, 0.0, 0.15],
+        left_elbow: [1.1, 0.0, 0.25],
+        right_wrist: [2.0, 0.5, 0.0],
+        right_elbow: [2.2, 0.5, 0.0],
+        kind: GestureKind::TwoFingerPull,
+        target: [0.55, 0.05, 0.1],
+    };
+    let markers = [[0.53, 0.0, 0.13], [0.53, 0.0, 0.1]];
+    let mut seen = std::collections::BTreeSet::new();
+    let mut alloc_in = std::collections::BTreeMap::new();
+    let mut step = |k: usize, c: &mut Controller, out: &mut Output| {
+        let t = (k + 1) as f64 * dt;
+        let demo = if k.is_multiple_of(4) {
+            Some(([0.55, 0.0 + 0.08 * (TAU * 0.8 * t).sin(), 0.13], 4.0 * dt))
+        } else {
+            None
+        };
+        let coach = c.phase() == Phase::Adapt || c.phase() == Phase::Coach;
+        let cycle = (k / 500) % 6;
+        let g = (coach && cycle == 1).then_some(&gesture);
+        let m = (coach && cycle == 3).then_some(&markers[..]);
+        let push = if coach && cycle == 5 { 15.0 } else { 0.0 };
+        let inputs = Inputs {
+            demo,
+            gesture: g,
+            markers: m,
+        };
+        let fb = feedback(t, pos, vel, push);
+        c.step(&fb, &inputs, out);
+        let new = out.command.position;
+        vel = [
+            (new[0] - pos[0]) / dt,
+            (new[1] - pos[1]) / dt,
+            (new[2] - pos[2]) / dt,
+        ];
+        pos = new;
+    };
+    // Every step is counted, from the first one of a fresh controller
+    // (construction allocates; stepping must not, in any phase).
+    for k in 0..200_000 {
+        let before = COUNT.with(Cell::get);
+        ON.with(|o| o.set(true));
+        step(k, &mut c, &mut out);
+        ON.with(|o| o.set(false));
+        let n = COUNT.with(Cell::get) - before;
+        seen.insert(c.phase());
+        if n > 0 {
+            *alloc_in.entry(c.phase()).or_insert(0u64) += n;
+        }
+        if c.adapted_periods() > 12 {
+            break;
+        }
+    }
+    assert!(
+        seen.contains(&Phase::Demonstrate)
+            && seen.contains(&Phase::Reproduce)
+            && seen.contains(&Phase::Adapt),
+        "{seen:?}"
+    );
+    assert!(seen.contains(&Phase::Coach), "coaching never ran: {seen:?}");
+    assert!(alloc_in.is_empty(), "allocations per phase: {alloc_in:?}");
+}

@@ -1,0 +1,297 @@
+//! The paper's §5.2–5.4 experiments on the built-in simulator, end to end:
+//! demonstration → learning → seeking contact → adaptation → coaching, with
+//! the thresholds of the controller issue.
+
+use perimo::scenario::{CoachSpec, RunResult, Scenario, SurfaceSpec, run_scenario};
+use perimo_adapt::Method;
+use perimo_sim::RobotModel;
+
+fn run(robot: RobotModel, surface: SurfaceSpec, method: Method, coach: CoachSpec) -> RunResult {
+    let mut sc = Scenario::new(robot, surface, method);
+    sc.coach = coach;
+    run_scenario(&sc, None).unwrap()
+}
+
+/// The force thresholds: within 15 periods of adaptation, over a period,
+/// mean |F − F_0| ≤ `mean`, RMS ≤ `rms`, contact ≥ 99 %, peak at first
+/// contact ≤ 3 F_0, and the feed-forward alone RMS ≤ 1.5 N.
+fn check_force(r: &RunResult, mean: f64, rms: f64) {
+    let m = &r.metrics;
+    let f = &m.final_;
+    let tag = format!("{} {} {}", m.robot, m.surface, m.method);
+    assert!(m.aborted.is_none(), "{tag}: {:?}", m.aborted);
+    assert!(
+        m.periods.len() >= 15,
+        "{tag}: only {} periods",
+        m.periods.len()
+    );
+    assert!(
+        f.force_mean_error_n <= mean,
+        "{tag}: mean |F-F0| {:.3} N",
+        f.force_mean_error_n
+    );
+    assert!(
+        f.force_rms_error_n <= rms,
+        "{tag}: RMS {:.3} N",
+        f.force_rms_error_n
+    );
+    assert!(
+        f.contact_fraction >= 0.99,
+        "{tag}: contact {:.3}",
+        f.contact_fraction
+    );
+    assert!(
+        f.first_contact_peak_force_n <= 3.0 * m.force_target_n,
+        "{tag}: first-contact peak {:.2} N",
+        f.first_contact_peak_force_n
+    );
+    assert!(
+        f.feedforward_only_force_rms_error_n <= 1.5,
+        "{tag}: feed-forward alone RMS {:.3} N",
+        f.feedforward_only_force_rms_error_n
+    );
+    // The frequency was learned from the demonstration (0.8 Hz, ±3 % drift).
+    assert!(
+        (m.learned_frequency_hz - m.demo_frequency_hz).abs() < 0.03 * m.demo_frequency_hz,
+        "{tag}: learned {} Hz",
+        m.learned_frequency_hz
+    );
+    // Phases in order, every transition with a reason.
+    let names: Vec<&str> = m.transitions.iter().map(|t| t.2.as_str()).collect();
+    assert_eq!(
+        &names[..3],
+        &["reproduce", "seek-contact", "adapt"],
+        "{tag}: {names:?}"
+    );
+    assert!(m.transitions.iter().all(|t| !t.3.is_empty()));
+}
+
+#[test]
+fn lwr4_holds_6n_on_flat_tilted_and_curved_surfaces() {
+    for surface in [
+        SurfaceSpec::Flat,
+        SurfaceSpec::Tilted { degrees: 10.0 },
+        SurfaceSpec::Curved { radius_m: 0.5 },
+    ] {
+        let r = run(
+            RobotModel::KukaLwr4,
+            surface,
+            Method::ChangeReference,
+            CoachSpec::None,
+        );
+        check_force(&r, 0.5, 1.0);
+    }
+}
+
+#[test]
+fn the_three_methods_on_the_tilted_surface() {
+    let tilted = SurfaceSpec::Tilted { degrees: 10.0 };
+    let derived = run(
+        RobotModel::KukaLwr4,
+        tilted,
+        Method::Derived,
+        CoachSpec::None,
+    );
+    check_force(&derived, 0.5, 1.0);
+    // Direct keeps a residual error (Table 1: "will not completely cancel out
+    // the error due to the delay of integration"): a looser mean bound.
+    let direct = run(
+        RobotModel::KukaLwr4,
+        tilted,
+        Method::Direct,
+        CoachSpec::None,
+    );
+    check_force(&direct, 0.7, 1.0);
+    assert!(derived.metrics.final_.force_rms_error_n < direct.metrics.final_.force_rms_error_n);
+}
+
+#[test]
+fn the_feedback_share_shrinks_as_the_feedforward_learns() {
+    // §6: the first period after contact needs the feedback; at the end the
+    // learned feed-forward alone is nearly as good as feedback + feed-forward.
+    let r = run(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Tilted { degrees: 10.0 },
+        Method::ChangeReference,
+        CoachSpec::None,
+    );
+    let p = &r.metrics.periods;
+    assert!(p[0].force_rms_error_n > 2.0 * r.metrics.final_.force_rms_error_n);
+    let ff = r.metrics.final_.feedforward_only_force_rms_error_n;
+    assert!(
+        ff < 1.5 * r.metrics.final_.force_rms_error_n + 0.1,
+        "feed-forward alone {ff} N"
+    );
+}
+
+#[test]
+fn armar3_in_position_mode_and_cbi_in_impedance_mode() {
+    for robot in [RobotModel::Armar3, RobotModel::Cbi] {
+        let r = run(
+            robot,
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            Method::ChangeReference,
+            CoachSpec::None,
+        );
+        check_force(&r, 0.5, 1.0);
+    }
+}
+
+#[test]
+fn force_coaching_changes_the_pushed_part_and_it_stays() {
+    // Figs. 8–9: pushes across the wipe at 15–35 % of the period for 4 periods.
+    let r = run(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Tilted { degrees: 10.0 },
+        Method::ChangeReference,
+        CoachSpec::Force,
+    );
+    let c = &r.metrics.coaching;
+    assert!(c.change_inside_m > 0.01, "inside {} m", c.change_inside_m);
+    assert!(
+        c.change_outside_m < 0.2 * c.change_inside_m,
+        "outside {} m vs inside {} m",
+        c.change_outside_m,
+        c.change_inside_m
+    );
+    assert!(r.metrics.transitions.iter().any(|t| t.2 == "coach"));
+    assert!(r.metrics.aborted.is_none());
+}
+
+#[test]
+fn gestures_pull_move_the_centre_and_slow_down() {
+    // Fig. 12 (ARMAR-III): the pull moves the motion towards the coach (+x),
+    // one finger moves the centre 5 cm along +y, the open hand halves the speed.
+    let r = run(
+        RobotModel::Armar3,
+        SurfaceSpec::Flat,
+        Method::ChangeReference,
+        CoachSpec::Gesture,
+    );
+    let c = &r.metrics.coaching;
+    assert!(
+        (c.goal_shift_m[1] - 0.05).abs() < 0.005,
+        "goal moved {:?}",
+        c.goal_shift_m
+    );
+    assert!(c.goal_shift_m[0].abs() < 0.005);
+    assert!(
+        (0.45..0.6).contains(&c.slow_down_ratio),
+        "slowest {:.2} of the learned frequency",
+        c.slow_down_ratio
+    );
+    assert!(
+        c.pull_shift_m > 0.002,
+        "the pull moved the motion {} m towards the coach",
+        c.pull_shift_m
+    );
+    // And the frequency came back after the open hand.
+    let last = *r.frequency_hz.last().unwrap();
+    assert!((last - r.metrics.learned_frequency_hz).abs() < 0.02 * r.metrics.learned_frequency_hz);
+}
+
+#[test]
+fn the_marker_field_coaches_where_the_markers_are() {
+    let r = run(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Flat,
+        Method::ChangeReference,
+        CoachSpec::Markers,
+    );
+    let c = &r.metrics.coaching;
+    assert!(c.change_inside_m > 0.002, "inside {} m", c.change_inside_m);
+    assert!(c.change_outside_m < 0.5 * c.change_inside_m);
+}
+
+#[test]
+fn a_run_writes_metrics_skill_and_a_readable_mcap() {
+    let dir = std::env::temp_dir().join(format!("perimo-wipe-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut sc = Scenario::new(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Flat,
+        Method::ChangeReference,
+    );
+    sc.out_dir = Some(dir.clone());
+    sc.periods = 4;
+    let r = run_scenario(&sc, None).unwrap();
+    // metrics.json has the documented keys.
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+    for key in [
+        "robot",
+        "surface",
+        "method",
+        "rate_hz",
+        "force_target_n",
+        "demo_frequency_hz",
+        "learned_frequency_hz",
+        "periods",
+        "final",
+        "coaching",
+        "deadline_misses",
+        "control_step_us",
+    ] {
+        assert!(m.get(key).is_some(), "metrics.json lacks `{key}`");
+    }
+    for key in [
+        "index",
+        "phase",
+        "force_mean_error_n",
+        "force_rms_error_n",
+        "contact_fraction",
+        "peak_force_n",
+    ] {
+        assert!(
+            m["periods"][0].get(key).is_some(),
+            "periods[0] lacks `{key}`"
+        );
+    }
+    for key in [
+        "force_mean_error_n",
+        "force_rms_error_n",
+        "contact_fraction",
+        "feedforward_only_force_rms_error_n",
+    ] {
+        assert!(m["final"][key].is_number(), "final.{key}");
+    }
+    for key in ["median", "p99", "max"] {
+        assert!(m["control_step_us"][key].as_f64().unwrap() > 0.0);
+    }
+    // The skill replays.
+    let skill = perimo_dmp::Skill::load(dir.join("skill.json")).unwrap();
+    assert_eq!(skill, r.skill);
+    // The MCAP log: every topic, with messages.
+    let bytes = std::fs::read(dir.join("run.mcap")).unwrap();
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        *counts.entry(msg.channel.topic.clone()).or_default() += 1;
+    }
+    for topic in [
+        "/tool/pose",
+        "/tool/desired_pose",
+        "/force",
+        "/phase",
+        "/log",
+        "/dmp/weights",
+        "/adaptation",
+        "/scene",
+        "/scene/learned_path",
+        "/joint_states",
+    ] {
+        assert!(
+            counts.get(topic).copied().unwrap_or(0) > 0,
+            "no messages on {topic}: {counts:?}"
+        );
+    }
+    // Phase transitions are in the log with their reason.
+    let log: Vec<String> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .filter_map(|m| m.ok())
+        .filter(|m| m.channel.topic == "/log")
+        .map(|m| String::from_utf8_lossy(&m.data).to_string())
+        .collect();
+    assert!(log.iter().any(|l| l.contains("contact found")), "{log:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
