@@ -368,7 +368,7 @@ pub struct Output {
 
 /// The controller. Construct with [`Controller::new`], call [`Controller::step`]
 /// once per cycle; nothing allocates after construction.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Controller {
     cfg: ControllerConfig,
     dt: f64,

@@ -1179,7 +1179,20 @@ pub fn summary_table(m: &Metrics, out_dir: Option<&Path>) -> String {
     if !m.coaching.description.is_empty() {
         let c = &m.coaching;
         s.push_str(&format!("  coaching           {}\n", c.description));
-        s.push_str(&format!("                     change inside {:.1} mm, outside {:.1} mm, goal moved ({:.1}, {:.1}) mm, slowest {:.0} % speed\n", 1e3 * c.change_inside_m, 1e3 * c.change_outside_m, 1e3 * c.goal_shift_m[0], 1e3 * c.goal_shift_m[1], 100.0 * c.slow_down_ratio));
+        s.push_str(&format!(
+            "                     motion changed {:.1} mm inside the coached part of the period, {:.1} mm outside\n",
+            1e3 * c.change_inside_m,
+            1e3 * c.change_outside_m
+        ));
+        if c.kind == "gesture" {
+            s.push_str(&format!(
+                "                     pull moved the motion {:.1} mm towards the coach; centre moved ({:.1}, {:.1}) mm; slowest {:.0} % of the learned frequency\n",
+                1e3 * c.pull_shift_m,
+                1e3 * c.goal_shift_m[0],
+                1e3 * c.goal_shift_m[1],
+                100.0 * c.slow_down_ratio
+            ));
+        }
     }
     s.push_str(&format!(
         "  control step       median {:.2} us, p99 {:.2} us, max {:.1} us; {} deadline misses\n",

@@ -125,6 +125,19 @@ impl Ilwr {
         self.p.iter_mut().for_each(|p| *p = self.cfg.initial_p);
     }
 
+    fn check_dof(&self, dmp: &PeriodicDmp, dof: usize) -> Result<()> {
+        self.check(dmp)?;
+        if dof < self.dof {
+            Ok(())
+        } else {
+            Err(DmpError::SizeMismatch {
+                what: "dof index (must be < dof)",
+                expected: self.dof,
+                got: dof,
+            })
+        }
+    }
+
     fn check(&self, dmp: &PeriodicDmp) -> Result<()> {
         check_len("dmp dof", self.dof, dmp.dof())?;
         check_len("dmp n_kernels", self.n, dmp.n_kernels())
@@ -173,14 +186,7 @@ impl Ilwr {
         yd: f64,
         ydd: f64,
     ) -> Result<()> {
-        self.check(dmp)?;
-        if dof >= self.dof {
-            return Err(DmpError::SizeMismatch {
-                what: "dof index (must be < dof)",
-                expected: self.dof,
-                got: dof,
-            });
-        }
+        self.check_dof(dmp, dof)?;
         finite("y", y)?;
         finite("yd", yd)?;
         finite("ydd", ydd)?;
@@ -193,14 +199,7 @@ impl Ilwr {
     /// the hook of the Direct (22) and Derived (24) methods and of coaching
     /// (25), (26), (32), (37). With `e = 0` the weights do not change.
     pub fn update_with_error(&mut self, dmp: &mut PeriodicDmp, dof: usize, e: f64) -> Result<()> {
-        self.check(dmp)?;
-        if dof >= self.dof {
-            return Err(DmpError::SizeMismatch {
-                what: "dof index (must be < dof)",
-                expected: self.dof,
-                got: dof,
-            });
-        }
+        self.check_dof(dmp, dof)?;
         finite("e", e)?;
         self.update_dof(dmp, dof, Target::Error(e));
         Ok(())
@@ -218,14 +217,7 @@ impl Ilwr {
         e: f64,
         phase: f64,
     ) -> Result<()> {
-        self.check(dmp)?;
-        if dof >= self.dof {
-            return Err(DmpError::SizeMismatch {
-                what: "dof index (must be < dof)",
-                expected: self.dof,
-                got: dof,
-            });
-        }
+        self.check_dof(dmp, dof)?;
         finite("e", e)?;
         finite("phase", phase)?;
         dmp.kernels().activations(phase, &mut self.psi);
