@@ -17,7 +17,7 @@
 //! errors, and every error names the dotted key and, where it can be found,
 //! the line.
 
-use crate::controller::ControllerConfig;
+use crate::controller::{ConfigError, ControllerConfig};
 use crate::scenario::{SurfaceSpec, parse_robot, robot_name};
 use perimo_adapt::Method;
 use perimo_sim::RobotModel;
@@ -273,16 +273,21 @@ impl DaemonConfig {
         // 2. Structure: unknown and missing keys, types.
         let cfg: DaemonConfig = toml::from_str(src).map_err(|e| de_error(src, &e))?;
         // 3. Ranges.
-        cfg.validate().map_err(|(key, reason)| {
-            let line = line_of_key(src, &key);
-            ConfigFileError::Invalid { key, line, reason }
+        cfg.validate().map_err(|e| {
+            let line = line_of_key(src, &e.key);
+            ConfigFileError::Invalid {
+                key: e.key,
+                line,
+                reason: e.reason,
+            }
         })?;
         Ok(cfg)
     }
 
-    /// Checks every value; the error is `(dotted key, reason)`.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let bad = |k: &str, r: String| Err((k.to_string(), r));
+    /// Checks every value (the controller's through
+    /// [`ControllerConfig::validate`]); the error names the dotted key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |k: &str, r: String| Err(ConfigError::new(k, r));
         let range = |k: &str, v: f64, lo: f64, hi: f64, unit: &str| {
             if v.is_finite() && v >= lo && v <= hi {
                 Ok(())
@@ -296,22 +301,8 @@ impl DaemonConfig {
         range("demo.amplitude_m", d.amplitude_m, 0.0, 0.5, "m")?;
         range("demo.sample_rate_hz", d.sample_rate_hz, 10.0, 1000.0, "Hz")?;
         let t = &self.transport;
-        let p = &t.prefix;
-        if p.is_empty()
-            || p.len() > 200
-            || p.starts_with('/')
-            || p.ends_with('/')
-            || p.contains("//")
-            || !p
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '/' | '-' | '_' | '.'))
-        {
-            return bad(
-                "transport.prefix",
-                format!(
-                    "`{p}` must be 1-200 characters of A-Z a-z 0-9 - _ . and inner `/`, without a leading or trailing `/`"
-                ),
-            );
+        if let Err(r) = validate_prefix(&t.prefix) {
+            return bad("transport.prefix", r);
         }
         range(
             "transport.gesture_max_age_ms",
@@ -369,7 +360,7 @@ impl DaemonConfig {
         }
         self.controller
             .validate()
-            .map_err(|e| (format!("controller.{}", e.key), e.reason))?;
+            .map_err(|e| ConfigError::new(&format!("controller.{}", e.key), e.reason))?;
         if self.robot.driver == Driver::Simulator
             && !(50.0..=2000.0).contains(&self.controller.rate_hz)
         {
@@ -389,6 +380,25 @@ impl DaemonConfig {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("the configuration is plain data with string keys")
     }
+}
+
+/// Checks an iceoryx2 service prefix: 1–200 characters of `A-Z a-z 0-9 - _ .`
+/// and inner `/`, without a leading or trailing `/`.
+pub fn validate_prefix(p: &str) -> Result<(), String> {
+    if p.is_empty()
+        || p.len() > 200
+        || p.starts_with('/')
+        || p.ends_with('/')
+        || p.contains("//")
+        || !p
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '/' | '-' | '_' | '.'))
+    {
+        return Err(format!(
+            "`{p}` must be 1-200 characters of A-Z a-z 0-9 - _ . and inner `/`, without a leading or trailing `/`"
+        ));
+    }
+    Ok(())
 }
 
 /// Turns a toml error into a key-naming error.

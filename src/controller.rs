@@ -384,6 +384,8 @@ pub struct Controller {
     orientation: [f64; 4],
     reproduce_until: f64,
     reproduce_started: bool,
+    /// The running DMP holds a skill (learned, or loaded).
+    has_skill: bool,
     no_contact_since: Option<f64>,
     last_coach: f64,
     last_good_wrench: [f64; 6],
@@ -430,6 +432,7 @@ impl Controller {
             orientation: [1.0, 0.0, 0.0, 0.0],
             reproduce_until: 0.0,
             reproduce_started: false,
+            has_skill: false,
             no_contact_since: None,
             last_coach: f64::NEG_INFINITY,
             last_good_wrench: [0.0; 6],
@@ -467,6 +470,7 @@ impl Controller {
         .map_err(|e| ConfigError::new("skill", e.to_string()))?;
         c.dmp = dmp;
         c.phase = Phase::Reproduce;
+        c.has_skill = true;
         Ok(c)
     }
 
@@ -500,13 +504,15 @@ impl Controller {
         &self.law
     }
 
-    /// The skill as it is now (the learned and adapted DMP).
+    /// The skill as it is now: the learned and adapted DMP once it runs, or
+    /// what the learner has so far while demonstrating (also after a hold
+    /// that came before the demonstration converged).
     #[must_use]
     pub fn skill(&self) -> Skill {
-        if self.phase == Phase::Demonstrate {
-            self.learner.skill()
-        } else {
+        if self.has_skill {
             Skill::from_dmp(&self.dmp)
+        } else {
+            self.learner.skill()
         }
     }
 
@@ -862,6 +868,7 @@ impl Controller {
         let period = std::f64::consts::TAU / self.dmp.frequency();
         self.reproduce_until = fb.time + self.cfg.reproduce_periods * period;
         self.reproduce_started = true;
+        self.has_skill = true;
     }
 }
 

@@ -40,21 +40,27 @@
 //! twice per cycle here (state and, for an external robot, the command).
 
 use crate::config::{DaemonConfig, DemoSource, Driver};
-use crate::controller::{CartesianCommand, Controller, Feedback, Inputs, JointCommander, Output, Phase, Transition};
+use crate::controller::{
+    CartesianCommand, Controller, Feedback, Inputs, JointCommander, Output, Phase, Transition,
+};
 use crate::mcaplog::{
-    AdaptationRecord, ForceRecord, JointStateRecord, LogLevel, LogRecord, LoggerThread, McapLogStats, McapLogger, McapLoggerOptions,
-    PhaseRecord, PoseRecord, TransitionRecord, WeightsRecord, MAX_LOG_WEIGHTS,
+    AdaptationRecord, ForceRecord, JointStateRecord, LogLevel, LogRecord, LoggerThread,
+    MAX_LOG_WEIGHTS, McapLogStats, McapLogger, McapLoggerOptions, PhaseRecord, PoseRecord,
+    TransitionRecord, WeightsRecord,
 };
 use crate::msg::{
-    CommandMode, DemoPoseMsg, GestureMsg, MAX_JOINTS, MAX_MARKERS, MarkersMsg, RobotCommandMsg, RobotStateMsg, STIFFNESS_LIMIT, StateMsg,
-    monotonic_now_ns,
+    CommandMode, DemoPoseMsg, GestureMsg, MAX_JOINTS, MAX_MARKERS, MarkersMsg, RobotCommandMsg,
+    RobotStateMsg, STIFFNESS_LIMIT, StateMsg, monotonic_now_ns,
 };
 use crate::rtqueue;
 use crate::scenario::{Scenario, SurfaceSpec, robot_name};
 use crate::transport::{Publisher, Subscriber, Transport, TransportConfig, TransportError};
 use perimo_adapt::{Chain, ChainWorkspace, GestureFrame, GestureKind, Method};
 use perimo_dmp::Skill;
-use perimo_sim::{Command, ControlMode, Demonstrator, ImpedanceCommand, RobotModel, SimConfig, World, WipingPattern};
+use perimo_sim::{
+    Command, ControlMode, Demonstrator, ImpedanceCommand, RobotModel, SimConfig, WipingPattern,
+    World,
+};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -166,16 +172,44 @@ pub struct DaemonSummary {
 /// The robot the loop drives.
 enum Robot {
     Sim(Box<World>),
-    External {
-        cmd: Publisher<RobotCommandMsg>,
-        state: Subscriber<RobotStateMsg>,
-        last: Option<RobotStateMsg>,
-        last_ns: u64,
-        seq: u64,
-        timed_out: bool,
-        chain: Chain,
-        ws: ChainWorkspace,
-    },
+    External(Box<ExternalRobot>),
+}
+
+/// An external driver's ports and what the loop knows of it.
+struct ExternalRobot {
+    cmd: Publisher<RobotCommandMsg>,
+    state: Subscriber<RobotStateMsg>,
+    last: Option<RobotStateMsg>,
+    last_ns: u64,
+    seq: u64,
+    timed_out: bool,
+    chain: Chain,
+    ws: ChainWorkspace,
+}
+
+/// Where the demonstration samples come from (decided at run time for
+/// [`DemoSource::Auto`]: the first of a `demo/pose` sample or `demo.wait_s`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum DemoFrom {
+    /// Not decided yet (waiting for a publisher).
+    Nothing,
+    /// `{prefix}/demo/pose`.
+    External,
+    /// The built-in demonstrator.
+    Simulator,
+    /// No demonstration: a skill was loaded.
+    Skill,
+}
+
+impl DemoFrom {
+    fn name(self) -> &'static str {
+        match self {
+            DemoFrom::Nothing => "none",
+            DemoFrom::External => "external",
+            DemoFrom::Simulator => "simulator",
+            DemoFrom::Skill => "skill",
+        }
+    }
 }
 
 fn ns_of(t: f64) -> u64 {
@@ -242,19 +276,25 @@ fn node_name(what: &str) -> String {
 }
 
 fn unix_now_ns() -> u64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as u64).unwrap_or(0)
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
 }
 
 /// Runs the daemon until `opts.stop` is set or `opts.duration` has passed.
 /// The log is finished, the skill saved and `summary.json` written however
 /// the loop ends; a loop error is returned after that.
 pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary, DaemonError> {
-    cfg.validate().map_err(|(key, reason)| crate::controller::ConfigError::new(&key, reason))?;
+    cfg.validate()?;
     let rate = cfg.controller.rate_hz;
     let dt = 1.0 / rate;
     let robot_model = cfg.robot.model;
     let out_dir = cfg.log.out_dir.clone();
-    std::fs::create_dir_all(&out_dir).map_err(|source| DaemonError::Io { path: out_dir.clone(), source })?;
+    std::fs::create_dir_all(&out_dir).map_err(|source| DaemonError::Io {
+        path: out_dir.clone(),
+        source,
+    })?;
 
     // The controller, from a skill or learning.
     let loaded = match &cfg.skill.load {
@@ -269,20 +309,32 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
     // Kinematics (IK for position-controlled arms, tool velocity from q̇).
     let sim_cfg = sim_config(robot_model, cfg.robot.surface, rate, cfg.robot.seed);
     let chain = Chain::from_urdf_file(sim_cfg.urdf(), "base_link", "tool_tip")?;
-    let position_mode = matches!(robot_model.default_control_mode(), ControlMode::JointPosition { .. });
-    let mut joints = if position_mode { Some(JointCommander::new(chain.clone())?) } else { None };
+    let position_mode = matches!(
+        robot_model.default_control_mode(),
+        ControlMode::JointPosition { .. }
+    );
+    let mut joints = if position_mode {
+        Some(JointCommander::new(chain.clone())?)
+    } else {
+        None
+    };
 
     // Transport.
-    let transport = Transport::new(&node_name("daemon"), TransportConfig::with_prefix(cfg.transport.prefix.clone()))?;
+    let transport = Transport::new(
+        &node_name("daemon"),
+        TransportConfig::with_prefix(cfg.transport.prefix.clone()),
+    )?;
     let ms = |v: f64| (v * 1e6) as u64;
     let mut state_pub = transport.publisher::<StateMsg>()?;
-    let mut gesture_sub = transport.subscriber::<GestureMsg>(ms(cfg.transport.gesture_max_age_ms))?;
-    let mut markers_sub = transport.subscriber::<MarkersMsg>(ms(cfg.transport.markers_max_age_ms))?;
+    let mut gesture_sub =
+        transport.subscriber::<GestureMsg>(ms(cfg.transport.gesture_max_age_ms))?;
+    let mut markers_sub =
+        transport.subscriber::<MarkersMsg>(ms(cfg.transport.markers_max_age_ms))?;
     let mut demo_sub = transport.subscriber::<DemoPoseMsg>(ms(cfg.transport.demo_max_age_ms))?;
     let robot_timeout_ns = ms(cfg.transport.robot_timeout_ms);
     let mut robot = match cfg.robot.driver {
         Driver::Simulator => Robot::Sim(Box::new(World::new(sim_cfg.clone())?)),
-        Driver::External => Robot::External {
+        Driver::External => Robot::External(Box::new(ExternalRobot {
             cmd: transport.publisher::<RobotCommandMsg>()?,
             // A state older than the timeout is as good as none.
             state: transport.subscriber::<RobotStateMsg>(robot_timeout_ns)?,
@@ -292,20 +344,28 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             timed_out: false,
             ws: chain.workspace(),
             chain: chain.clone(),
-        },
+        })),
     };
 
     // The built-in demonstrator: a left–right wipe 3 cm above the wiping centre.
     let c = robot_model.nominal_wiping_center();
-    let mut demonstrator = Demonstrator::new(WipingPattern::LeftRight, [c[0], c[1], c[2] + 0.03], [0.0, cfg.demo.amplitude_m], cfg.demo.frequency_hz)?
-        .with_imperfections(0.03, 20.0, 0.001, cfg.demo.sample_rate_hz, cfg.robot.seed)?;
+    let mut demonstrator = Demonstrator::new(
+        WipingPattern::LeftRight,
+        [c[0], c[1], c[2] + 0.03],
+        [0.0, cfg.demo.amplitude_m],
+        cfg.demo.frequency_hz,
+    )?
+    .with_imperfections(0.03, 20.0, 0.001, cfg.demo.sample_rate_hz, cfg.robot.seed)?;
 
     // Logging and progress: non-real-time threads fed by bounded queues.
     let (mut log_tx, log_rx) = rtqueue::channel::<LogRecord>(cfg.log.queue_capacity);
     let log_file = out_dir.join("run.mcap");
     let logger = if cfg.log.mcap {
         let opts = McapLoggerOptions {
-            joint_names: perimo_sim::JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+            joint_names: perimo_sim::JOINT_NAMES
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
             time_offset_ns: unix_now_ns(),
             ..McapLoggerOptions::default()
         };
@@ -324,7 +384,13 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 let done = ev_rx.is_abandoned();
                 while let Some(tr) = ev_rx.pop() {
                     if progress {
-                        eprintln!("[{:8.3} s] {} -> {}: {}", tr.time, tr.from.name(), tr.to.name(), tr.reason);
+                        eprintln!(
+                            "[{:8.3} s] {} -> {}: {}",
+                            tr.time,
+                            tr.from.name(),
+                            tr.to.name(),
+                            tr.reason
+                        );
                     }
                 }
                 if done {
@@ -333,16 +399,19 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 std::thread::sleep(Duration::from_millis(20));
             }
         })
-        .map_err(|source| DaemonError::Io { path: "perimo-events thread".into(), source })?;
+        .map_err(|source| DaemonError::Io {
+            path: "perimo-events thread".into(),
+            source,
+        })?;
 
     // Loop state.
     let mut out = Output::default();
     let mut transitions: Vec<(f64, String, String, String)> = Vec::with_capacity(64);
     let mut transition_log: Vec<Transition> = Vec::with_capacity(1024);
     let mut demo_mode = match (&loaded, cfg.demo.source) {
-        (Some(_), _) => "skill",
-        (None, DemoSource::Simulator) => "simulator",
-        (None, _) => "none",
+        (Some(_), _) => DemoFrom::Skill,
+        (None, DemoSource::Simulator) => DemoFrom::Simulator,
+        (None, _) => DemoFrom::Nothing,
     };
     let mut demo_t0 = 0.0;
     let mut next_demo = 0.0;
@@ -363,13 +432,17 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
     let mut max_cycle_ns = 0u64;
     let mut last_period = 0u64;
     let mut fb = Feedback::default();
+    let mut qd = [0.0; 7];
     let every = u64::from(cfg.log.every_n_cycles);
     let period_ns = (1e9 / rate).round() as u64;
     let start_ns = monotonic_now_ns();
     let wall = Instant::now();
-    let end_ns = opts.duration.map(|d| start_ns.saturating_add(d.as_nanos() as u64));
+    let end_ns = opts
+        .duration
+        .map(|d| start_ns.saturating_add(d.as_nanos() as u64));
     let mut next_ns = start_ns;
     let mut stopped_by = String::from("signal");
+    let mut learned = false;
 
     let result: Result<(), DaemonError> = (|| {
         loop {
@@ -393,13 +466,27 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                         time: world.time(),
                         tool_position: st.tool_position,
                         tool_orientation: st.tool_orientation,
-                        tool_velocity: [st.tool_velocity[0], st.tool_velocity[1], st.tool_velocity[2]],
+                        tool_velocity: [
+                            st.tool_velocity[0],
+                            st.tool_velocity[1],
+                            st.tool_velocity[2],
+                        ],
                         wrench: st.wrench_base,
                         q: st.q,
                     };
+                    qd = st.qd;
                     true
                 }
-                Robot::External { state, last, last_ns, timed_out, chain, ws, .. } => {
+                Robot::External(ext) => {
+                    let ExternalRobot {
+                        state,
+                        last,
+                        last_ns,
+                        timed_out,
+                        chain,
+                        ws,
+                        ..
+                    } = &mut **ext;
                     if let Some(m) = state.latest(now) {
                         *last = Some(m);
                         *last_ns = now;
@@ -426,6 +513,8 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                                 wrench: m.wrench,
                                 q,
                             };
+                            qd = [0.0; 7];
+                            qd[..n].copy_from_slice(&m.qd[..n]);
                             true
                         }
                         Some(_) => {
@@ -453,15 +542,19 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 markers_ns = m.timestamp_ns;
                 markers_received += 1;
             }
-            let g = gesture.as_ref().filter(|(_, ts)| now.saturating_sub(*ts) <= gesture_age).map(|(f, _)| f);
-            let mk = (markers_n > 0 && now.saturating_sub(markers_ns) <= markers_age).then_some(&markers[..markers_n]);
+            let g = gesture
+                .as_ref()
+                .filter(|(_, ts)| now.saturating_sub(*ts) <= gesture_age)
+                .map(|(f, _)| f);
+            let mk = (markers_n > 0 && now.saturating_sub(markers_ns) <= markers_age)
+                .then_some(&markers[..markers_n]);
             let mut demo_in = None;
             if controller.phase() == Phase::Demonstrate && have_state {
-                if demo_mode != "simulator"
+                if demo_mode != DemoFrom::Simulator
                     && cfg.demo.source != DemoSource::Simulator
                     && let Some(m) = demo_sub.latest(now)
                 {
-                    demo_mode = "external";
+                    demo_mode = DemoFrom::External;
                     let gap = match last_ext_demo_ns {
                         Some(p) if m.timestamp_ns > p => Some((m.timestamp_ns - p) as f64 * 1e-9),
                         Some(_) => None,
@@ -472,12 +565,15 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                         demo_in = Some((m.position, gap.min(0.1)));
                     }
                 }
-                if demo_mode == "none" && cfg.demo.source == DemoSource::Auto && fb.time >= cfg.demo.wait_s {
-                    demo_mode = "simulator";
+                if demo_mode == DemoFrom::Nothing
+                    && cfg.demo.source == DemoSource::Auto
+                    && fb.time >= cfg.demo.wait_s
+                {
+                    demo_mode = DemoFrom::Simulator;
                     demo_t0 = fb.time;
                     next_demo = fb.time;
                 }
-                if demo_mode == "simulator" && fb.time >= next_demo {
+                if demo_mode == DemoFrom::Simulator && fb.time >= next_demo {
                     let s = demonstrator.sample(fb.time - demo_t0);
                     let gap = last_demo_t.map_or(1.0 / cfg.demo.sample_rate_hz, |p| fb.time - p);
                     demo_in = Some((s, gap));
@@ -491,11 +587,16 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
 
             // 3. One controller step.
             if have_state {
-                let inputs = Inputs { demo: demo_in, gesture: g, markers: mk };
+                let inputs = Inputs {
+                    demo: demo_in,
+                    gesture: g,
+                    markers: mk,
+                };
                 controller.step(&fb, &inputs, &mut out);
                 steps += 1;
             }
             if let Some(tr) = out.transition.take() {
+                learned |= tr.from == Phase::Demonstrate && tr.to == Phase::Reproduce;
                 if transition_log.len() < transition_log.capacity() {
                     transition_log.push(tr);
                 }
@@ -505,7 +606,11 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                     from: tr.from.to_msg(),
                     to: tr.to.to_msg(),
                     reason: tr.reason,
-                    level: if tr.to == Phase::Hold { LogLevel::Warning } else { LogLevel::Info },
+                    level: if tr.to == Phase::Hold {
+                        LogLevel::Warning
+                    } else {
+                        LogLevel::Info
+                    },
                 }));
             }
 
@@ -515,7 +620,8 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                     let q = world.state().q;
                     world.step(&to_sim_command(&out.command, joints.as_mut(), &q))?;
                 }
-                Robot::External { cmd, seq, last, .. } => {
+                Robot::External(ext) => {
+                    let ExternalRobot { cmd, seq, last, .. } = &mut **ext;
                     if let Some(st) = last {
                         let mut q = [0.0; 7];
                         q.copy_from_slice(&st.q[..7]);
@@ -530,7 +636,12 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             let tlog = ns_of(fb.time);
             let dmp = controller.dmp();
             let state = StateMsg {
-                phase: controller.phase().to_msg() as u32,
+                // Idle until the controller has had a robot state to step on.
+                phase: if steps == 0 {
+                    crate::msg::ControllerPhase::Idle
+                } else {
+                    controller.phase().to_msg()
+                } as u32,
                 timestamp_ns: now,
                 time_s: fb.time,
                 phi: dmp.phase(),
@@ -545,10 +656,18 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 ..StateMsg::default()
             };
             let _ = state_pub.publish(&state);
-            if have_state && steps % every == 0 {
+            if have_state && steps.is_multiple_of(every) {
                 let q4 = wxyz_to_xyzw(fb.tool_orientation);
-                log_tx.push(LogRecord::ToolPose(PoseRecord { timestamp_ns: tlog, position: fb.tool_position, orientation: q4 }));
-                log_tx.push(LogRecord::DesiredPose(PoseRecord { timestamp_ns: tlog, position: out.command.position, orientation: q4 }));
+                log_tx.push(LogRecord::ToolPose(PoseRecord {
+                    timestamp_ns: tlog,
+                    position: fb.tool_position,
+                    orientation: q4,
+                }));
+                log_tx.push(LogRecord::DesiredPose(PoseRecord {
+                    timestamp_ns: tlog,
+                    position: out.command.position,
+                    orientation: q4,
+                }));
                 log_tx.push(LogRecord::Force(ForceRecord {
                     timestamp_ns: tlog,
                     measured: [fb.wrench[0], fb.wrench[1], fb.wrench[2]],
@@ -561,14 +680,21 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                     omega: dmp.frequency(),
                     period_index: dmp.periods(),
                 }));
-                log_tx.push(LogRecord::JointState(JointStateRecord { timestamp_ns: tlog, dof: 7, position: fb.q, velocity: [0.0; 7] }));
+                log_tx.push(LogRecord::JointState(JointStateRecord {
+                    timestamp_ns: tlog,
+                    dof: 7,
+                    position: fb.q,
+                    velocity: qd,
+                }));
                 let fbk = controller.law().feedback();
-                let total = (out.command.position[2] - out.feedforward[2]).abs() + out.feedforward[2].abs().max(1e-9);
+                let total = (out.command.position[2] - out.feedforward[2]).abs()
+                    + out.feedforward[2].abs().max(1e-9);
                 log_tx.push(LogRecord::Adaptation(AdaptationRecord {
                     timestamp_ns: tlog,
                     force_error: out.force_error,
                     offset: [fbk[0], fbk[1], fbk[2]],
-                    feedback_share: ((out.command.position[2] - out.feedforward[2]).abs() / total).min(1.0),
+                    feedback_share: ((out.command.position[2] - out.feedforward[2]).abs() / total)
+                        .min(1.0),
                 }));
             }
             if dmp.periods() != last_period && controller.phase() != Phase::Demonstrate {
@@ -578,7 +704,13 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                     let n = w.len().min(MAX_LOG_WEIGHTS);
                     let mut weights = [0.0; MAX_LOG_WEIGHTS];
                     weights[..n].copy_from_slice(&w[..n]);
-                    log_tx.push(LogRecord::DmpWeights(WeightsRecord { timestamp_ns: tlog, period_index: last_period, dof: d as u8, count: n as u8, weights }));
+                    log_tx.push(LogRecord::DmpWeights(WeightsRecord {
+                        timestamp_ns: tlog,
+                        period_index: last_period,
+                        dof: d as u8,
+                        count: n as u8,
+                        weights,
+                    }));
                 }
             }
 
@@ -608,26 +740,51 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
         Some(l) => l.finish()?,
         None => McapLogStats::default(),
     };
-    let skill_learned = controller.phase() != Phase::Demonstrate;
+    // Learned: loaded, or the demonstration converged (the controller left
+    // Demonstrate for Reproduce). A skill that was never learned must not
+    // overwrite a good one: it goes beside it, as `<name>.partial`.
+    let skill_learned = loaded.is_some() || learned;
+    let skill = controller.skill();
     let skill_saved = match &cfg.skill.save {
         Some(p) => {
+            let p = &if skill_learned {
+                p.clone()
+            } else {
+                let mut name = p.file_name().unwrap_or_default().to_os_string();
+                name.push(".partial");
+                p.with_file_name(name)
+            };
             if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|source| DaemonError::Io { path: dir.to_path_buf(), source })?;
+                std::fs::create_dir_all(dir).map_err(|source| DaemonError::Io {
+                    path: dir.to_path_buf(),
+                    source,
+                })?;
             }
-            controller.skill().save(p)?;
+            skill.save(p)?;
             Some(p.clone())
         }
         None => None,
     };
     for tr in &transition_log {
-        transitions.push((tr.time, tr.from.name().into(), tr.to.name().into(), tr.reason.into()));
+        transitions.push((
+            tr.time,
+            tr.from.name().into(),
+            tr.to.name().into(),
+            tr.reason.into(),
+        ));
     }
     let (states_received, states_rejected, cmds_published, cmds_dropped) = match &robot {
         Robot::Sim(_) => (0, 0, 0, 0),
-        Robot::External { cmd, state, .. } => {
+        Robot::External(ext) => {
+            let ExternalRobot { cmd, state, .. } = &**ext;
             let s = state.counters();
             let valid = s.received - s.rejected - s.stale;
-            (valid, s.rejected + s.stale, cmd.counters().published, cmd.counters().dropped)
+            (
+                valid,
+                s.rejected + s.stale,
+                cmd.counters().published,
+                cmd.counters().dropped,
+            )
         }
     };
     let summary = DaemonSummary {
@@ -645,7 +802,7 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
         final_phase: controller.phase().name().into(),
         hold_reason: controller.hold_reason().map(str::to_string),
         transitions,
-        demo_source: demo_mode.into(),
+        demo_source: demo_mode.name().into(),
         demo_samples,
         robot_states_received: states_received,
         robot_states_rejected: states_rejected,
@@ -667,7 +824,78 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
     result.map(|()| summary)
 }
 
-fn to_sim_command(cmd: &CartesianCommand, joints: Option<&mut JointCommander>, q: &[f64; 7]) -> Command {
+/// The summary as a person reads it at the end of `perimo run`.
+#[must_use]
+pub fn summary_text(s: &DaemonSummary) -> String {
+    let mut t = format!(
+        "perimo run — {} on the {} driver, stopped by {}\n",
+        s.robot, s.driver, s.stopped_by
+    );
+    t += &format!(
+        "  cycles             {} ({} controller steps) in {:.2} s wall, controller time {:.2} s\n",
+        s.cycles, s.controller_steps, s.wall_s, s.controller_time_s
+    );
+    t += &format!(
+        "  timing             {} deadline misses, longest cycle {:.1} us\n",
+        s.deadline_misses, s.max_cycle_us
+    );
+    t += &format!(
+        "  phase              {}{}\n",
+        s.final_phase,
+        s.hold_reason
+            .as_deref()
+            .map(|r| format!(" ({r})"))
+            .unwrap_or_default()
+    );
+    t += &format!(
+        "  demonstration      {} ({} samples)\n",
+        s.demo_source, s.demo_samples
+    );
+    if s.driver == "external" {
+        t += &format!(
+            "  robot driver       {} states received, {} rejected; {} commands published, {} dropped\n",
+            s.robot_states_received,
+            s.robot_states_rejected,
+            s.robot_commands_published,
+            s.robot_commands_dropped
+        );
+    }
+    t += &format!(
+        "  coach              {} gestures, {} marker sets\n",
+        s.gestures_received, s.markers_received
+    );
+    t += &format!("  published          {} states\n", s.states_published);
+    for (time, from, to, why) in &s.transitions {
+        t += &format!("  [{time:8.3} s] {from} -> {to}: {why}\n");
+    }
+    if let Some(f) = &s.log_file {
+        t += &format!(
+            "  log                {} ({} messages, {} records dropped)\n",
+            f.display(),
+            s.log_messages,
+            s.log_records_dropped
+        );
+    }
+    match &s.skill_saved {
+        Some(p) if s.skill_learned => {
+            t += &format!("  skill              saved to {}", p.display())
+        }
+        Some(p) => {
+            t += &format!(
+                "  skill              saved to {} (not learned yet: the demonstration had not converged)",
+                p.display()
+            )
+        }
+        None => t += "  skill              not saved (no skill.save)",
+    }
+    t
+}
+
+fn to_sim_command(
+    cmd: &CartesianCommand,
+    joints: Option<&mut JointCommander>,
+    q: &[f64; 7],
+) -> Command {
     match joints {
         Some(j) => Command::JointPosition { q: j.solve(cmd, q) },
         None => Command::CartesianImpedance(ImpedanceCommand {
@@ -680,7 +908,13 @@ fn to_sim_command(cmd: &CartesianCommand, joints: Option<&mut JointCommander>, q
     }
 }
 
-fn to_command_msg(cmd: &CartesianCommand, joints: Option<&mut JointCommander>, q: &[f64; 7], now: u64, seq: u64) -> RobotCommandMsg {
+fn to_command_msg(
+    cmd: &CartesianCommand,
+    joints: Option<&mut JointCommander>,
+    q: &[f64; 7],
+    now: u64,
+    seq: u64,
+) -> RobotCommandMsg {
     let mut m = RobotCommandMsg {
         timestamp_ns: now,
         sequence: seq,
@@ -759,14 +993,21 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, DaemonEr
     cfg.validate()?;
     let position_mode = matches!(cfg.control, ControlMode::JointPosition { .. });
     let mut world = World::new(cfg)?;
-    let transport = Transport::new(&node_name("sim-server"), TransportConfig::with_prefix(o.prefix.clone()))?;
+    let transport = Transport::new(
+        &node_name("sim-server"),
+        TransportConfig::with_prefix(o.prefix.clone()),
+    )?;
     let mut state_pub = transport.publisher::<RobotStateMsg>()?;
-    let mut cmd_sub = transport.subscriber::<RobotCommandMsg>((o.command_max_age_ms * 1e6) as u64)?;
+    let mut cmd_sub =
+        transport.subscriber::<RobotCommandMsg>((o.command_max_age_ms * 1e6) as u64)?;
     let s0 = *world.state();
     let mut command = if position_mode {
         Command::JointPosition { q: s0.q }
     } else {
-        Command::CartesianImpedance(ImpedanceCommand::hold(s0.tool_position, s0.tool_orientation))
+        Command::CartesianImpedance(ImpedanceCommand::hold(
+            s0.tool_position,
+            s0.tool_orientation,
+        ))
     };
     let mut sum = SimServerSummary {
         steps: 0,
@@ -781,7 +1022,9 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, DaemonEr
     let period_ns = (1e9 / o.rate_hz).round() as u64;
     let start = monotonic_now_ns();
     let wall = Instant::now();
-    let end = o.duration.map(|d| start.saturating_add(d.as_nanos() as u64));
+    let end = o
+        .duration
+        .map(|d| start.saturating_add(d.as_nanos() as u64));
     let mut next = start;
     let mut seq = 0u64;
     while !o.stop.load(Ordering::Relaxed) {
@@ -792,7 +1035,9 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, DaemonEr
         if let Some(m) = cmd_sub.latest(now) {
             sum.commands_received += 1;
             match (CommandMode::from_u32(m.mode), position_mode) {
-                (Some(CommandMode::JointPosition), true) => command = Command::JointPosition { q: m.q },
+                (Some(CommandMode::JointPosition), true) => {
+                    command = Command::JointPosition { q: m.q }
+                }
                 (Some(CommandMode::CartesianImpedance), false) => {
                     command = Command::CartesianImpedance(ImpedanceCommand {
                         position: m.target_position,
@@ -851,7 +1096,12 @@ mod tests {
 
     #[test]
     fn command_messages_validate() {
-        let cmd = CartesianCommand { position: [0.5, 0.0, 0.2], orientation: [0.0, 1.0, 0.0, 0.0], stiffness: [2e5; 6], damping_ratio: 0.9 };
+        let cmd = CartesianCommand {
+            position: [0.5, 0.0, 0.2],
+            orientation: [0.0, 1.0, 0.0, 0.0],
+            stiffness: [2e5; 6],
+            damping_ratio: 0.9,
+        };
         let m = to_command_msg(&cmd, None, &[0.0; 7], 1_000, 3);
         m.validate(1_000, 1_000_000).unwrap();
         assert_eq!(m.mode, CommandMode::CartesianImpedance as u32);

@@ -23,6 +23,64 @@ struct Cli {
 enum Cmd {
     /// Run a whole wiping scenario on the built-in simulator.
     Wipe(WipeArgs),
+    /// Print the default configuration file, or check one.
+    Config(ConfigArgs),
+    /// Run the controller daemon (built-in simulator or external robot driver).
+    Run(RunArgs),
+    /// Run the simulator as a robot driver behind {prefix}/robot/state and {prefix}/robot/command.
+    SimServer(SimServerArgs),
+}
+
+#[derive(clap::Args, Debug)]
+#[command(group = clap::ArgGroup::new("what").required(true).args(["default", "check"]))]
+struct ConfigArgs {
+    /// Print the default configuration, every key commented.
+    #[arg(long)]
+    default: bool,
+    /// Parse and validate FILE: prints "ok", or the error and exits with 2.
+    #[arg(long, value_name = "FILE")]
+    check: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// The configuration file (see `perimo config --default`).
+    #[arg(long, value_name = "FILE")]
+    config: PathBuf,
+    /// Stop cleanly after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Print only the summary, no phase transitions.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct SimServerArgs {
+    /// The arm: kuka-lwr4, armar3, cbi.
+    #[arg(long, value_parser = parse_robot)]
+    robot: perimo_sim::RobotModel,
+    /// The surface: flat, tilted:DEG, curved:RADIUS_M, step:HEIGHT_M.
+    #[arg(long, default_value = "tilted:10")]
+    surface: SurfaceSpec,
+    /// Simulation steps per second, Hz.
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Service prefix (as `transport.prefix` of the daemon).
+    #[arg(long, default_value = "perimo")]
+    prefix: String,
+    /// Seed of the simulated sensor noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Damping ratio of the Cartesian impedance law (the command carries only stiffness).
+    #[arg(long, default_value_t = 0.9)]
+    damping_ratio: f64,
+    /// Commands older than this are ignored, ms.
+    #[arg(long, default_value_t = 100.0)]
+    command_max_age_ms: f64,
+    /// Stop cleanly after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -66,6 +124,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Cmd::Wipe(a) => wipe(a),
+        Cmd::Config(a) => config_cmd(a),
+        Cmd::Run(a) => run_cmd(a),
+        Cmd::SimServer(a) => sim_server_cmd(a),
     }
 }
 
@@ -128,4 +189,125 @@ fn wipe(a: WipeArgs) -> ExitCode {
 fn install_signal_handler(stop: Arc<AtomicBool>) {
     let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, stop.clone());
     let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, stop);
+}
+
+fn config_cmd(a: ConfigArgs) -> ExitCode {
+    if a.default {
+        print!("{}", perimo::config::default_toml());
+        return ExitCode::SUCCESS;
+    }
+    let Some(path) = a.check else {
+        return ExitCode::from(2);
+    };
+    match perimo::config::DaemonConfig::load(&path) {
+        Ok(_) => {
+            println!("ok");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn duration_arg(d: Option<f64>) -> Result<Option<std::time::Duration>, ExitCode> {
+    match d {
+        None => Ok(None),
+        Some(s) if s.is_finite() && s > 0.0 && s < 1e9 => {
+            Ok(Some(std::time::Duration::from_secs_f64(s)))
+        }
+        Some(s) => {
+            eprintln!("error: --duration must be a positive number of seconds, got {s}");
+            Err(ExitCode::from(2))
+        }
+    }
+}
+
+fn run_cmd(a: RunArgs) -> ExitCode {
+    let cfg = match perimo::config::DaemonConfig::load(&a.config) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {}: {e}", a.config.display());
+            return ExitCode::from(2);
+        }
+    };
+    let duration = match duration_arg(a.duration) {
+        Ok(d) => d,
+        Err(code) => return code,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    install_signal_handler(stop.clone());
+    let opts = perimo::daemon::RunOptions {
+        duration,
+        stop: stop.clone(),
+        progress: !a.quiet,
+    };
+    match perimo::daemon::run_daemon(&cfg, &opts) {
+        Ok(s) => {
+            println!("{}", perimo::daemon::summary_text(&s));
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
+    if !(a.rate.is_finite() && (50.0..=2000.0).contains(&a.rate)) {
+        eprintln!("error: --rate must be in [50, 2000] Hz, got {}", a.rate);
+        return ExitCode::from(2);
+    }
+    if !(a.damping_ratio.is_finite() && a.damping_ratio > 0.0 && a.damping_ratio <= 10.0) {
+        eprintln!(
+            "error: --damping-ratio must be in (0, 10], got {}",
+            a.damping_ratio
+        );
+        return ExitCode::from(2);
+    }
+    if !(a.command_max_age_ms.is_finite() && (1.0..=10_000.0).contains(&a.command_max_age_ms)) {
+        eprintln!(
+            "error: --command-max-age-ms must be in [1, 10000], got {}",
+            a.command_max_age_ms
+        );
+        return ExitCode::from(2);
+    }
+    let duration = match duration_arg(a.duration) {
+        Ok(d) => d,
+        Err(code) => return code,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    install_signal_handler(stop.clone());
+    let opts = perimo::daemon::SimServerOptions {
+        robot: a.robot,
+        surface: a.surface,
+        rate_hz: a.rate,
+        prefix: a.prefix,
+        seed: a.seed,
+        damping_ratio: a.damping_ratio,
+        command_max_age_ms: a.command_max_age_ms,
+        duration,
+        stop,
+    };
+    eprintln!(
+        "perimo sim-server: {} at {} Hz on {}/robot/{{state,command}}",
+        perimo::scenario::robot_name(opts.robot),
+        opts.rate_hz,
+        opts.prefix
+    );
+    match perimo::daemon::run_sim_server(&opts) {
+        Ok(s) => {
+            println!(
+                "{}",
+                serde_json::to_string(&s).expect("the summary is plain data")
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }

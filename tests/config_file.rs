@@ -1,0 +1,326 @@
+//! The daemon's TOML configuration: the commented default round-trips, and
+//! every kind of error (syntax, unknown key, missing key, wrong type, nan and
+//! inf, out of range) is rejected with the dotted key and its line, through
+//! the library and through `perimo config --check` (exit 2).
+
+use perimo::config::{ConfigFileError, DaemonConfig, Driver, default_toml};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_perimo");
+
+/// The default text with the first line that starts with `from` (after the
+/// table header `table`) replaced by `to`.
+fn edit(table: &str, from: &str, to: &str) -> String {
+    let text = default_toml();
+    let mut out = String::new();
+    let mut in_table = false;
+    let mut done = false;
+    for line in text.lines() {
+        if line.starts_with('[') {
+            in_table = line == format!("[{table}]");
+        }
+        if in_table && !done && line.starts_with(from) {
+            out.push_str(to);
+            done = true;
+        } else {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    assert!(done, "no line `{from}` in [{table}]");
+    out
+}
+
+/// The 1-based line of the first line starting with `needle`.
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines()
+        .position(|l| l.starts_with(needle))
+        .expect("needle present")
+        + 1
+}
+
+fn invalid(text: &str) -> (String, Option<usize>, String) {
+    match DaemonConfig::from_toml_str(text) {
+        Err(ConfigFileError::Invalid { key, line, reason }) => (key, line, reason),
+        other => panic!("expected an invalid-key error, got {other:?}"),
+    }
+}
+
+/// `perimo config --check` of `text`: (exit code, stdout, stderr).
+fn check_cli(name: &str, text: &str) -> (i32, String, String) {
+    let dir = std::env::temp_dir().join(format!("perimo-config-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let out = Command::new(BIN)
+        .args(["config", "--check"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_file(&path);
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+#[test]
+fn the_commented_default_round_trips_and_the_cli_prints_it() {
+    let text = default_toml();
+    assert_eq!(
+        DaemonConfig::from_toml_str(&text).unwrap(),
+        DaemonConfig::default()
+    );
+    // Also through the plain serialisation.
+    let plain = DaemonConfig::default().to_toml();
+    assert_eq!(
+        DaemonConfig::from_toml_str(&plain).unwrap(),
+        DaemonConfig::default()
+    );
+    // Every key line has a comment line right above it.
+    let lines: Vec<&str> = text.lines().collect();
+    let mut keys = 0;
+    for (i, l) in lines.iter().enumerate() {
+        if !l.is_empty() && !l.starts_with('#') && !l.starts_with('[') {
+            keys += 1;
+            assert!(
+                lines[i - 1].starts_with('#'),
+                "line {} `{l}` has no comment above it",
+                i + 1
+            );
+        }
+    }
+    assert!(keys > 80, "only {keys} keys");
+
+    let out = Command::new(BIN)
+        .args(["config", "--default"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert_eq!(String::from_utf8(out.stdout).unwrap(), text);
+    let (code, stdout, _) = check_cli("default", &text);
+    assert_eq!((code, stdout.trim()), (0, "ok"));
+}
+
+#[test]
+fn a_changed_value_is_read() {
+    let text = edit("robot", "driver", "driver = \"external\"");
+    let text = text.replace("surface = \"tilted:10\"", "surface = \"curved:0.5\"");
+    let cfg = DaemonConfig::from_toml_str(&text).unwrap();
+    assert_eq!(cfg.robot.driver, Driver::External);
+    assert_eq!(
+        cfg.robot.surface,
+        perimo::scenario::SurfaceSpec::Curved { radius_m: 0.5 }
+    );
+    let text = edit("controller.adaptation", "method", "method = \"derived\"");
+    let cfg = DaemonConfig::from_toml_str(&text).unwrap();
+    assert_eq!(
+        cfg.controller.adaptation.method,
+        perimo_adapt::Method::Derived
+    );
+    // The optional keys.
+    let text = edit("skill", "save", "load = \"a/b.json\"");
+    let cfg = DaemonConfig::from_toml_str(&text).unwrap();
+    assert_eq!(
+        cfg.skill.load.as_deref(),
+        Some(std::path::Path::new("a/b.json"))
+    );
+    assert_eq!(cfg.skill.save, None);
+}
+
+#[test]
+fn unknown_keys_are_named() {
+    // In a table of ours.
+    let text = edit("robot", "seed", "seed = 1\ncolour = \"red\"");
+    let (key, line, reason) = invalid(&text);
+    assert_eq!(key, "robot.colour");
+    assert_eq!(line, Some(line_of(&text, "colour")));
+    assert!(reason.contains("unknown field"), "{reason}");
+    // Deep inside the controller's.
+    let text = edit(
+        "controller.learner.oscillator",
+        "order",
+        "order = 10\nordre = 3",
+    );
+    let (key, line, _) = invalid(&text);
+    assert_eq!(key, "controller.learner.oscillator.ordre");
+    assert_eq!(line, Some(line_of(&text, "ordre")));
+    // A whole unknown table.
+    let text = format!("{}\n[extra]\nx = 1\n", default_toml());
+    let (key, _, reason) = invalid(&text);
+    assert!(key.starts_with("extra"), "{key}: {reason}");
+}
+
+#[test]
+fn missing_keys_and_wrong_types_are_named() {
+    let text = edit("transport", "robot_timeout_ms", "");
+    let (key, _, reason) = invalid(&text);
+    assert_eq!(key, "transport.robot_timeout_ms");
+    assert!(reason.contains("missing field"), "{reason}");
+
+    let text = edit("controller.gesture", "gamma", "gamma = \"ten\"");
+    let (key, line, reason) = invalid(&text);
+    assert_eq!(key, "controller.gesture.gamma");
+    assert_eq!(line, Some(line_of(&text, "gamma = ")));
+    assert!(reason.contains("invalid type"), "{reason}");
+
+    let text = edit("robot", "driver", "driver = \"ros\"");
+    assert_eq!(invalid(&text).0, "robot.driver");
+    let text = edit("robot", "model", "model = \"ur5\"");
+    let (key, _, reason) = invalid(&text);
+    assert_eq!(key, "robot.model");
+    assert!(reason.contains("kuka-lwr4"), "{reason}");
+    let text = edit("robot", "surface", "surface = \"tilted:45\"");
+    assert_eq!(invalid(&text).0, "robot.surface");
+    let text = edit("log", "every_n_cycles", "every_n_cycles = -1");
+    assert_eq!(invalid(&text).0, "log.every_n_cycles");
+}
+
+#[test]
+fn nan_and_inf_are_rejected_with_their_key() {
+    for (table, from, to, key) in [
+        (
+            "controller",
+            "rate_hz",
+            "rate_hz = nan",
+            "controller.rate_hz",
+        ),
+        (
+            "controller",
+            "force_target_n",
+            "force_target_n = +inf",
+            "controller.force_target_n",
+        ),
+        (
+            "transport",
+            "robot_timeout_ms",
+            "robot_timeout_ms = -inf",
+            "transport.robot_timeout_ms",
+        ),
+        (
+            "controller",
+            "stiffness",
+            "stiffness = [2000.0, 2000.0, nan, 150.0, 150.0, 150.0]",
+            "controller.stiffness[2]",
+        ),
+        (
+            "controller.adaptation",
+            "k_i",
+            "k_i = [0.004, inf, 0.004]",
+            "controller.adaptation.k_i[1]",
+        ),
+    ] {
+        let text = edit(table, from, to);
+        let (k, line, reason) = invalid(&text);
+        assert_eq!(k, key);
+        assert_eq!(line, Some(line_of(&text, to)), "{key}");
+        assert!(reason.contains("finite"), "{reason}");
+    }
+}
+
+#[test]
+fn values_out_of_range_are_named() {
+    for (table, from, to, key) in [
+        // The controller's own validation, prefixed with its table.
+        (
+            "controller",
+            "n_kernels",
+            "n_kernels = 0",
+            "controller.n_kernels",
+        ),
+        (
+            "controller",
+            "force_limit_n",
+            "force_limit_n = 3.0",
+            "controller.force_limit_n",
+        ),
+        (
+            "controller",
+            "rate_hz",
+            "rate_hz = 20.0",
+            "controller.rate_hz",
+        ),
+        (
+            "controller",
+            "marker_dof",
+            "marker_dof = 5",
+            "controller.marker_dof",
+        ),
+        // The daemon's.
+        (
+            "controller",
+            "rate_hz",
+            "rate_hz = 5000.0",
+            "controller.rate_hz",
+        ), // too fast for the built-in simulator
+        (
+            "transport",
+            "robot_timeout_ms",
+            "robot_timeout_ms = 0.0",
+            "transport.robot_timeout_ms",
+        ),
+        (
+            "transport",
+            "prefix",
+            "prefix = \"perimo/\"",
+            "transport.prefix",
+        ),
+        (
+            "transport",
+            "prefix",
+            "prefix = \"a b\"",
+            "transport.prefix",
+        ),
+        (
+            "demo",
+            "frequency_hz",
+            "frequency_hz = 50.0",
+            "demo.frequency_hz",
+        ),
+        (
+            "log",
+            "every_n_cycles",
+            "every_n_cycles = 0",
+            "log.every_n_cycles",
+        ),
+        (
+            "log",
+            "queue_capacity",
+            "queue_capacity = 1",
+            "log.queue_capacity",
+        ),
+    ] {
+        let text = edit(table, from, to);
+        let (k, line, reason) = invalid(&text);
+        assert_eq!(k, key, "{to}: {reason}");
+        assert_eq!(line, Some(line_of(&text, to)), "{to}");
+    }
+}
+
+#[test]
+fn syntax_errors_give_the_line() {
+    let text = edit("demo", "wait_s", "wait_s = = 2");
+    let (_, line, _) = invalid(&text);
+    assert_eq!(line, Some(line_of(&text, "wait_s = = 2")));
+}
+
+#[test]
+fn the_cli_check_exits_2_and_names_the_key() {
+    let (code, stdout, stderr) = check_cli("nan", &edit("controller", "rate_hz", "rate_hz = nan"));
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert!(stderr.contains("controller.rate_hz"), "{stderr}");
+    assert!(stderr.contains("line "), "{stderr}");
+    let (code, _, stderr) = check_cli(
+        "unknown",
+        &edit("log", "mcap", "mcap = true\nmcap_path = \"x\""),
+    );
+    assert_eq!(code, 2);
+    assert!(stderr.contains("log.mcap_path"), "{stderr}");
+    // A file that does not exist.
+    let out = Command::new(BIN)
+        .args(["config", "--check", "/nonexistent/perimo.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

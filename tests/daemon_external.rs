@@ -1,0 +1,328 @@
+//! `perimo sim-server` and `perimo run` with `driver = "external"`: two real
+//! processes talking over real iceoryx2 shared memory. The daemon receives
+//! the server's robot states and the server the daemon's commands; killing
+//! the server (SIGKILL) makes the daemon hold within `robot_timeout_ms`.
+//!
+//! Every test uses its own service prefix and output directory.
+
+use perimo::msg::{ControllerPhase, StateMsg, monotonic_now_ns};
+use perimo::transport::{Subscriber, Transport, TransportConfig};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_perimo");
+
+/// A child process that is killed if the test fails before it exits.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Proc {
+    fn wait_for(&mut self, timeout: Duration) -> ExitStatus {
+        let end = Instant::now() + timeout;
+        loop {
+            if let Some(s) = self.0.try_wait().unwrap() {
+                return s;
+            }
+            assert!(
+                Instant::now() < end,
+                "the process did not exit within {timeout:?}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn signal(&self, sig: i32) {
+        // SAFETY: kill(2) on the pid of our own child, which has not been reaped.
+        assert_eq!(unsafe { libc::kill(self.0.id() as i32, sig) }, 0);
+    }
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("perimo-daemon-ext-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn prefix(test: &str) -> String {
+    format!("perimo/test-daemon-ext-{}-{test}", std::process::id())
+}
+
+/// The default configuration with the test's directory and prefix, the
+/// built-in demonstrator after 0.5 s, and `extra` lines replaced (`key = …`
+/// lines matched by their key, first occurrence).
+fn write_config(dir: &Path, prefix: &str, extra: &[(&str, String)]) -> PathBuf {
+    let mut edits: Vec<(&str, String)> = vec![
+        (
+            "out_dir",
+            format!("out_dir = {:?}", dir.join("out").display().to_string()),
+        ),
+        (
+            "save",
+            format!("save = {:?}", dir.join("skill.json").display().to_string()),
+        ),
+        ("prefix", format!("prefix = {prefix:?}")),
+        ("wait_s", "wait_s = 0.5".into()),
+    ];
+    for (k, v) in extra {
+        edits.retain(|(e, _)| e != k);
+        edits.push((k, v.clone()));
+    }
+    let mut text = String::new();
+    let mut done = vec![false; edits.len()];
+    for line in perimo::config::default_toml().lines() {
+        let key = line.split('=').next().unwrap_or("").trim();
+        match edits.iter().position(|(k, _)| *k == key) {
+            Some(i) if !done[i] && !line.starts_with('#') => {
+                text.push_str(&edits[i].1);
+                done[i] = true;
+            }
+            _ => text.push_str(line),
+        }
+        text.push('\n');
+    }
+    assert!(done.iter().all(|d| *d), "every edit applied: {edits:?}");
+    let path = dir.join("perimo.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn spawn_run(dir: &Path, config: &Path, duration: Option<f64>) -> Proc {
+    let mut c = Command::new(BIN);
+    c.arg("run").arg("--config").arg(config);
+    if let Some(d) = duration {
+        c.arg("--duration").arg(d.to_string());
+    }
+    c.stdout(std::fs::File::create(dir.join("stdout.txt")).unwrap());
+    c.stderr(std::fs::File::create(dir.join("stderr.txt")).unwrap());
+    c.stdin(Stdio::null());
+    Proc(c.spawn().unwrap())
+}
+
+fn summary(dir: &Path) -> Value {
+    let text = std::fs::read_to_string(dir.join("out/summary.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn outputs(dir: &Path) -> String {
+    let o = std::fs::read_to_string(dir.join("stdout.txt")).unwrap_or_default();
+    let e = std::fs::read_to_string(dir.join("stderr.txt")).unwrap_or_default();
+    format!("stdout:\n{o}\nstderr:\n{e}")
+}
+
+/// Messages per topic of a finished MCAP file (its summary must be there),
+/// and the `/log` messages.
+fn read_mcap(path: &Path) -> (BTreeMap<String, u64>, Vec<String>) {
+    let buf = std::fs::read(path).unwrap();
+    let summary = mcap::read::Summary::read(&buf)
+        .unwrap()
+        .expect("a finished file has a summary");
+    let stats = summary.stats.expect("statistics");
+    let mut topics = BTreeMap::new();
+    let mut logs = Vec::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        if m.channel.topic == "/log" {
+            logs.push(v["message"].as_str().unwrap_or_default().to_string());
+        }
+        *topics.entry(m.channel.topic.clone()).or_insert(0u64) += 1;
+    }
+    assert_eq!(topics.values().sum::<u64>(), stats.message_count);
+    (topics, logs)
+}
+
+fn state_subscriber(test: &str, prefix: &str) -> (Transport, Subscriber<StateMsg>) {
+    let t = Transport::new(
+        &format!("test-daemon-ext-{test}-{}", std::process::id()),
+        TransportConfig::with_prefix(prefix),
+    )
+    .unwrap();
+    let s = t.subscriber::<StateMsg>(1_000_000_000).unwrap();
+    (t, s)
+}
+
+fn spawn_server(dir: &Path, prefix: &str) -> Proc {
+    let mut c = Command::new(BIN);
+    c.args([
+        "sim-server",
+        "--robot",
+        "kuka-lwr4",
+        "--surface",
+        "flat",
+        "--rate",
+        "500",
+        "--prefix",
+        prefix,
+    ]);
+    c.stdout(std::fs::File::create(dir.join("server-stdout.txt")).unwrap());
+    c.stderr(std::fs::File::create(dir.join("server-stderr.txt")).unwrap());
+    c.stdin(Stdio::null());
+    Proc(c.spawn().unwrap())
+}
+
+/// Polls `sub` until `pred` holds for a message; returns it.
+fn wait_state(
+    sub: &mut Subscriber<StateMsg>,
+    timeout: Duration,
+    pred: impl Fn(&StateMsg) -> bool,
+) -> StateMsg {
+    let end = Instant::now() + timeout;
+    loop {
+        if let Some(m) = sub.latest(monotonic_now_ns())
+            && pred(&m)
+        {
+            return m;
+        }
+        assert!(
+            Instant::now() < end,
+            "no matching StateMsg within {timeout:?}"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+#[test]
+fn the_daemon_drives_a_sim_server_over_shared_memory() {
+    let dir = scratch("drive");
+    let p = prefix("drive");
+    // A generous timeout: this test is about the data flow, not the timeout.
+    let cfg = write_config(
+        &dir,
+        &p,
+        &[
+            ("driver", "driver = \"external\"".into()),
+            ("robot_timeout_ms", "robot_timeout_ms = 1000.0".into()),
+        ],
+    );
+    let mut server = spawn_server(&dir, &p);
+    let (_t, mut sub) = state_subscriber("drive", &p);
+    let mut run = spawn_run(&dir, &cfg, Some(4.0));
+    // The daemon steps its controller only once it has a robot state.
+    let s = wait_state(&mut sub, Duration::from_secs(20), |m| m.time_s > 0.5);
+    assert_eq!(
+        ControllerPhase::from_u32(s.phase),
+        Some(ControllerPhase::Demonstrate)
+    );
+    // The tool position the daemon publishes is the server's: the LWR-4's
+    // home pose above its wiping centre (0.55, 0, 0.15).
+    let x = s.tool_position;
+    assert!(
+        (x[0] - 0.55).abs() < 0.2 && x[1].abs() < 0.2 && x[2] > 0.15,
+        "{x:?}"
+    );
+    let status = run.wait_for(Duration::from_secs(30));
+    assert!(status.success(), "{status:?}\n{}", outputs(&dir));
+    server.signal(libc::SIGTERM);
+    let status = server.wait_for(Duration::from_secs(10));
+    assert!(status.success(), "{status:?}");
+
+    let sm = summary(&dir);
+    assert_eq!(sm["driver"], "external");
+    assert_eq!(sm["hold_reason"], Value::Null, "{sm}");
+    let states = sm["robot_states_received"].as_u64().unwrap();
+    let commands = sm["robot_commands_published"].as_u64().unwrap();
+    let steps = sm["controller_steps"].as_u64().unwrap();
+    // 500 Hz on both sides for about 4 s: some 2000 each, fewer under load.
+    assert!(states > 500, "{sm}");
+    assert!(steps > 500 && commands >= steps, "{sm}");
+    assert_eq!(sm["robot_states_rejected"], 0, "{sm}");
+
+    let server_out = std::fs::read_to_string(dir.join("server-stdout.txt")).unwrap();
+    let ss: Value =
+        serde_json::from_str(server_out.trim()).unwrap_or_else(|e| panic!("{e}: {server_out}"));
+    let received = ss["commands_received"].as_u64().unwrap();
+    assert!(
+        received > 500 && received <= commands,
+        "server received {received}, daemon sent {commands}"
+    );
+    assert_eq!(ss["commands_wrong_mode"], 0);
+    assert_eq!(ss["commands_rejected"], 0);
+    assert!(ss["states_published"].as_u64().unwrap() >= states);
+
+    // The log holds the server's joint states.
+    let (topics, _) = read_mcap(&dir.join("out/run.mcap"));
+    assert!(
+        topics.get("/joint_states").copied().unwrap_or(0) > 100,
+        "{topics:?}"
+    );
+    // Passed: remove the scratch files (kept when a test fails).
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
+    let dir = scratch("kill");
+    let p = prefix("kill");
+    let timeout_ms = 100.0;
+    let cfg = write_config(
+        &dir,
+        &p,
+        &[
+            ("driver", "driver = \"external\"".into()),
+            (
+                "robot_timeout_ms",
+                format!("robot_timeout_ms = {timeout_ms:.1}"),
+            ),
+        ],
+    );
+    let mut server = spawn_server(&dir, &p);
+    let (_t, mut sub) = state_subscriber("kill", &p);
+    let mut run = spawn_run(&dir, &cfg, None);
+    wait_state(&mut sub, Duration::from_secs(20), |m| {
+        m.time_s > 1.0 && m.phase == ControllerPhase::Demonstrate as u32
+    });
+    // SIGKILL: the server cannot say goodbye.
+    server.0.kill().unwrap();
+    let killed = monotonic_now_ns();
+    server.0.wait().unwrap();
+    let hold = wait_state(&mut sub, Duration::from_secs(5), |m| {
+        m.phase == ControllerPhase::Hold as u32
+    });
+    let after_ms = hold.timestamp_ns.saturating_sub(killed) as f64 / 1e6;
+    // The last state arrived at most a few cycles before the kill; the hold
+    // comes once it is robot_timeout_ms old (plus scheduling delays on a
+    // loaded machine).
+    assert!(
+        after_ms > 0.5 * timeout_ms,
+        "held {after_ms} ms after the kill, before the timeout"
+    );
+    assert!(
+        after_ms < timeout_ms + 250.0,
+        "held {after_ms} ms after the kill"
+    );
+
+    // The daemon keeps running (holding) until SIGTERM, then finishes cleanly.
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        run.0.try_wait().unwrap().is_none(),
+        "the daemon exited on its own"
+    );
+    run.signal(libc::SIGTERM);
+    let status = run.wait_for(Duration::from_secs(15));
+    assert!(status.success(), "{status:?}\n{}", outputs(&dir));
+    let sm = summary(&dir);
+    assert_eq!(sm["final_phase"], "hold");
+    assert_eq!(sm["hold_reason"], "robot driver timed out");
+    assert_eq!(sm["stopped_by"], "signal");
+    let (_, logs) = read_mcap(&dir.join("out/run.mcap"));
+    assert!(
+        logs.iter()
+            .any(|l| l == "phase demonstrate -> hold: robot driver timed out"),
+        "{logs:?}"
+    );
+    // Held during the demonstration: the partial skill goes beside the target.
+    assert!(!dir.join("skill.json").exists());
+    perimo_dmp::Skill::load(dir.join("skill.json.partial")).unwrap();
+    // Passed: remove the scratch files (kept when a test fails).
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,396 @@
+//! `perimo run` on the built-in simulator, as a real process over real
+//! shared memory: a run bounded by `--duration` (shorter than learning), a
+//! run stopped by SIGINT, and a run that loads the skill the previous one
+//! saved and so skips the demonstration. Each leaves a finished MCAP log, a
+//! skill file that loads and a `summary.json`.
+//!
+//! Every test uses its own service prefix and output directory.
+
+use perimo::msg::{ControllerPhase, StateMsg, monotonic_now_ns};
+use perimo::transport::{Subscriber, Transport, TransportConfig};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_perimo");
+
+/// A child process that is killed if the test fails before it exits.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Proc {
+    fn wait_for(&mut self, timeout: Duration) -> ExitStatus {
+        let end = Instant::now() + timeout;
+        loop {
+            if let Some(s) = self.0.try_wait().unwrap() {
+                return s;
+            }
+            assert!(
+                Instant::now() < end,
+                "the process did not exit within {timeout:?}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn signal(&self, sig: i32) {
+        // SAFETY: kill(2) on the pid of our own child, which has not been reaped.
+        assert_eq!(unsafe { libc::kill(self.0.id() as i32, sig) }, 0);
+    }
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("perimo-daemon-sim-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn prefix(test: &str) -> String {
+    format!("perimo/test-daemon-sim-{}-{test}", std::process::id())
+}
+
+/// The default configuration with the test's directory and prefix, the
+/// built-in demonstrator after 0.5 s, and `extra` lines replaced (`key = …`
+/// lines matched by their key, first occurrence).
+fn write_config(dir: &Path, prefix: &str, extra: &[(&str, String)]) -> PathBuf {
+    let mut edits: Vec<(&str, String)> = vec![
+        (
+            "out_dir",
+            format!("out_dir = {:?}", dir.join("out").display().to_string()),
+        ),
+        (
+            "save",
+            format!("save = {:?}", dir.join("skill.json").display().to_string()),
+        ),
+        ("prefix", format!("prefix = {prefix:?}")),
+        ("wait_s", "wait_s = 0.5".into()),
+    ];
+    for (k, v) in extra {
+        edits.retain(|(e, _)| e != k);
+        edits.push((k, v.clone()));
+    }
+    let mut text = String::new();
+    let mut done = vec![false; edits.len()];
+    for line in perimo::config::default_toml().lines() {
+        let key = line.split('=').next().unwrap_or("").trim();
+        match edits.iter().position(|(k, _)| *k == key) {
+            Some(i) if !done[i] && !line.starts_with('#') => {
+                text.push_str(&edits[i].1);
+                done[i] = true;
+            }
+            _ => text.push_str(line),
+        }
+        text.push('\n');
+    }
+    assert!(done.iter().all(|d| *d), "every edit applied: {edits:?}");
+    let path = dir.join("perimo.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn spawn_run(dir: &Path, config: &Path, duration: Option<f64>) -> Proc {
+    let mut c = Command::new(BIN);
+    c.arg("run").arg("--config").arg(config);
+    if let Some(d) = duration {
+        c.arg("--duration").arg(d.to_string());
+    }
+    c.stdout(std::fs::File::create(dir.join("stdout.txt")).unwrap());
+    c.stderr(std::fs::File::create(dir.join("stderr.txt")).unwrap());
+    c.stdin(Stdio::null());
+    Proc(c.spawn().unwrap())
+}
+
+fn summary(dir: &Path) -> Value {
+    let text = std::fs::read_to_string(dir.join("out/summary.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn outputs(dir: &Path) -> String {
+    let o = std::fs::read_to_string(dir.join("stdout.txt")).unwrap_or_default();
+    let e = std::fs::read_to_string(dir.join("stderr.txt")).unwrap_or_default();
+    format!("stdout:\n{o}\nstderr:\n{e}")
+}
+
+/// Messages per topic of a finished MCAP file (its summary must be there),
+/// and the `/log` messages.
+fn read_mcap(path: &Path) -> (BTreeMap<String, u64>, Vec<String>) {
+    let buf = std::fs::read(path).unwrap();
+    let summary = mcap::read::Summary::read(&buf)
+        .unwrap()
+        .expect("a finished file has a summary");
+    let stats = summary.stats.expect("statistics");
+    let mut topics = BTreeMap::new();
+    let mut logs = Vec::new();
+    for m in mcap::MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        if m.channel.topic == "/log" {
+            logs.push(v["message"].as_str().unwrap_or_default().to_string());
+        }
+        *topics.entry(m.channel.topic.clone()).or_insert(0u64) += 1;
+    }
+    assert_eq!(topics.values().sum::<u64>(), stats.message_count);
+    (topics, logs)
+}
+
+fn state_subscriber(test: &str, prefix: &str) -> (Transport, Subscriber<StateMsg>) {
+    let t = Transport::new(
+        &format!("test-daemon-sim-{test}-{}", std::process::id()),
+        TransportConfig::with_prefix(prefix),
+    )
+    .unwrap();
+    let s = t.subscriber::<StateMsg>(1_000_000_000).unwrap();
+    (t, s)
+}
+
+/// Waits for the first valid `StateMsg`.
+fn first_state(sub: &mut Subscriber<StateMsg>, timeout: Duration) -> StateMsg {
+    let end = Instant::now() + timeout;
+    loop {
+        if let Some(m) = sub.latest(monotonic_now_ns()) {
+            return m;
+        }
+        assert!(Instant::now() < end, "no StateMsg within {timeout:?}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_run_shorter_than_learning_stops_cleanly_with_a_log_and_a_skill() {
+    let dir = scratch("duration");
+    let p = prefix("duration");
+    let cfg = write_config(&dir, &p, &[]);
+    let (_t, mut sub) = state_subscriber("duration", &p);
+    let mut run = spawn_run(&dir, &cfg, Some(3.0));
+    // The daemon publishes its state every cycle while it learns.
+    let s = first_state(&mut sub, Duration::from_secs(20));
+    assert_eq!(
+        ControllerPhase::from_u32(s.phase),
+        Some(ControllerPhase::Demonstrate)
+    );
+    std::thread::sleep(Duration::from_millis(200));
+    let s2 = first_state(&mut sub, Duration::from_secs(5));
+    assert!(
+        s2.time_s > s.time_s,
+        "controller time advances: {} then {}",
+        s.time_s,
+        s2.time_s
+    );
+    let status = run.wait_for(Duration::from_secs(30));
+    assert!(status.success(), "{status:?}\n{}", outputs(&dir));
+
+    let sm = summary(&dir);
+    assert_eq!(sm["stopped_by"], "duration");
+    assert_eq!(
+        sm["final_phase"], "demonstrate",
+        "3 s is shorter than learning"
+    );
+    assert_eq!(sm["demo_source"], "simulator");
+    assert_eq!(sm["skill_learned"], false);
+    // 500 Hz for 3 s: 1500 cycles, fewer when the machine is loaded (missed
+    // deadlines are skipped), never more.
+    let cycles = sm["cycles"].as_u64().unwrap();
+    assert!((500..=1502).contains(&cycles), "{cycles} cycles");
+    assert_eq!(sm["controller_steps"], sm["cycles"]);
+    assert!((sm["controller_time_s"].as_f64().unwrap() - cycles as f64 / 500.0).abs() < 0.01);
+    // The demonstrator samples at 120 Hz from 0.5 s of controller time.
+    let demo = sm["demo_samples"].as_u64().unwrap() as f64;
+    let expected = (cycles as f64 / 500.0 - 0.5) * 120.0;
+    assert!(
+        (demo - expected).abs() <= 3.0,
+        "{demo} samples, expected {expected}"
+    );
+    assert_eq!(sm["states_published"], sm["cycles"]);
+
+    // The log: finished, and the dense topics every 4th cycle.
+    let (topics, _) = read_mcap(&dir.join("out/run.mcap"));
+    let force = topics.get("/force").copied().unwrap_or(0);
+    assert_eq!(force, cycles / 4, "{topics:?}");
+    for t in [
+        "/tool/pose",
+        "/tool/desired_pose",
+        "/phase",
+        "/joint_states",
+        "/adaptation",
+    ] {
+        assert_eq!(topics.get(t).copied(), Some(force), "{t}: {topics:?}");
+    }
+    assert_eq!(
+        sm["log_messages"].as_u64().unwrap(),
+        topics.values().sum::<u64>()
+    );
+
+    // The skill: still learning, so saved beside the target as
+    // `skill.json.partial` (it must not overwrite a good skill), and loadable.
+    assert_eq!(sm["skill_learned"], false);
+    assert!(!dir.join("skill.json").exists());
+    let skill = perimo_dmp::Skill::load(dir.join("skill.json.partial")).unwrap();
+    assert_eq!(skill.dmp.dof, 3);
+    // Passed: remove the scratch files (kept when a test fails).
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
+    let dir = scratch("sigint");
+    let p = prefix("sigint");
+    let cfg = write_config(&dir, &p, &[]);
+    let (_t, mut sub) = state_subscriber("sigint", &p);
+    let mut run = spawn_run(&dir, &cfg, None);
+    first_state(&mut sub, Duration::from_secs(20));
+    std::thread::sleep(Duration::from_millis(1500));
+    run.signal(libc::SIGINT);
+    let t0 = Instant::now();
+    let status = run.wait_for(Duration::from_secs(15));
+    assert!(status.success(), "{status:?}\n{}", outputs(&dir));
+    assert!(
+        t0.elapsed() < Duration::from_secs(5),
+        "stopping took {:?}",
+        t0.elapsed()
+    );
+    let sm = summary(&dir);
+    assert_eq!(sm["stopped_by"], "signal");
+    assert!(sm["demo_samples"].as_u64().unwrap() > 50, "{sm}");
+    let (topics, _) = read_mcap(&dir.join("out/run.mcap"));
+    assert!(
+        topics.get("/force").copied().unwrap_or(0) > 100,
+        "{topics:?}"
+    );
+    let stdout = std::fs::read_to_string(dir.join("stdout.txt")).unwrap();
+    assert!(stdout.contains("stopped by signal"), "{stdout}");
+    // Learned or not, the skill was saved (a partial one beside the target).
+    let saved_path = if sm["skill_learned"] == true {
+        dir.join("skill.json")
+    } else {
+        dir.join("skill.json.partial")
+    };
+    let saved = perimo_dmp::Skill::load(&saved_path).unwrap();
+
+    // A second run loads that skill: no demonstration, the controller starts
+    // by reproducing it.
+    let dir2 = scratch("sigint-load");
+    let p2 = prefix("sigint-load");
+    let load = format!("load = {:?}", saved_path.display().to_string());
+    let cfg2 = write_config(&dir2, &p2, &[("save", load)]);
+    let (_t2, mut sub2) = state_subscriber("sigint-load", &p2);
+    let mut run2 = spawn_run(&dir2, &cfg2, Some(1.5));
+    let s = first_state(&mut sub2, Duration::from_secs(20));
+    assert_eq!(
+        ControllerPhase::from_u32(s.phase),
+        Some(ControllerPhase::Reproduce)
+    );
+    // The frequency is the skill's.
+    assert!(
+        (s.omega - saved.frequency).abs() < 1e-9 * saved.frequency.abs().max(1.0),
+        "{} vs {}",
+        s.omega,
+        saved.frequency
+    );
+    let status = run2.wait_for(Duration::from_secs(30));
+    assert!(status.success(), "{status:?}\n{}", outputs(&dir2));
+    let sm2 = summary(&dir2);
+    assert_eq!(sm2["demo_source"], "skill");
+    assert_eq!(sm2["demo_samples"], 0);
+    assert_eq!(sm2["skill_learned"], true);
+    assert_eq!(
+        sm2["skill_saved"],
+        Value::Null,
+        "this run has no skill.save"
+    );
+    for tr in sm2["transitions"].as_array().unwrap() {
+        assert_ne!(tr[1], "demonstrate", "{tr}");
+    }
+    // Passed: remove the scratch files (kept when a test fails).
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&dir2);
+}
+
+#[test]
+fn demonstration_and_coach_inputs_arrive_over_shared_memory() {
+    use perimo::msg::{DemoPoseMsg, GestureKind, GestureMsg, MarkersMsg};
+    let dir = scratch("inputs");
+    let p = prefix("inputs");
+    let cfg = write_config(&dir, &p, &[("source", "source = \"external\"".into())]);
+    let t = Transport::new(
+        &format!("test-daemon-sim-inputs-tx-{}", std::process::id()),
+        TransportConfig::with_prefix(p.clone()),
+    )
+    .unwrap();
+    let mut demo = t.publisher::<DemoPoseMsg>().unwrap();
+    let mut gesture = t.publisher::<GestureMsg>().unwrap();
+    let mut markers = t.publisher::<MarkersMsg>().unwrap();
+    let (_t, mut sub) = state_subscriber("inputs", &p);
+    let mut run = spawn_run(&dir, &cfg, None);
+    first_state(&mut sub, Duration::from_secs(20));
+    // 2 s of a 0.8 Hz wipe at 120 Hz, with a gesture and markers at 30 Hz.
+    let mut sent = 0u64;
+    let start = Instant::now();
+    let mut k = 0u64;
+    while start.elapsed() < Duration::from_secs(2) {
+        let now = monotonic_now_ns();
+        let ts = k as f64 / 120.0;
+        let y = 0.08 * (std::f64::consts::TAU * 0.8 * ts).sin();
+        let m = DemoPoseMsg {
+            timestamp_ns: now,
+            sequence: k,
+            position: [0.55, y, 0.18],
+            ..DemoPoseMsg::default()
+        };
+        demo.publish(&m).unwrap();
+        sent += 1;
+        if k.is_multiple_of(4) {
+            let g = GestureMsg {
+                gesture: GestureKind::OpenHand as u32,
+                timestamp_ns: now,
+                left_wrist: [0.8, 0.0, 0.2],
+                ..GestureMsg::default()
+            };
+            gesture.publish(&g).unwrap();
+            let mut mk = MarkersMsg {
+                count: 2,
+                timestamp_ns: now,
+                ..MarkersMsg::default()
+            };
+            mk.positions[0] = [0.55, 0.06, 0.18];
+            mk.positions[1] = [0.55, 0.06, 0.15];
+            markers.publish(&mk).unwrap();
+        }
+        k += 1;
+        std::thread::sleep(Duration::from_micros(8333));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    run.signal(libc::SIGTERM);
+    let status = run.wait_for(Duration::from_secs(15));
+    assert!(status.success(), "{status:?}\n{}", outputs(&dir));
+    let sm = summary(&dir);
+    assert_eq!(sm["demo_source"], "external");
+    // Every sample is taken (the daemon polls at 500 Hz, the buffer holds 4):
+    // allow a few lost to scheduling on a loaded machine.
+    let got = sm["demo_samples"].as_u64().unwrap();
+    assert!(
+        got <= sent && got as f64 >= 0.9 * sent as f64,
+        "{got} of {sent} samples"
+    );
+    let gestures = sm["gestures_received"].as_u64().unwrap();
+    let mk = sm["markers_received"].as_u64().unwrap();
+    let sent_g = sent.div_ceil(4);
+    assert!(
+        gestures <= sent_g && gestures as f64 >= 0.9 * sent_g as f64,
+        "{gestures} of {sent_g} gestures"
+    );
+    assert!(
+        mk <= sent_g && mk as f64 >= 0.9 * sent_g as f64,
+        "{mk} of {sent_g} marker sets"
+    );
+    // Passed: remove the scratch files (kept when a test fails).
+    let _ = std::fs::remove_dir_all(&dir);
+}
