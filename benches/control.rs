@@ -141,22 +141,45 @@ fn adapting_controller() -> (Controller, Feedback, [f64; 3]) {
     (c, fb, pos)
 }
 
+/// The next cycle's feedback of a point robot at the commanded position on
+/// the elastic table of [`adapting_controller`] (the force loop is closed).
+fn close_loop(fb: &mut Feedback, pos: [f64; 3]) {
+    fb.time += DT;
+    fb.tool_position = pos;
+    fb.wrench[2] = if pos[2] < 0.1 {
+        1000.0 * (0.1 - pos[2])
+    } else {
+        0.0
+    };
+}
+
+/// Fails the benchmark if the controller left adaptation (a bench of the
+/// hold path would look fast and mean nothing).
+fn assert_adapting(c: &Controller) {
+    assert!(
+        matches!(c.phase(), Phase::Adapt | Phase::Coach),
+        "controller in {:?}: {:?}",
+        c.phase(),
+        c.hold_reason()
+    );
+}
+
 fn controller(c: &mut Criterion) {
-    let (ctl, fb0, _) = adapting_controller();
+    // One controller that keeps adapting as it is timed (its state advances
+    // call after call, as in the control loop).
+    let (mut ctl, mut fb, mut pos) = adapting_controller();
+    let mut out = Output::default();
     c.bench_function(
         "controller cycle (3 dof x 40, change-reference, adapting)",
         |b| {
-            b.iter_batched_ref(
-                || (ctl.clone(), Output::default(), fb0),
-                |(ctl, out, fb)| {
-                    fb.time += DT;
-                    ctl.step(fb, &Inputs::default(), out);
-                    black_box(out.command);
-                },
-                BatchSize::SmallInput,
-            )
+            b.iter(|| {
+                close_loop(&mut fb, pos);
+                ctl.step(&fb, &Inputs::default(), &mut out);
+                pos = black_box(out.command.position);
+            })
         },
     );
+    assert_adapting(&ctl);
 }
 
 fn sim(c: &mut Criterion) {
@@ -230,7 +253,7 @@ fn sim(c: &mut Criterion) {
 
 /// Single-call timing of the full controller cycle: median, p99, p99.99, max.
 fn worst_case(_: &mut Criterion) {
-    let (mut ctl, mut fb, _) = adapting_controller();
+    let (mut ctl, mut fb, mut pos) = adapting_controller();
     let mut out = Output::default();
     let n = if std::env::args().any(|a| a == "--test") {
         1000
@@ -239,14 +262,15 @@ fn worst_case(_: &mut Criterion) {
     };
     let mut ns = Vec::with_capacity(n);
     for _ in 0..n {
-        fb.time += DT;
+        close_loop(&mut fb, pos);
         let t0 = Instant::now();
         ctl.step(&fb, &Inputs::default(), &mut out);
         ns.push(t0.elapsed().as_nanos() as f64);
-        black_box(out.command);
+        pos = black_box(out.command.position);
     }
     ns.sort_by(f64::total_cmp);
     let q = |p: f64| ns[((ns.len() - 1) as f64 * p) as usize];
+    assert_adapting(&ctl);
     eprintln!(
         "controller cycle, {n} single calls: median {:.0} ns, p99 {:.0} ns, p99.99 {:.0} ns, max {:.0} ns",
         q(0.5),

@@ -595,12 +595,16 @@ impl Controller {
             self.hold_position = fb.tool_position;
             self.orientation = fb.tool_orientation;
         }
-        // The wrench: non-finite or frozen (bit-identical for consecutive
-        // cycles while in contact) readings are rejected.
+        // The wrench: non-finite or frozen readings are rejected. Frozen means
+        // bit-identical for consecutive cycles while in contact and while the
+        // tool moves (a live sensor's reading changes as the contact slides;
+        // a noise-free one may legitimately repeat while the tool is still).
         let finite = fb.wrench.iter().all(|v| v.is_finite());
+        let speed2: f64 = fb.tool_velocity.iter().map(|v| v * v).sum();
         let frozen = finite
             && fb.wrench == self.last_wrench
             && fb.wrench[2].abs() > 1e-3
+            && speed2 > 1e-6
             && !matches!(self.phase, Phase::Demonstrate | Phase::Hold);
         self.last_wrench = fb.wrench;
         let wrench = if finite && !frozen && pose_ok {
