@@ -1,0 +1,176 @@
+//! The controller's safety behaviour (see the README's "Status"): bad force
+//! readings keep the last safe command and lead to hold after the timeout,
+//! a force above the limit holds, a lost contact sends it back to seeking.
+
+use perimo::controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
+use perimo_adapt::Method;
+use std::f64::consts::TAU;
+
+const DT: f64 = 0.002;
+
+/// A point robot on an elastic table (1000 N/m) at `table_z`, driven to the
+/// adapt phase; returns the controller, the last position and the time.
+fn adapting(table_z: f64) -> (Controller, [f64; 3], f64) {
+    let mut c = Controller::new(ControllerConfig::new(Method::ChangeReference, 500.0)).unwrap();
+    let mut out = Output::default();
+    let mut pos = [0.55, 0.0, table_z + 0.05];
+    let mut t = 0.0;
+    for k in 0..200_000usize {
+        t = (k + 1) as f64 * DT;
+        let demo = k.is_multiple_of(4).then(|| {
+            (
+                [0.55, 0.08 * (TAU * 0.8 * t).sin(), table_z + 0.03],
+                4.0 * DT,
+            )
+        });
+        let fb = feedback(t, pos, table_z, [0.0, 0.3, 0.0]);
+        c.step(
+            &fb,
+            &Inputs {
+                demo,
+                ..Inputs::default()
+            },
+            &mut out,
+        );
+        pos = out.command.position;
+        if c.phase() == Phase::Adapt && c.adapted_periods() >= 3 {
+            break;
+        }
+    }
+    assert_eq!(c.phase(), Phase::Adapt);
+    (c, pos, t)
+}
+
+fn feedback(t: f64, pos: [f64; 3], table_z: f64, vel: [f64; 3]) -> Feedback {
+    let fz = if pos[2] < table_z {
+        1000.0 * (table_z - pos[2])
+    } else {
+        0.0
+    };
+    Feedback {
+        time: t,
+        tool_position: pos,
+        tool_orientation: [0.0, 1.0, 0.0, 0.0],
+        tool_velocity: vel,
+        wrench: [0.0, 0.0, fz + 1e-3 * (t * 91.0).sin(), 0.0, 0.0, 0.0],
+        q: [0.0; 7],
+    }
+}
+
+#[test]
+fn nan_force_keeps_the_last_command_then_holds() {
+    let (mut c, pos, mut t) = adapting(0.1);
+    let mut out = Output::default();
+    c.step(
+        &feedback(t + DT, pos, 0.1, [0.0, 0.3, 0.0]),
+        &Inputs::default(),
+        &mut out,
+    );
+    let last = out.command.position;
+    t += DT;
+    let timeout = c.config().sensor_timeout_s;
+    let mut held_at = None;
+    for k in 1..200 {
+        let mut fb = feedback(t + k as f64 * DT, pos, 0.1, [0.0, 0.3, 0.0]);
+        fb.wrench[2] = f64::NAN;
+        c.step(&fb, &Inputs::default(), &mut out);
+        assert!(out.sensor_rejected);
+        // The command never moves while the sensor is bad.
+        assert_eq!(out.command.position, last, "cycle {k}");
+        if c.phase() == Phase::Hold && held_at.is_none() {
+            held_at = Some(k as f64 * DT);
+        }
+    }
+    let held_at = held_at.expect("never held");
+    assert!(
+        held_at > timeout && held_at < timeout + 5.0 * DT,
+        "held after {held_at} s, timeout {timeout} s"
+    );
+    assert_eq!(
+        c.hold_reason(),
+        Some("force sensor invalid or frozen longer than sensor_timeout_s")
+    );
+    // Hold is a safe stop: the command stays put even when the sensor recovers.
+    for k in 0..100 {
+        c.step(
+            &feedback(t + 1.0 + k as f64 * DT, pos, 0.1, [0.0; 3]),
+            &Inputs::default(),
+            &mut out,
+        );
+        assert_eq!(out.command.position, last);
+        assert_eq!(c.phase(), Phase::Hold);
+    }
+}
+
+#[test]
+fn a_frozen_force_reading_while_moving_holds() {
+    let (mut c, pos, t) = adapting(0.1);
+    let mut out = Output::default();
+    let mut fb = feedback(t + DT, pos, 0.1, [0.0, 0.3, 0.0]);
+    for k in 0..200 {
+        fb.time = t + (k + 1) as f64 * DT; // time and motion go on, the reading does not
+        c.step(&fb, &Inputs::default(), &mut out);
+    }
+    assert_eq!(c.phase(), Phase::Hold);
+}
+
+#[test]
+fn a_force_above_the_limit_holds_and_backs_off() {
+    let (mut c, pos, t) = adapting(0.1);
+    let mut out = Output::default();
+    let mut fb = feedback(t + DT, pos, 0.1, [0.0, 0.3, 0.0]);
+    fb.wrench[2] = c.config().force_limit_n + 1.0;
+    c.step(&fb, &Inputs::default(), &mut out);
+    assert_eq!(c.phase(), Phase::Hold);
+    assert_eq!(c.hold_reason(), Some("force above force_limit_n"));
+    assert!(
+        (out.command.position[2] - (pos[2] + 0.01)).abs() < 1e-12,
+        "backs off 1 cm: {:?}",
+        out.command.position
+    );
+    let t = out.transition.expect("the transition is reported");
+    assert_eq!((t.from, t.to), (Phase::Adapt, Phase::Hold));
+}
+
+#[test]
+fn a_lost_contact_sends_it_back_to_seeking_at_the_approach_speed() {
+    let (mut c, mut pos, t) = adapting(0.1);
+    let mut out = Output::default();
+    // The table drops by 5 cm.
+    let mut phases = vec![Phase::Adapt];
+    let mut seek: Option<(f64, f64)> = None;
+    let mut found: Option<(f64, f64)> = None;
+    for k in 0..6000 {
+        let tk = t + (k + 1) as f64 * DT;
+        c.step(
+            &feedback(tk, pos, 0.05, [0.0, 0.3, 0.0]),
+            &Inputs::default(),
+            &mut out,
+        );
+        pos = out.command.position;
+        if phases.last() != Some(&c.phase()) {
+            phases.push(c.phase());
+            match c.phase() {
+                Phase::SeekContact => seek = Some((tk, pos[2])),
+                Phase::Adapt if found.is_none() => found = Some((tk, pos[2])),
+                _ => {}
+            }
+        }
+    }
+    // Over the seek phase the command descends at the approach speed.
+    let ((t0, z0), (t1, z1)) = (
+        seek.expect("never sought"),
+        found.expect("never found the table again"),
+    );
+    let speed = (z0 - z1) / (t1 - t0);
+    let v = c.config().adaptation.approach_speed;
+    assert!(
+        speed > 0.5 * v && speed <= 1.1 * v,
+        "descended at {speed} m/s, approach speed {v} m/s"
+    );
+    assert_eq!(
+        &phases[..],
+        &[Phase::Adapt, Phase::SeekContact, Phase::Adapt],
+        "{phases:?}"
+    );
+}
