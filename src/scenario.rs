@@ -176,8 +176,9 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// The defaults of `perimo wipe`: LWR-4, tilted 10°? No — a flat table,
-    /// change-reference, 6 N, 15 periods, no coach, 500 Hz.
+    /// A scenario for `robot` on `surface` with `method`: 6 N, 15 periods of
+    /// adaptation, no coach, 500 Hz, seed 1, nothing written. (`perimo wipe`
+    /// defaults to the LWR-4 on a 10° tilted table with a force coach.)
     #[must_use]
     pub fn new(robot: RobotModel, surface: SurfaceSpec, method: Method) -> Self {
         Self {
