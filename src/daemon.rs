@@ -53,13 +53,12 @@ use crate::msg::{
     RobotStateMsg, STIFFNESS_LIMIT, StateMsg, monotonic_now_ns,
 };
 use crate::rtqueue;
-use crate::scenario::{Scenario, SurfaceSpec, robot_name};
+use crate::scenario::{SurfaceSpec, robot_name};
 use crate::transport::{Publisher, Subscriber, Transport, TransportConfig, TransportError};
-use perimo_adapt::{Chain, ChainWorkspace, GestureFrame, GestureKind, Method};
+use perimo_adapt::{Chain, ChainWorkspace, GestureFrame, GestureKind};
 use perimo_dmp::Skill;
 use perimo_sim::{
-    Command, ControlMode, Demonstrator, ImpedanceCommand, RobotModel, SimConfig, WipingPattern,
-    World,
+    Command, ControlMode, Demonstrator, ImpedanceCommand, RobotModel, WipingPattern, World,
 };
 use serde::Serialize;
 use std::path::PathBuf;
@@ -220,21 +219,7 @@ fn xyzw_to_wxyz(q: [f64; 4]) -> [f64; 4] {
     [q[3], q[0], q[1], q[2]]
 }
 
-fn wxyz_to_xyzw(q: [f64; 4]) -> [f64; 4] {
-    [q[1], q[2], q[3], q[0]]
-}
-
-/// The sim configuration used by the daemon's built-in simulator and by the
-/// sim-server (as `perimo wipe`: 0.05 N sensor noise, 100 Hz low-pass).
-fn sim_config(robot: RobotModel, surface: SurfaceSpec, rate_hz: f64, seed: u64) -> SimConfig {
-    let mut c = SimConfig::for_robot(robot);
-    c.rate_hz = rate_hz;
-    c.seed = seed;
-    c.surface = Scenario::new(robot, surface, Method::ChangeReference).sim_surface();
-    c.sensor.noise_std_n = 0.05;
-    c.sensor.lowpass_cutoff_hz = 100.0;
-    c
-}
+use crate::scenario::{quat_xyzw as wxyz_to_xyzw, sim_config, to_sim_command};
 
 fn to_adapt_gesture(m: &GestureMsg) -> GestureFrame {
     GestureFrame {
@@ -889,23 +874,6 @@ pub fn summary_text(s: &DaemonSummary) -> String {
         None => t += "  skill              not saved (no skill.save)",
     }
     t
-}
-
-fn to_sim_command(
-    cmd: &CartesianCommand,
-    joints: Option<&mut JointCommander>,
-    q: &[f64; 7],
-) -> Command {
-    match joints {
-        Some(j) => Command::JointPosition { q: j.solve(cmd, q) },
-        None => Command::CartesianImpedance(ImpedanceCommand {
-            position: cmd.position,
-            orientation: cmd.orientation,
-            stiffness: cmd.stiffness,
-            damping_ratio: cmd.damping_ratio,
-            feedforward_wrench: [0.0; 6],
-        }),
-    }
 }
 
 fn to_command_msg(

@@ -391,6 +391,20 @@ pub struct RunResult {
     pub frequency_hz: Vec<f64>,
 }
 
+/// The simulator of a scenario (and of the daemon's built-in simulator and
+/// the sim-server): `robot` at `rate_hz` with the surface under its wiping
+/// centre, 0.05 N of sensor noise and a 100 Hz low-pass on the sensor.
+#[must_use]
+pub fn sim_config(robot: RobotModel, surface: SurfaceSpec, rate_hz: f64, seed: u64) -> SimConfig {
+    let mut c = SimConfig::for_robot(robot);
+    c.rate_hz = rate_hz;
+    c.seed = seed;
+    c.surface = Scenario::new(robot, surface, Method::ChangeReference).sim_surface();
+    c.sensor.noise_std_n = 0.05;
+    c.sensor.lowpass_cutoff_hz = 100.0;
+    c
+}
+
 /// The full-scale duration of the demonstration before giving up, s.
 const MAX_DEMO_S: f64 = 60.0;
 
@@ -406,12 +420,7 @@ pub fn run_scenario(
     ccfg.force_target_n = sc.force_n;
     ccfg.adaptation.method = sc.method;
     ccfg.force_limit_n = ccfg.force_limit_n.max(3.0 * sc.force_n);
-    let mut sim_cfg = SimConfig::for_robot(sc.robot);
-    sim_cfg.rate_hz = sc.rate_hz;
-    sim_cfg.seed = sc.seed;
-    sim_cfg.surface = sc.sim_surface();
-    sim_cfg.sensor.noise_std_n = 0.05;
-    sim_cfg.sensor.lowpass_cutoff_hz = 100.0;
+    let sim_cfg = sim_config(sc.robot, sc.surface, sc.rate_hz, sc.seed);
     let position_mode = matches!(sim_cfg.control, ControlMode::JointPosition { .. });
     let mut world = World::new(sim_cfg.clone())?;
     let chain = Chain::from_urdf_file(sim_cfg.urdf(), "base_link", "tool_tip")?;
@@ -856,7 +865,9 @@ pub fn run_scenario(
     })
 }
 
-fn to_sim_command(
+/// The simulator command for a Cartesian command: joint angles through IK
+/// for a position-controlled arm, the impedance target otherwise.
+pub(crate) fn to_sim_command(
     cmd: &CartesianCommand,
     joints: Option<&mut JointCommander>,
     q: &[f64; 7],
@@ -873,7 +884,8 @@ fn to_sim_command(
     }
 }
 
-fn quat_xyzw(q: [f64; 4]) -> [f64; 4] {
+/// `[w, x, y, z]` (perimo) to `[x, y, z, w]` (Foxglove, the messages).
+pub(crate) fn quat_xyzw(q: [f64; 4]) -> [f64; 4] {
     [q[1], q[2], q[3], q[0]]
 }
 
