@@ -1,0 +1,515 @@
+"""Visual coaching of a running perimo daemon from Python (paper §4.2, §5.4).
+
+A camera process in the paper's set-up tracks the coach's hands and
+recognises four gestures; this module plays that part. It publishes
+``GestureMsg`` on ``{prefix}/coach/gesture`` and reads the controller's
+``StateMsg`` on ``{prefix}/state`` through the PyPI ``iceoryx2`` package
+(``pip install 'perimo[coach]'``), with the ctypes mirrors of
+``perimo._msgs``.
+
+A session is a list of :class:`Step` s. Each step lasts a given time and
+shows one gesture (or none), optionally only in a part of the motion's
+period (``window``, fractions of the period read from the controller's
+phase, as the coach in Fig. 9 acts at a chosen part of the wipe). The hands
+are placed relative to the centre of wiping that the coach sees before the
+session starts (the mean tool position over one period), the coach standing
+across the table at ``+x``:
+
+- ``TWO_FINGER_PULL``: the motion is drawn towards the hand, eqs. (28)-(31)
+  and (36);
+- ``FIST_PUSH``: it is pushed away from the hand;
+- ``ONE_FINGER_POINT``: the centre of wiping (the DMP's goal) moves to the
+  pointed target;
+- ``OPEN_HAND``: the motion slows down while the hand is shown.
+
+Run a scripted session against a daemon (``perimo run``) that is wiping::
+
+    python -m perimo.coach --prefix perimo --script fig12 --record session.npz
+
+or from Python::
+
+    from perimo.coach import Coach, fig12_session, play
+    with Coach(prefix="perimo") as coach:
+        rec = play(coach, fig12_session())
+    print(rec.segment("after_pull").desired.mean(axis=0))
+
+The publisher opens the daemon's services (start the daemon first); it
+exits cleanly on SIGINT, and the daemon drops its last gesture once it is
+older than ``transport.gesture_max_age_ms``, so killing this process never
+leaves a gesture active.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from perimo._core import InvalidParameterError, TransportError
+from perimo._msgs import (
+    DEFAULT_PREFIX,
+    ControllerPhase,
+    GestureKind,
+    GestureMsg,
+    Hand,
+    StateMsg,
+    service_name,
+)
+
+__all__ = [
+    "Coach",
+    "Geometry",
+    "Recording",
+    "Segment",
+    "Step",
+    "fig12_session",
+    "main",
+    "play",
+    "wait_for_phase",
+]
+
+Vec3 = Tuple[float, float, float]
+
+#: The phases in which the controller accepts coaching.
+COACHABLE = (ControllerPhase.ADAPT, ControllerPhase.COACH)
+
+
+def _iceoryx2() -> Any:
+    try:
+        import iceoryx2
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "perimo.coach needs the iceoryx2 package: pip install 'perimo[coach]'"
+        ) from e
+    return iceoryx2
+
+
+def _vec3(name: str, v: Sequence[float]) -> Vec3:
+    a = [float(x) for x in v]
+    if len(a) != 3 or not all(math.isfinite(x) for x in a):
+        raise InvalidParameterError(f"{name}: expected 3 finite numbers, got {v!r}")
+    return (a[0], a[1], a[2])
+
+
+class Coach:
+    """A gesture publisher and state subscriber on one daemon's services.
+
+    ``prefix`` is the daemon's ``transport.prefix``. Use it as a context
+    manager, or call :meth:`close`.
+    """
+
+    def __init__(self, prefix: str = DEFAULT_PREFIX) -> None:
+        iox = _iceoryx2()
+        iox.set_log_level_from_env_or(iox.LogLevel.Warn)
+        self.prefix = prefix
+        try:
+            self._node = iox.NodeBuilder.new().create(iox.ServiceType.Ipc)
+            self._gesture = (
+                self._open(iox, GestureMsg).publisher_builder().create()
+            )
+            self._state = self._open(iox, StateMsg).subscriber_builder().create()
+        except Exception as e:  # iceoryx2 raises its own exception classes
+            raise TransportError(f"perimo.coach: cannot open {prefix}/*: {e}") from e
+        self.sent = 0
+        self.latest: Optional[StateMsg] = None
+
+    def _open(self, iox: Any, cls: type) -> Any:
+        name = iox.ServiceName.new(service_name(cls, self.prefix))
+        # The daemon's settings (src/transport.rs): safe overflow, so that
+        # a slow reader here never blocks the daemon's publisher.
+        return (
+            self._node.service_builder(name)
+            .publish_subscribe(cls)
+            .enable_safe_overflow(True)
+            .open_or_create()
+        )
+
+    def __enter__(self) -> "Coach":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Coach(prefix={self.prefix!r}, sent={self.sent})"
+
+    def close(self) -> None:
+        """Releases the ports and the node."""
+        for attr in ("_gesture", "_state", "_node"):
+            port = getattr(self, attr, None)
+            if port is not None and hasattr(port, "delete"):
+                port.delete()
+            setattr(self, attr, None)
+
+    def states(self) -> List[StateMsg]:
+        """Every state received since the last call (the daemon publishes one
+        per cycle; the subscriber keeps the newest few), oldest first."""
+        out: List[StateMsg] = []
+        while True:
+            sample = self._state.receive()
+            if sample is None:
+                break
+            msg = StateMsg.from_buffer_copy(sample.payload().contents)
+            sample.delete()
+            out.append(msg)
+        if out:
+            self.latest = out[-1]
+        return out
+
+    def send(
+        self,
+        kind: GestureKind,
+        *,
+        hand: Hand = Hand.LEFT,
+        wrist: Sequence[float] = (0.0, 0.0, 0.0),
+        elbow: Sequence[float] = (0.0, 0.0, 0.0),
+        target: Optional[Sequence[float]] = None,
+        timestamp_ns: Optional[int] = None,
+    ) -> GestureMsg:
+        """Publishes one gesture of ``hand`` (the other hand's positions are
+        zero), stamped now unless ``timestamp_ns`` is given
+        (``time.monotonic_ns()``, CLOCK_MONOTONIC, as the daemon's clock)."""
+        w = _vec3("wrist", wrist)
+        e = _vec3("elbow", elbow)
+        tgt = _vec3("target", target) if target is not None else (0.0, 0.0, 0.0)
+        side = "left" if Hand(hand) == Hand.LEFT else "right"
+        fields: Dict[str, Any] = {
+            "gesture": int(GestureKind(kind)),
+            "hand": int(Hand(hand)),
+            f"{side}_wrist": w,
+            f"{side}_elbow": e,
+            "target": tgt,
+        }
+        if timestamp_ns is not None:
+            fields["timestamp_ns"] = int(timestamp_ns)
+        msg = GestureMsg.new(**fields)
+        try:
+            self._gesture.send_copy(msg)
+        except Exception as e:
+            raise TransportError(f"perimo.coach: send failed: {e}") from e
+        self.sent += 1
+        return msg
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """One step of a session: ``gesture`` for ``duration_s`` seconds (none:
+    the coach only watches), shown only while the period's fraction
+    ``phi / 2 pi`` lies in ``window`` (if given). ``target_offset`` (for
+    pointing) is relative to the observed centre of wiping, m."""
+
+    name: str
+    duration_s: float
+    gesture: Optional[GestureKind] = None
+    window: Optional[Tuple[float, float]] = None
+    hand: Hand = Hand.LEFT
+    target_offset: Optional[Vec3] = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise InvalidParameterError(f"step {self.name!r}: duration_s must be > 0")
+        if self.window is not None:
+            lo, hi = self.window
+            if not (0.0 <= lo < hi <= 1.0):
+                raise InvalidParameterError(
+                    f"step {self.name!r}: window must satisfy 0 <= lo < hi <= 1"
+                )
+        if self.gesture == GestureKind.ONE_FINGER_POINT and self.target_offset is None:
+            raise InvalidParameterError(f"step {self.name!r}: pointing needs target_offset")
+
+    def active(self, period_fraction: float) -> bool:
+        """Whether the gesture is shown at this fraction of the period."""
+        if self.gesture is None:
+            return False
+        if self.window is None:
+            return True
+        return self.window[0] <= period_fraction < self.window[1]
+
+
+@dataclasses.dataclass(frozen=True)
+class Geometry:
+    """Where the coach's hand is, relative to the centre of wiping, m: the
+    coach stands across the table at ``+x`` (as in the paper's Fig. 12)."""
+
+    wrist: Vec3 = (0.3, 0.0, 0.05)
+    elbow: Vec3 = (0.55, 0.0, 0.15)
+
+
+def fig12_session(period_s: float = 1.3) -> List[Step]:
+    """The scripted session of the paper's visual coaching (Figs. 10-12),
+    timed in periods of the motion: watch, pull with two fingers in 10-40 %
+    of the period, watch, push with the fist in the same part, watch, point
+    with one finger to a centre 5 cm along ``+y``, watch, show the open hand,
+    watch."""
+    p = float(period_s)
+    return [
+        Step("before", 2.2 * p),
+        Step("pull", 4.0 * p, GestureKind.TWO_FINGER_PULL, window=(0.1, 0.4)),
+        Step("after_pull", 2.2 * p),
+        Step("push", 4.0 * p, GestureKind.FIST_PUSH, window=(0.1, 0.4)),
+        Step("after_push", 2.2 * p),
+        Step(
+            "point",
+            3.0 * p,
+            GestureKind.ONE_FINGER_POINT,
+            target_offset=(0.0, 0.05, 0.0),
+        ),
+        Step("after_point", 2.2 * p),
+        Step("open_hand", 2.5 * p, GestureKind.OPEN_HAND),
+        Step("after_open_hand", 2.2 * p),
+    ]
+
+
+class Segment:
+    """The controller's states received during one step, as numpy arrays:
+    ``time_s``, ``phi`` (rad), ``omega`` (rad/s), ``phase`` (controller
+    phase codes), ``desired`` and ``tool`` (N x 3, m), ``shown`` (whether the
+    gesture was being shown when the state arrived)."""
+
+    def __init__(self, name: str, rows: List[Tuple[StateMsg, bool]]) -> None:
+        self.name = name
+        self.time_s = np.array([m.time_s for m, _ in rows], dtype=np.float64)
+        self.phi = np.array([m.phi for m, _ in rows], dtype=np.float64)
+        self.omega = np.array([m.omega for m, _ in rows], dtype=np.float64)
+        self.phase = np.array([m.phase for m, _ in rows], dtype=np.int64)
+        self.desired = np.array(
+            [list(m.desired_position) for m, _ in rows], dtype=np.float64
+        ).reshape(-1, 3)
+        self.tool = np.array(
+            [list(m.tool_position) for m, _ in rows], dtype=np.float64
+        ).reshape(-1, 3)
+        self.shown = np.array([s for _, s in rows], dtype=bool)
+
+    def __len__(self) -> int:
+        return len(self.time_s)
+
+    def __repr__(self) -> str:
+        return f"Segment({self.name!r}, {len(self)} states)"
+
+    def path_over_phase(self, bins: int = 40) -> np.ndarray:
+        """The mean desired position in ``bins`` equal parts of the period
+        (bins x 3; NaN where a bin saw no state)."""
+        out = np.full((bins, 3), np.nan)
+        k = np.floor(np.mod(self.phi, 2 * math.pi) / (2 * math.pi) * bins).astype(int)
+        k = np.clip(k, 0, bins - 1)
+        for b in range(bins):
+            sel = k == b
+            if sel.any():
+                out[b] = self.desired[sel].mean(axis=0)
+        return out
+
+
+class Recording:
+    """What a session saw: one :class:`Segment` per step, the centre of
+    wiping it placed the hands around, and the hand positions used."""
+
+    def __init__(
+        self,
+        segments: Dict[str, Segment],
+        centre: np.ndarray,
+        wrist: np.ndarray,
+        elbow: np.ndarray,
+        sent: int,
+    ) -> None:
+        self.segments = segments
+        self.centre = centre
+        self.wrist = wrist
+        self.elbow = elbow
+        self.sent = sent
+
+    def segment(self, name: str) -> Segment:
+        """The states of step ``name``."""
+        try:
+            return self.segments[name]
+        except KeyError:
+            raise InvalidParameterError(
+                f"no step {name!r}; the steps were {list(self.segments)}"
+            ) from None
+
+    def __repr__(self) -> str:
+        return f"Recording({list(self.segments)}, {self.sent} gestures sent)"
+
+    def save(self, path: str) -> None:
+        """Writes every segment's arrays into one ``.npz`` file."""
+        arrays: Dict[str, np.ndarray] = {
+            "centre": self.centre,
+            "wrist": self.wrist,
+            "elbow": self.elbow,
+        }
+        for name, s in self.segments.items():
+            for field in ("time_s", "phi", "omega", "phase", "desired", "tool", "shown"):
+                arrays[f"{name}.{field}"] = getattr(s, field)
+        np.savez(path, **arrays)  # type: ignore[arg-type]
+
+
+def wait_for_phase(
+    coach: Coach,
+    phases: Sequence[ControllerPhase] = COACHABLE,
+    timeout_s: float = 60.0,
+) -> StateMsg:
+    """Polls the daemon's state until its phase is one of ``phases``;
+    raises ``TransportError`` after ``timeout_s`` (no daemon, or it never got
+    there)."""
+    end = time.monotonic() + timeout_s
+    wanted = {int(p) for p in phases}
+    while time.monotonic() < end:
+        for m in coach.states():
+            if m.phase in wanted:
+                return m
+        time.sleep(0.005)
+    seen = (
+        ControllerPhase(coach.latest.phase).name
+        if coach.latest is not None
+        else "no state at all"
+    )
+    raise TransportError(
+        f"the daemon on {coach.prefix!r} did not reach "
+        f"{[ControllerPhase(p).name for p in phases]} within {timeout_s} s (last: {seen})"
+    )
+
+
+def _observe_centre(coach: Coach, timeout_s: float) -> np.ndarray:
+    """The mean tool position over one period of the motion."""
+    first = wait_for_phase(coach, COACHABLE, timeout_s)
+    rows = [first]
+    start = first.period_index
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        rows += coach.states()
+        if rows[-1].period_index >= start + 2:
+            break
+        time.sleep(0.005)
+    else:
+        raise TransportError("the daemon's motion did not complete a period")
+    one = [m for m in rows if m.period_index == start + 1]
+    return np.array([list(m.tool_position) for m in one]).mean(axis=0)
+
+
+def play(
+    coach: Coach,
+    steps: Sequence[Step],
+    *,
+    rate_hz: float = 200.0,
+    geometry: Geometry = Geometry(),
+    timeout_s: float = 60.0,
+    on_step: Optional[Callable[[Step], None]] = None,
+) -> Recording:
+    """Plays ``steps`` against the daemon: waits until it adapts or coaches
+    (at most ``timeout_s``), observes the centre of wiping over one period,
+    then publishes the gestures at ``rate_hz`` and records the states."""
+    if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10_000.0):
+        raise InvalidParameterError("rate_hz must be in [1, 10000]")
+    if not steps:
+        raise InvalidParameterError("a session needs at least one step")
+    names = [s.name for s in steps]
+    if len(set(names)) != len(names):
+        raise InvalidParameterError(f"step names must be unique: {names}")
+    centre = _observe_centre(coach, timeout_s)
+    wrist = centre + np.asarray(geometry.wrist)
+    elbow = centre + np.asarray(geometry.elbow)
+    dt = 1.0 / rate_hz
+    segments: Dict[str, Segment] = {}
+    for step in steps:
+        if on_step is not None:
+            on_step(step)
+        rows: List[Tuple[StateMsg, bool]] = []
+        target = (
+            centre + np.asarray(step.target_offset)
+            if step.target_offset is not None
+            else wrist
+        )
+        end = time.monotonic() + step.duration_s
+        next_t = time.monotonic()
+        while time.monotonic() < end:
+            new = coach.states()
+            latest = coach.latest
+            shown = False
+            if latest is not None and step.gesture is not None:
+                frac = (latest.phi % (2 * math.pi)) / (2 * math.pi)
+                shown = step.active(frac)
+                if shown:
+                    coach.send(
+                        step.gesture,
+                        hand=step.hand,
+                        wrist=wrist,
+                        elbow=elbow,
+                        target=target,
+                    )
+            rows += [(m, shown) for m in new]
+            next_t += dt
+            pause = next_t - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
+            else:
+                next_t = time.monotonic()
+        segments[step.name] = Segment(step.name, rows)
+    return Recording(segments, centre, wrist, elbow, coach.sent)
+
+
+def _steady(seconds: float) -> List[Step]:
+    return [Step("steady", seconds, GestureKind.NONE)]
+
+
+SESSIONS: Dict[str, Callable[[float], List[Step]]] = {
+    "fig12": fig12_session,
+    "pull": lambda p: [Step("pull", 4 * p, GestureKind.TWO_FINGER_PULL, window=(0.1, 0.4))],
+    "push": lambda p: [Step("push", 4 * p, GestureKind.FIST_PUSH, window=(0.1, 0.4))],
+    "point": lambda p: [
+        Step("point", 3 * p, GestureKind.ONE_FINGER_POINT, target_offset=(0.0, 0.05, 0.0))
+    ],
+    "open-hand": lambda p: [Step("open_hand", 3 * p, GestureKind.OPEN_HAND)],
+}
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """``python -m perimo.coach``: plays a scripted session."""
+    ap = argparse.ArgumentParser(
+        prog="python -m perimo.coach",
+        description="Coach a running perimo daemon with scripted hand gestures "
+        "over iceoryx2 (start `perimo run` first).",
+    )
+    ap.add_argument("--prefix", default=DEFAULT_PREFIX, help="the daemon's transport.prefix")
+    ap.add_argument(
+        "--script",
+        choices=sorted(SESSIONS) + ["steady"],
+        default="fig12",
+        help="fig12: pull, push, point, open hand (default); steady: a NONE "
+        "gesture at --rate for --duration seconds (for latency measurements)",
+    )
+    ap.add_argument("--rate", type=float, default=200.0, help="gestures per second (1-10000)")
+    ap.add_argument("--period", type=float, default=1.3, help="the motion's period, s, that times the steps")
+    ap.add_argument("--duration", type=float, default=10.0, help="--script steady: how long, s")
+    ap.add_argument("--timeout", type=float, default=60.0, help="wait this long for the daemon to adapt, s")
+    ap.add_argument("--record", metavar="NPZ", help="save the states seen during each step")
+    args = ap.parse_args(argv)
+    try:
+        with Coach(args.prefix) as coach:
+            if args.script == "steady":
+                steps = _steady(args.duration)
+            else:
+                steps = SESSIONS[args.script](args.period)
+
+            def say(step: Step) -> None:
+                what = step.gesture.name if step.gesture is not None else "watch"
+                print(f"{step.name:>16}: {what} for {step.duration_s:.1f} s", flush=True)
+
+            rec = play(coach, steps, rate_hz=args.rate, timeout_s=args.timeout, on_step=say)
+            print(f"sent {rec.sent} gestures; centre of wiping {np.round(rec.centre, 4).tolist()} m")
+            if args.record:
+                rec.save(args.record)
+                print(f"wrote {args.record}")
+    except KeyboardInterrupt:
+        return 130
+    except (TransportError, InvalidParameterError) as e:
+        print(f"perimo.coach: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,210 @@
+"""End to end: `perimo run` wipes on the built-in simulator (ARMAR-III, as
+the paper's Fig. 12) in one process; `python -m perimo.coach` plays the
+scripted visual-coaching session in another, over real iceoryx2 shared
+memory. The recorded controller states must show the four gestures'
+effects: a pull moves the motion towards the hand in the coached part of the
+period, a push away from it, pointing moves the centre of wiping to the
+target, and the open hand lowers the frequency (and it comes back).
+
+The daemon binary is `$PERIMO_BIN`, else `$CARGO_TARGET_DIR/debug/perimo`
+(or the repository's `target/debug/perimo`), which `cargo test` builds
+before the Python tests in `scripts/test`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from typing import Iterator, List
+
+import numpy as np
+import pytest
+
+import iceoryx2  # noqa: F401  (the publisher needs it: `pip install .[coach]`)
+
+import perimo
+from perimo.coach import Coach, Geometry, GestureKind, Step, fig12_session, play
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def perimo_bin() -> Path:
+    env = os.environ.get("PERIMO_BIN")
+    if env:
+        return Path(env)
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    p = target / "debug" / "perimo"
+    if not p.exists():
+        pytest.fail(
+            f"no perimo binary at {p}: run `cargo build --bin perimo` "
+            "(scripts/test builds it) or set PERIMO_BIN"
+        )
+    return p
+
+
+def edited_config(text: str, edits: dict) -> str:
+    """`perimo config --default` with some `key = value` lines replaced
+    (`load` is the commented-out line in [skill])."""
+    out: List[str] = []
+    done = set()
+    for line in text.splitlines():
+        m = re.match(r"^#?\s*([a-z_]+) = ", line)
+        key = m.group(1) if m else None
+        if key in edits and key not in done and (not line.startswith("#") or key == "load"):
+            out.append(f"{key} = {edits[key]}")
+            done.add(key)
+        else:
+            out.append(line)
+    missing = set(edits) - done
+    assert not missing, f"keys not in the default config: {missing}"
+    return "\n".join(out) + "\n"
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict]:
+    tmp = tmp_path_factory.mktemp("coach-e2e")
+    exe = perimo_bin()
+    # A skill first (so the daemon skips the demonstration): `perimo wipe`
+    # runs a short scenario faster than real time.
+    subprocess.run(
+        [str(exe), "wipe", "--robot", "armar3", "--surface", "flat", "--periods", "2",
+         "--coach", "none", "--out", str(tmp / "wipe")],
+        check=True, capture_output=True, timeout=300,
+    )
+    prefix = f"perimo/pytest-coach-{os.getpid()}"
+    default = subprocess.run(
+        [str(exe), "config", "--default"], check=True, capture_output=True, text=True
+    ).stdout
+    cfg = tmp / "perimo.toml"
+    cfg.write_text(
+        edited_config(
+            default,
+            {
+                "model": '"armar3"',
+                "surface": '"flat"',
+                "prefix": f'"{prefix}"',
+                "out_dir": f'"{tmp / "out"}"',
+                "load": f'"{tmp / "wipe" / "skill.json"}"',
+                "save": f'"{tmp / "out" / "skill.json"}"',
+            },
+        )
+    )
+    log = open(tmp / "daemon.txt", "w")
+    daemon = subprocess.Popen(
+        [str(exe), "run", "--config", str(cfg), "--duration", "180"],
+        stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+    )
+    try:
+        rec_path = tmp / "session.npz"
+        coach = subprocess.run(
+            [sys.executable, "-m", "perimo.coach", "--prefix", prefix, "--script", "fig12",
+             "--record", str(rec_path), "--timeout", "90"],
+            capture_output=True, text=True, timeout=240,
+        )
+        daemon.send_signal(signal.SIGINT)
+        daemon.wait(timeout=60)
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+            daemon.wait()
+        log.close()
+    daemon_out = (tmp / "daemon.txt").read_text()
+    assert coach.returncode == 0, f"coach:\n{coach.stdout}\n{coach.stderr}\ndaemon:\n{daemon_out}"
+    assert daemon.returncode == 0, daemon_out
+    summary = json.loads((tmp / "out" / "summary.json").read_text())
+    yield {"rec": dict(np.load(rec_path)), "summary": summary, "daemon": daemon_out}
+
+
+BINS = 40
+
+
+def path(rec: dict, name: str) -> np.ndarray:
+    phi = rec[f"{name}.phi"]
+    des = rec[f"{name}.desired"]
+    assert len(phi) > 200, f"{name}: only {len(phi)} states"
+    k = np.clip(np.floor(np.mod(phi, 2 * math.pi) / (2 * math.pi) * BINS).astype(int), 0, BINS - 1)
+    out = np.full((BINS, 2), np.nan)
+    for b in range(BINS):
+        if (k == b).any():
+            out[b] = des[k == b, :2].mean(axis=0)
+    assert not np.isnan(out).any(), f"{name}: a part of the period was not seen"
+    return out
+
+
+def closer_to_hand(rec: dict, before: str, after: str) -> np.ndarray:
+    """Per part of the period: how much nearer the hand (x-y plane) the
+    motion of `after` is than that of `before`, m."""
+    w = rec["wrist"][:2]
+    return np.linalg.norm(path(rec, before) - w, axis=1) - np.linalg.norm(path(rec, after) - w, axis=1)
+
+
+FRAC = (np.arange(BINS) + 0.5) / BINS
+COACHED = (FRAC >= 0.1) & (FRAC < 0.4)  # the window of fig12_session
+OPPOSITE = FRAC >= 0.7  # well away from the coached part
+
+
+def test_the_daemon_received_the_gestures(session: dict) -> None:
+    s = session["summary"]
+    assert s["gestures_received"] > 500, s
+    assert s["stopped_by"] == "signal"
+    assert s["final_phase"] in ("adapt", "coach"), s
+    assert any(t[2] == "coach" for t in s["transitions"]), s["transitions"]
+
+
+def test_a_pull_draws_the_coached_part_towards_the_hand(session: dict) -> None:
+    d = closer_to_hand(session["rec"], "before", "after_pull")
+    assert d[COACHED].mean() > 0.005, np.round(d * 1e3, 1)
+    assert np.abs(d[OPPOSITE]).max() < 0.002, np.round(d * 1e3, 1)
+
+
+def test_a_push_moves_the_coached_part_away_from_the_hand(session: dict) -> None:
+    d = closer_to_hand(session["rec"], "after_pull", "after_push")
+    assert d[COACHED].mean() < -0.005, np.round(d * 1e3, 1)
+    assert np.abs(d[OPPOSITE]).max() < 0.002, np.round(d * 1e3, 1)
+
+
+def test_pointing_moves_the_centre_of_wiping_to_the_target(session: dict) -> None:
+    rec = session["rec"]
+    shift = rec["after_point.desired"].mean(axis=0) - rec["after_push.desired"].mean(axis=0)
+    # The target lies 5 cm along +y from the centre the coach saw.
+    assert 0.035 < shift[1] < 0.065, shift
+    assert abs(shift[0]) < 0.01, shift
+    assert abs(shift[2]) < 0.002, shift
+
+
+def test_the_open_hand_slows_the_motion_down_and_it_recovers(session: dict) -> None:
+    rec = session["rec"]
+    learned = np.median(rec["before.omega"])
+    slowest = rec["open_hand.omega"].min()
+    assert 0.45 < slowest / learned < 0.6, (slowest, learned)
+    # The configured slow_down_factor is 0.5; after the hand is gone the
+    # frequency returns with the modulation time constant (0.5 s).
+    end = rec["after_open_hand.omega"][-50:].mean()
+    assert abs(end / learned - 1.0) < 0.03, (end, learned)
+
+
+def test_bad_sessions_are_refused_before_anything_is_sent() -> None:
+    with pytest.raises(perimo.InvalidParameterError):
+        Step("x", -1.0)
+    with pytest.raises(perimo.InvalidParameterError):
+        Step("x", 1.0, GestureKind.TWO_FINGER_PULL, window=(0.5, 0.2))
+    with pytest.raises(perimo.InvalidParameterError):
+        Step("x", 1.0, GestureKind.ONE_FINGER_POINT)
+    prefix = f"perimo/pytest-coach-idle-{os.getpid()}"
+    with Coach(prefix) as coach:
+        with pytest.raises(perimo.InvalidParameterError):
+            coach.send(GestureKind.FIST_PUSH, wrist=(0.0, float("nan"), 0.0))
+        with pytest.raises(perimo.InvalidParameterError):
+            play(coach, fig12_session(), rate_hz=0.0)
+        with pytest.raises(perimo.InvalidParameterError):
+            play(coach, [Step("a", 1.0), Step("a", 1.0)])
+        assert coach.sent == 0
+        # No daemon on this prefix: waiting for it times out with a clear error.
+        with pytest.raises(perimo.TransportError, match="did not reach"):
+            play(coach, [Step("a", 1.0)], timeout_s=0.2, geometry=Geometry())
