@@ -712,6 +712,10 @@ const KEY_COMMENTS: &[(&str, &str)] = &[
         "Control rate, Hz (50-10000; the built-in simulator 50-2000). The simulator steps at this rate.",
     ),
     (
+        "controller.space",
+        "What the DMP encodes: \"task\" (the tool position x, y, z, with force adaptation) or \"joint\"\n(the 7 joint angles, learned through IK and coached through the Jacobian's pseudo-inverse,\neq. (37); the motion then runs in free space, without seeking contact).",
+    ),
+    (
         "controller.n_kernels",
         "Kernels of the DMP, N of eq. (3) (1-200); overrides learner.dmp.n_kernels.",
     ),
@@ -797,7 +801,7 @@ const KEY_COMMENTS: &[(&str, &str)] = &[
     ),
     (
         "controller.learner.dmp.dof",
-        "Degrees of freedom of the DMP: 3 (the tool position x, y, z).",
+        "Degrees of freedom of the DMP; replaced by controller.space (3 in task space, 7 in joint space).",
     ),
     (
         "controller.learner.dmp.n_kernels",

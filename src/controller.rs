@@ -7,14 +7,22 @@
 //! torque-controlled arm tracks with its impedance law, or that
 //! [`JointCommander`] turns into joint angles for a position-controlled arm.
 //!
-//! The DMP is 3-DOF, on the tool position in the robot's base frame; the tool
-//! keeps the orientation it had when the controller started (pointing down).
+//! By default ([`MotionSpace::Task`]) the DMP is 3-DOF, on the tool position
+//! in the robot's base frame; the tool keeps the orientation it had when the
+//! controller started (pointing down). In [`MotionSpace::Joint`] the DMP
+//! encodes the arm's 7 joint angles (§4.3): the demonstration's tool
+//! positions are turned into joint angles by inverse kinematics (as if the
+//! arm had been guided kinesthetically), and the coach's task-space coupling
+//! and coaching errors reach the joint DMP through the damped pseudo-inverse
+//! of the Jacobian, `C_q = J† C_y`, eq. (37). The joint-space motion runs in
+//! free space (there is no force adaptation in joint space: the laws of §3
+//! act on the tool position), as the paper's Fig. 10 on the CB-i arm.
 
 use crate::msg::ControllerPhase;
 use perimo_adapt::{
     AdaptationConfig, Chain, ChainWorkspace, ForceAdaptation, ForceCoaching, ForceSample,
-    GestureCoach, GestureConfig, GestureFrame, GestureKind, IkOptions, MarkerField, Method,
-    PositionErrorCoaching, apply_coaching,
+    GestureCoach, GestureConfig, GestureFrame, GestureKind, IkOptions, JointSpaceMap, MarkerField,
+    Method, PositionErrorCoaching, apply_coaching, gesture_coupling,
 };
 use perimo_dmp::{Ilwr, IlwrConfig, Learner, LearnerConfig, PeriodicDmp, Skill};
 use serde::{Deserialize, Serialize};
@@ -29,12 +37,41 @@ pub enum PushCoaching {
     PositionError,
 }
 
+/// What the DMP encodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MotionSpace {
+    /// The tool position x, y, z (3 DOFs), with force adaptation (§3).
+    #[default]
+    Task,
+    /// The 7 joint angles, coached through `C_q = J† C_y` (eq. (37)), in free
+    /// space. Needs the arm's kinematics: [`Controller::with_kinematics`].
+    Joint,
+}
+
+impl MotionSpace {
+    /// DOFs of the DMP.
+    #[must_use]
+    pub fn dof(self) -> usize {
+        match self {
+            Self::Task => 3,
+            Self::Joint => 7,
+        }
+    }
+}
+
+/// Damping λ of the pseudo-inverse `Jᵀ(JJᵀ + λ²I)⁻¹` of eq. (37), m.
+pub const JOINT_SPACE_DAMPING: f64 = 0.01;
+
 /// Everything the controller needs to know, validated by [`ControllerConfig::validate`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerConfig {
     /// Control rate, Hz.
     pub rate_hz: f64,
+    /// What the DMP encodes: the tool position (default) or the joint angles.
+    #[serde(default)]
+    pub space: MotionSpace,
     /// Kernels of the DMP.
     pub n_kernels: usize,
     /// Learning from the demonstration (oscillator, regression, filters).
@@ -100,6 +137,7 @@ impl ControllerConfig {
         learner.ilwr.forgetting_factor = 0.995;
         Self {
             rate_hz,
+            space: MotionSpace::Task,
             n_kernels: 40,
             learner,
             adaptation_forgetting_factor: 0.999,
@@ -150,13 +188,11 @@ impl ControllerConfig {
                 format!("must be in 1..=200, got {}", self.n_kernels),
             ));
         }
-        if self.learner.dmp.dof != 3 {
-            return Err(ConfigError::new(
-                "learner.dmp.dof",
-                "the task-space DMP has 3 DOFs (x, y, z)".into(),
-            ));
-        }
-        self.learner
+        // `space` sets the DOFs and `n_kernels` the kernels of the learner's DMP.
+        let mut learner = self.learner.clone();
+        learner.dmp.dof = self.space.dof();
+        learner.dmp.n_kernels = self.n_kernels;
+        learner
             .validate()
             .map_err(|e| ConfigError::new("learner", e.to_string()))?;
         let lam = self.adaptation_forgetting_factor;
@@ -321,6 +357,26 @@ pub struct Feedback {
     pub q: [f64; 7],
 }
 
+impl Feedback {
+    /// What the built-in simulator's robot reports at `time` (its wrist
+    /// sensor's wrench in the base frame).
+    #[must_use]
+    pub fn from_sim(time: f64, st: &perimo_sim::RobotState) -> Self {
+        Self {
+            time,
+            tool_position: st.tool_position,
+            tool_orientation: st.tool_orientation,
+            tool_velocity: [
+                st.tool_velocity[0],
+                st.tool_velocity[1],
+                st.tool_velocity[2],
+            ],
+            wrench: st.wrench_base,
+            q: st.q,
+        }
+    }
+}
+
 /// Coach and demonstrator inputs of one cycle (all optional).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Inputs<'a> {
@@ -364,6 +420,9 @@ pub struct Output {
     pub sensor_rejected: bool,
     /// True when the command was clamped to the workspace box.
     pub workspace_clamped: bool,
+    /// Joint-space mode: the DMP's joint angles, rad (the Cartesian
+    /// `command` is their forward kinematics); `None` in task space.
+    pub joint_position: Option<[f64; 7]>,
 }
 
 /// The controller. Construct with [`Controller::new`], call [`Controller::step`]
@@ -394,6 +453,22 @@ pub struct Controller {
     periods_at_adapt: u64,
     feedback_enabled: bool,
     hold_reason: Option<&'static str>,
+    joint: Option<Box<JointSpace>>,
+}
+
+/// The joint-space mode's kinematics and buffers (allocated once).
+#[derive(Debug, Clone)]
+struct JointSpace {
+    map: JointSpaceMap,
+    ws: ChainWorkspace,
+    ik: IkOptions,
+    /// The last demonstration sample's joint angles (the IK's start).
+    demo_q: Option<[f64; 7]>,
+    q_buf: [f64; 7],
+    c_q: [f64; 7],
+    e_q: [f64; 7],
+    /// The frequency before the open hand, while it is shown.
+    nominal_frequency: Option<f64>,
 }
 
 impl Controller {
@@ -401,6 +476,7 @@ impl Controller {
     pub fn new(config: ControllerConfig) -> Result<Self, ConfigError> {
         let mut cfg = config;
         cfg.learner.dmp.n_kernels = cfg.n_kernels;
+        cfg.learner.dmp.dof = cfg.space.dof();
         cfg.validate()?;
         let learner = Learner::new(cfg.learner.clone())
             .map_err(|e| ConfigError::new("learner", e.to_string()))?;
@@ -441,18 +517,61 @@ impl Controller {
             periods_at_adapt: 0,
             feedback_enabled: true,
             hold_reason: None,
+            joint: None,
             cfg,
         })
+    }
+
+    /// Gives the controller the arm's kinematics (base to tool, 7 joints),
+    /// which [`MotionSpace::Joint`] needs: inverse kinematics of the
+    /// demonstration, forward kinematics of the command, and `J†` of eq. (37).
+    /// A joint-space controller without it holds at its first step; a
+    /// task-space controller ignores it.
+    pub fn with_kinematics(mut self, chain: Chain) -> Result<Self, ConfigError> {
+        if self.cfg.space == MotionSpace::Task {
+            // The task-space controller commands tool positions: nothing to map.
+            return Ok(self);
+        }
+        if chain.dof() != 7 {
+            return Err(ConfigError::new(
+                "robot",
+                format!("expected a 7-DOF chain, got {}", chain.dof()),
+            ));
+        }
+        let ws = chain.workspace();
+        let map = JointSpaceMap::new(chain, JOINT_SPACE_DAMPING)
+            .map_err(|e| ConfigError::new("robot", e.to_string()))?;
+        self.joint = Some(Box::new(JointSpace {
+            map,
+            ws,
+            ik: IkOptions {
+                max_iterations: 30,
+                position_tolerance: 1e-6,
+                orientation_tolerance: 1e-5,
+                ..IkOptions::default()
+            },
+            demo_q: None,
+            q_buf: [0.0; 7],
+            c_q: [0.0; 7],
+            e_q: [0.0; 7],
+            nominal_frequency: None,
+        }));
+        Ok(self)
     }
 
     /// A controller that starts from a skill learned earlier (no demonstration).
     pub fn from_skill(config: ControllerConfig, skill: &Skill) -> Result<Self, ConfigError> {
         let mut c = Self::new(config)?;
-        if skill.dmp.dof != 3 {
+        if skill.dmp.dof != c.cfg.space.dof() {
             return Err(ConfigError::new(
                 "skill",
                 format!(
-                    "a task-space skill has 3 DOFs, this one has {}",
+                    "a {} skill has {} DOFs, this one has {}",
+                    match c.cfg.space {
+                        MotionSpace::Task => "task-space",
+                        MotionSpace::Joint => "joint-space",
+                    },
+                    c.cfg.space.dof(),
                     skill.dmp.dof
                 ),
             ));
@@ -583,6 +702,7 @@ impl Controller {
         out.coaching = false;
         out.sensor_rejected = false;
         out.workspace_clamped = false;
+        out.joint_position = None;
         let first = self.time == 0.0;
         self.time = fb.time;
         let pose_ok = fb
@@ -627,6 +747,9 @@ impl Controller {
             }
             return;
         };
+        if self.cfg.space == MotionSpace::Joint && self.joint.is_none() {
+            self.enter_hold("joint-space mode without the arm's kinematics", out);
+        }
         if self.phase == Phase::Hold {
             out.command = self.base_command(self.hold_position);
             return;
@@ -646,7 +769,20 @@ impl Controller {
                     && dt > 0.0
                 {
                     // A rejected sample is dropped; the learner's state is unchanged.
-                    let _ = self.learner.update(&sample, dt);
+                    match self.joint.as_deref_mut() {
+                        None => {
+                            let _ = self.learner.update(&sample, dt);
+                        }
+                        Some(j) => {
+                            // Joint space: the sample's joint angles (IK from
+                            // the previous sample's, at the start orientation).
+                            let start = j.demo_q.unwrap_or(fb.q);
+                            if j.solve(&sample, self.orientation, &start) {
+                                let _ = self.learner.update(&j.q_buf, dt);
+                                j.demo_q = Some(j.q_buf);
+                            }
+                        }
+                    }
                 }
                 if self.learner.ready() {
                     self.start_reproduce(fb);
@@ -662,6 +798,10 @@ impl Controller {
             }
             Phase::Reproduce if !self.reproduce_started => self.start_reproduce(fb),
             _ => {}
+        }
+        if self.joint.is_some() {
+            self.step_joint_space(fb, inputs, &wrench, out);
+            return;
         }
 
         // The DMP runs: reproduce, seek, adapt or coach.
@@ -844,6 +984,14 @@ impl Controller {
     }
 
     fn start_reproduce(&mut self, fb: &Feedback) {
+        let n = self.dmp.dof();
+        // Where the arm is: the tool position, or the joint angles.
+        let here: &[f64] = if self.joint.is_some() {
+            &fb.q
+        } else {
+            &fb.tool_position
+        };
+        let mut g = [0.0; 7];
         if self.learner.converged_at().is_some() {
             // Copy the learned weights, frequency and centre into the running
             // DMP (same sizes: no allocation).
@@ -851,28 +999,217 @@ impl Controller {
             self.dmp.weights_mut().copy_from_slice(src.weights());
             let _ = self.dmp.set_frequency_immediate(self.learner.frequency());
             let _ = self.dmp.set_phase(self.learner.oscillator().phase());
-            let skill_goal = self.learner.dmp().goal();
-            let g = [skill_goal[0], skill_goal[1], skill_goal[2]];
-            // Start at the tool, with the amplitude small, and move smoothly
-            // (DMP modulation) to the learned centre and amplitude.
-            let _ = self.dmp.set_goal_immediate(&fb.tool_position);
-            let _ = self.dmp.set_state(&fb.tool_position, &[0.0; 3]);
-            let _ = self.dmp.set_amplitude_immediate(&[1e-3; 3]);
-            let _ = self.dmp.set_goal(&g);
-            let _ = self.dmp.set_amplitude(&[1.0; 3]);
+            g[..n].copy_from_slice(self.learner.dmp().goal());
         } else {
             // From a saved skill: start at the tool and glide to the skill's goal.
-            let g = [self.dmp.goal()[0], self.dmp.goal()[1], self.dmp.goal()[2]];
-            let _ = self.dmp.set_goal_immediate(&fb.tool_position);
-            let _ = self.dmp.set_state(&fb.tool_position, &[0.0; 3]);
-            let _ = self.dmp.set_amplitude_immediate(&[1e-3; 3]);
-            let _ = self.dmp.set_goal(&g);
-            let _ = self.dmp.set_amplitude(&[1.0; 3]);
+            g[..n].copy_from_slice(self.dmp.goal());
         }
+        // Start where the arm is, with the amplitude small, and move smoothly
+        // (DMP modulation) to the learned centre and amplitude.
+        let _ = self.dmp.set_goal_immediate(here);
+        let _ = self.dmp.set_state(here, &[0.0; 7][..n]);
+        let _ = self.dmp.set_amplitude_immediate(&[1e-3; 7][..n]);
+        let _ = self.dmp.set_goal(&g[..n]);
+        let _ = self.dmp.set_amplitude(&[1.0; 7][..n]);
         let period = std::f64::consts::TAU / self.dmp.frequency();
         self.reproduce_until = fb.time + self.cfg.reproduce_periods * period;
         self.reproduce_started = true;
         self.has_skill = true;
+    }
+}
+
+impl JointSpace {
+    /// IK of the tool position `p` at orientation `o` (`[w, x, y, z]`) from
+    /// `start`, into `q_buf`. False if it failed (non-finite input); a
+    /// configuration that did not fully converge is kept (the best found
+    /// within the joint limits).
+    fn solve(&mut self, p: &[f64; 3], o: [f64; 4], start: &[f64; 7]) -> bool {
+        let [w, x, y, z] = o;
+        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let target =
+            nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(p[0], p[1], p[2]), rot);
+        matches!(
+            self.map.chain().inverse_kinematics(
+                &target,
+                start,
+                &self.ik,
+                &mut self.ws,
+                &mut self.q_buf,
+            ),
+            Ok(_) | Err(perimo_adapt::AdaptError::IkNotConverged { .. })
+        )
+    }
+}
+
+impl Controller {
+    /// One cycle of the joint-space motion (after the demonstration): the
+    /// joint DMP runs in free space, `Reproduce` ⇄ `Coach`. The coach's
+    /// task-space coupling `C_y` (pull, push: eqs. (28)–(36)) and coaching
+    /// errors (push force (26), markers (27)) reach the joints as
+    /// `J†(q) C_y` (37), both as the DMP's coupling term and as the
+    /// regression's error (13)–(14); pointing moves the joint goal to the
+    /// IK of the target, and the open hand lowers the frequency.
+    fn step_joint_space(
+        &mut self,
+        fb: &Feedback,
+        inputs: &Inputs<'_>,
+        wrench: &[f64; 6],
+        out: &mut Output,
+    ) {
+        let Some(j) = self.joint.as_deref_mut() else {
+            return;
+        };
+        let dt = self.dt;
+        let x = fb.tool_position;
+        let xd = fb.tool_velocity;
+        let settled = fb.time >= self.reproduce_until;
+        let kind = inputs.gesture.map_or(GestureKind::None, |g| g.kind);
+        let mut coached = false;
+        let mut c_y = [0.0; 3];
+        let mut err = [0.0; 3];
+        if settled {
+            // The open hand slows down; anything else restores the frequency.
+            match (kind, j.nominal_frequency) {
+                (GestureKind::OpenHand, None) => {
+                    let nominal = self.dmp.frequency();
+                    j.nominal_frequency = Some(nominal);
+                    let _ = self
+                        .dmp
+                        .set_frequency(nominal * self.cfg.gesture.slow_down_factor);
+                }
+                (GestureKind::OpenHand, Some(_)) => {}
+                (_, Some(nominal)) => {
+                    let _ = self.dmp.set_frequency(nominal);
+                    j.nominal_frequency = None;
+                }
+                (_, None) => {}
+            }
+            if let Some(g) = inputs.gesture {
+                match g.kind {
+                    GestureKind::OpenHand => coached = true,
+                    GestureKind::OneFingerPoint if g.target.iter().all(|v| v.is_finite()) => {
+                        // The joint goal whose tool position is the target in
+                        // the selected directions (the others keep the goal's).
+                        let mut start = [0.0; 7];
+                        start.copy_from_slice(self.dmp.goal());
+                        if let Ok(tip) = j.map.chain().forward_kinematics(&start, &mut j.ws) {
+                            let mut p = [tip.translation.x, tip.translation.y, tip.translation.z];
+                            for (k, sel) in self.cfg.gesture.goal_selection.iter().enumerate() {
+                                if *sel && k < 3 {
+                                    p[k] = g.target[k];
+                                }
+                            }
+                            if j.solve(&p, self.orientation, &start) {
+                                let _ = self.dmp.set_goal(&j.q_buf);
+                            }
+                        }
+                        coached = true;
+                    }
+                    GestureKind::TwoFingerPull | GestureKind::FistPush => {
+                        if let Ok(Some(f)) = gesture_coupling(&self.cfg.gesture, g, &x, &xd) {
+                            c_y = f.c_y;
+                            coached = true;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            if self.feedback_enabled {
+                err = c_y;
+                let measured = [wrench[0], wrench[1], wrench[2]];
+                let mut e = [0.0; 3];
+                let push = match self.cfg.push_coaching {
+                    PushCoaching::Force => self
+                        .cfg
+                        .force_coaching
+                        .error(&measured, &mut e)
+                        .unwrap_or(false),
+                    PushCoaching::PositionError => self
+                        .cfg
+                        .position_coaching
+                        .error(&out.command.position, &x, &mut e)
+                        .unwrap_or(false),
+                };
+                coached |= push;
+                for (a, b) in err.iter_mut().zip(e) {
+                    *a += b;
+                }
+                if let Some(markers) = inputs.markers
+                    && let Ok(e) = self.cfg.markers.error(&x, markers)
+                    && e != 0.0
+                {
+                    err[self.cfg.marker_dof] += e;
+                    coached = true;
+                }
+            }
+        }
+        // Eq. (37): C_q = J† C_y, for the coupling and for the learning error.
+        let ok = j.map.map(&fb.q, &c_y, &mut j.c_q).is_ok()
+            && j.map.map(&fb.q, &err, &mut j.e_q).is_ok();
+        if !ok {
+            j.c_q = [0.0; 7];
+            j.e_q = [0.0; 7];
+        }
+        let _ = self.dmp.step(dt, &j.c_q);
+        if !settled {
+            // As in task space: let P settle on the DMP's own output.
+            let mut y = [0.0; 7];
+            let mut yd = [0.0; 7];
+            let mut ydd = [0.0; 7];
+            for k in 0..7 {
+                y[k] = self.dmp.y()[k];
+                yd[k] = self.dmp.velocity(k);
+                ydd[k] = self.dmp.acceleration(k);
+            }
+            let _ = self.ilwr.update_imitation(&mut self.dmp, &y, &yd, &ydd);
+        } else if j.e_q.iter().any(|e| *e != 0.0) {
+            let _ = apply_coaching(&mut self.dmp, &mut self.ilwr, &j.e_q);
+        }
+        // The command: the DMP's joint angles and their forward kinematics.
+        let mut qd = [0.0; 7];
+        qd.copy_from_slice(self.dmp.y());
+        out.joint_position = Some(qd);
+        let pose = j.map.chain().forward_kinematics(&qd, &mut j.ws);
+        let (p, o) = match pose {
+            Ok(t) => {
+                let r = t.rotation.quaternion();
+                (
+                    [t.translation.x, t.translation.y, t.translation.z],
+                    [r.w, r.i, r.j, r.k],
+                )
+            }
+            Err(_) => (self.hold_position, self.orientation),
+        };
+        out.command = self.base_command(p);
+        out.command.orientation = o;
+        out.feedforward = p;
+        out.desired_force = 0.0;
+        out.force_error = 0.0;
+        if coached {
+            self.last_coach = fb.time;
+            out.coaching = true;
+            if self.phase == Phase::Reproduce {
+                self.transition(Phase::Coach, "coach input present", out);
+            }
+        } else if self.phase == Phase::Coach && fb.time - self.last_coach > self.cfg.coach_release_s
+        {
+            self.transition(Phase::Reproduce, "coach input gone", out);
+        }
+        // Workspace box, on the tool position of the command.
+        for k in 0..3 {
+            let c = p[k].clamp(self.cfg.workspace_min[k], self.cfg.workspace_max[k]);
+            if c != p[k] {
+                out.workspace_clamped = true;
+            }
+        }
+        if out.workspace_clamped {
+            self.hold_position = fb.tool_position;
+            self.enter_hold("command left the workspace box", out);
+            out.command = self.base_command(self.hold_position);
+            out.joint_position = Some(fb.q);
+            return;
+        }
+        self.hold_position = p;
     }
 }
 

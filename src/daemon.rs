@@ -40,9 +40,7 @@
 //! twice per cycle here (state and, for an external robot, the command).
 
 use crate::config::{DaemonConfig, DemoSource, Driver};
-use crate::controller::{
-    CartesianCommand, Controller, Feedback, Inputs, JointCommander, Output, Phase, Transition,
-};
+use crate::controller::{Controller, Feedback, Inputs, JointCommander, Output, Phase, Transition};
 use crate::mcaplog::{
     AdaptationRecord, ForceRecord, JointStateRecord, LogLevel, LogRecord, LoggerThread,
     MAX_LOG_WEIGHTS, McapLogStats, McapLogger, McapLoggerOptions, PhaseRecord, PoseRecord,
@@ -108,6 +106,11 @@ pub struct RunOptions {
     pub stop: Arc<AtomicBool>,
     /// Print phase transitions to stderr (from a non-real-time thread).
     pub progress: bool,
+    /// Free-running (soak tests): the loop never sleeps; a deadline miss is
+    /// then a cycle whose work alone took longer than the period; the
+    /// controller clock still advances one `dt` per cycle, and `duration`
+    /// counts controller time (cycles × dt) instead of wall-clock time.
+    pub free_run: bool,
 }
 
 /// What a run did (`summary.json` in `log.out_dir`, and `perimo run`'s output).
@@ -291,9 +294,11 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
         None => Controller::new(cfg.controller.clone())?,
     };
 
-    // Kinematics (IK for position-controlled arms, tool velocity from q̇).
+    // Kinematics (IK for position-controlled arms, tool velocity from q̇,
+    // and the joint-space mode's FK, IK and J†).
     let sim_cfg = sim_config(robot_model, cfg.robot.surface, rate, cfg.robot.seed);
     let chain = Chain::from_urdf_file(sim_cfg.urdf(), "base_link", "tool_tip")?;
+    controller = controller.with_kinematics(chain.clone())?;
     let position_mode = matches!(
         robot_model.default_control_mode(),
         ControlMode::JointPosition { .. }
@@ -436,7 +441,11 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 return Ok(());
             }
             let now = monotonic_now_ns();
-            if end_ns.is_some_and(|e| now >= e) {
+            let over = match opts.duration {
+                Some(d) if opts.free_run => cycles as f64 * dt >= d.as_secs_f64(),
+                _ => end_ns.is_some_and(|e| now >= e),
+            };
+            if over {
                 stopped_by = "duration".into();
                 return Ok(());
             }
@@ -447,18 +456,7 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             let have_state = match &mut robot {
                 Robot::Sim(world) => {
                     let st = world.state();
-                    fb = Feedback {
-                        time: world.time(),
-                        tool_position: st.tool_position,
-                        tool_orientation: st.tool_orientation,
-                        tool_velocity: [
-                            st.tool_velocity[0],
-                            st.tool_velocity[1],
-                            st.tool_velocity[2],
-                        ],
-                        wrench: st.wrench_base,
-                        q: st.q,
-                    };
+                    fb = Feedback::from_sim(world.time(), &st);
                     qd = st.qd;
                     true
                 }
@@ -603,14 +601,14 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             match &mut robot {
                 Robot::Sim(world) => {
                     let q = world.state().q;
-                    world.step(&to_sim_command(&out.command, joints.as_mut(), &q))?;
+                    world.step(&to_sim_command(&out, joints.as_mut(), &q))?;
                 }
                 Robot::External(ext) => {
                     let ExternalRobot { cmd, seq, last, .. } = &mut **ext;
                     if let Some(st) = last {
                         let mut q = [0.0; 7];
                         q.copy_from_slice(&st.q[..7]);
-                        let msg = to_command_msg(&out.command, joints.as_mut(), &q, now, *seq);
+                        let msg = to_command_msg(&out, joints.as_mut(), &q, now, *seq);
                         *seq += 1;
                         let _ = cmd.publish(&msg);
                     }
@@ -702,6 +700,12 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             // 6. Wait for the next deadline.
             let done = monotonic_now_ns();
             max_cycle_ns = max_cycle_ns.max(done - now);
+            if opts.free_run {
+                // No deadline to wait for: a miss is a cycle whose work alone
+                // took longer than the period.
+                misses += u64::from(done - now > period_ns);
+                continue;
+            }
             next_ns += period_ns;
             if done > next_ns {
                 misses += 1;
@@ -877,12 +881,13 @@ pub fn summary_text(s: &DaemonSummary) -> String {
 }
 
 fn to_command_msg(
-    cmd: &CartesianCommand,
+    out: &Output,
     joints: Option<&mut JointCommander>,
     q: &[f64; 7],
     now: u64,
     seq: u64,
 ) -> RobotCommandMsg {
+    let cmd = &out.command;
     let mut m = RobotCommandMsg {
         timestamp_ns: now,
         sequence: seq,
@@ -897,7 +902,8 @@ fn to_command_msg(
     match joints {
         Some(j) => {
             m.mode = CommandMode::JointPosition as u32;
-            m.q = j.solve(cmd, q);
+            // Joint space: the controller's own joint angles; else the IK.
+            m.q = out.joint_position.unwrap_or_else(|| j.solve(cmd, q));
         }
         None => {
             m.mode = CommandMode::CartesianImpedance as u32;
@@ -1064,13 +1070,18 @@ mod tests {
 
     #[test]
     fn command_messages_validate() {
+        use crate::controller::CartesianCommand;
         let cmd = CartesianCommand {
             position: [0.5, 0.0, 0.2],
             orientation: [0.0, 1.0, 0.0, 0.0],
             stiffness: [2e5; 6],
             damping_ratio: 0.9,
         };
-        let m = to_command_msg(&cmd, None, &[0.0; 7], 1_000, 3);
+        let out = Output {
+            command: cmd,
+            ..Output::default()
+        };
+        let m = to_command_msg(&out, None, &[0.0; 7], 1_000, 3);
         m.validate(1_000, 1_000_000).unwrap();
         assert_eq!(m.mode, CommandMode::CartesianImpedance as u32);
         assert_eq!(m.stiffness, [STIFFNESS_LIMIT; 6]);

@@ -53,6 +53,10 @@ struct RunArgs {
     /// Print only the summary, no phase transitions.
     #[arg(long)]
     quiet: bool,
+    /// Soak tests: run the loop as fast as possible (no sleeping);
+    /// `--duration` then counts controller time.
+    #[arg(long, hide = true)]
+    free_run: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -242,6 +246,7 @@ fn run_cmd(a: RunArgs) -> ExitCode {
         duration,
         stop: stop.clone(),
         progress: !a.quiet,
+        free_run: a.free_run,
     };
     match perimo::daemon::run_daemon(&cfg, &opts) {
         Ok(s) => {

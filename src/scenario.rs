@@ -3,7 +3,7 @@
 //! the contact force, is coached, and the run is measured and logged.
 
 use crate::controller::{
-    CartesianCommand, Controller, ControllerConfig, Feedback, Inputs, JointCommander, Output, Phase,
+    Controller, ControllerConfig, Feedback, Inputs, JointCommander, Output, Phase,
 };
 use crate::mcaplog::{
     AdaptationRecord, ForceRecord, JointStateRecord, LogLevel, LogRecord, LoggerThread,
@@ -432,7 +432,8 @@ pub fn run_scenario(
     let mut controller = match &sc.skill {
         Some(s) => Controller::from_skill(ccfg.clone(), s)?,
         None => Controller::new(ccfg.clone())?,
-    };
+    }
+    .with_kinematics(chain.clone())?;
 
     // The person: a left–right wipe (along y) 3 cm above the surface's centre.
     let c = sc.robot.nominal_wiping_center();
@@ -577,18 +578,7 @@ pub fn run_scenario(
             }
         }
         world.set_external_force(ext)?;
-        let fb = Feedback {
-            time: t,
-            tool_position: st.tool_position,
-            tool_orientation: st.tool_orientation,
-            tool_velocity: [
-                st.tool_velocity[0],
-                st.tool_velocity[1],
-                st.tool_velocity[2],
-            ],
-            wrench: st.wrench_base,
-            q: st.q,
-        };
+        let fb = Feedback::from_sim(t, &st);
         let inputs = Inputs {
             demo: demo_in,
             gesture: gframe.as_ref(),
@@ -638,7 +628,7 @@ pub fn run_scenario(
                 aborted = Some(format!("hold: {}", tr.reason));
             }
         }
-        let cmd = to_sim_command(&out.command, joints.as_mut(), &st.q);
+        let cmd = to_sim_command(&out, joints.as_mut(), &st.q);
         world.step(&cmd)?;
         let st2 = world.state();
         let f_true = st2.wrench_true_base[2];
@@ -867,12 +857,19 @@ pub fn run_scenario(
 
 /// The simulator command for a Cartesian command: joint angles through IK
 /// for a position-controlled arm, the impedance target otherwise.
+/// The simulator's command for a controller's output: the joint angles for a
+/// position-controlled arm (the controller's own in joint space, else the IK
+/// of its Cartesian command), the Cartesian impedance target otherwise.
 pub(crate) fn to_sim_command(
-    cmd: &CartesianCommand,
+    out: &Output,
     joints: Option<&mut JointCommander>,
     q: &[f64; 7],
 ) -> Command {
+    let cmd = &out.command;
     match joints {
+        Some(_) if out.joint_position.is_some() => Command::JointPosition {
+            q: out.joint_position.unwrap_or(*q),
+        },
         Some(j) => Command::JointPosition { q: j.solve(cmd, q) },
         None => Command::CartesianImpedance(ImpedanceCommand {
             position: cmd.position,

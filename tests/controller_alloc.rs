@@ -122,3 +122,100 @@ fn every_phase_of_the_control_step_allocates_nothing() {
     assert!(seen.contains(&Phase::Coach), "coaching never ran: {seen:?}");
     assert!(alloc_in.is_empty(), "allocations per phase: {alloc_in:?}");
 }
+
+/// The joint-space mode (eq. (37)) allocates nothing either: IK of every
+/// demonstration sample, the 7-DOF DMP, forward kinematics of the command,
+/// `J†` of the coaching terms, pointing (IK of the goal) and the open hand.
+/// The arm is a perfect position-controlled LWR-4: it is where it is told.
+#[test]
+fn the_joint_space_step_allocates_nothing() {
+    use perimo::controller::MotionSpace;
+    use perimo_adapt::Chain;
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/kuka_lwr4.urdf");
+    let chain = Chain::from_urdf_file(urdf, "base_link", "tool_tip").unwrap();
+    let mut ws = chain.workspace();
+    let mut cfg = ControllerConfig::new(Method::ChangeReference, 500.0);
+    cfg.space = MotionSpace::Joint;
+    let mut c = Controller::new(cfg)
+        .unwrap()
+        .with_kinematics(chain.clone())
+        .unwrap();
+    let mut out = Output::default();
+    let dt = 0.002;
+    // A configuration with the tool pointing down near the wiping centre.
+    let mut q = [0.0, 0.6, 0.0, -1.4, 0.0, 0.9, 0.0];
+    let tip = |q: &[f64; 7], ws: &mut perimo_adapt::ChainWorkspace| {
+        let t = chain.forward_kinematics(q, ws).unwrap();
+        let r = t.rotation.quaternion();
+        (
+            [t.translation.x, t.translation.y, t.translation.z],
+            [r.w, r.i, r.j, r.k],
+        )
+    };
+    let (p0, o0) = tip(&q, &mut ws);
+    let gesture = |kind| GestureFrame {
+        left_wrist: [p0[0] + 0.3, p0[1], p0[2] + 0.05],
+        left_elbow: [p0[0] + 0.55, p0[1], p0[2] + 0.15],
+        right_wrist: [2.0, 2.0, 0.0],
+        right_elbow: [2.2, 2.0, 0.0],
+        kind,
+        target: [p0[0], p0[1] + 0.03, p0[2]],
+    };
+    let kinds = [
+        GestureKind::TwoFingerPull,
+        GestureKind::FistPush,
+        GestureKind::OneFingerPoint,
+        GestureKind::OpenHand,
+    ];
+    let frames = kinds.map(gesture);
+    let mut prev = p0;
+    let mut seen = std::collections::BTreeSet::new();
+    let mut allocs = 0u64;
+    for k in 0..40_000usize {
+        let t = (k + 1) as f64 * dt;
+        let (p, o) = tip(&q, &mut ws);
+        let fb = Feedback {
+            time: t,
+            tool_position: p,
+            tool_orientation: if k == 0 { o0 } else { o },
+            tool_velocity: [
+                (p[0] - prev[0]) / dt,
+                (p[1] - prev[1]) / dt,
+                (p[2] - prev[2]) / dt,
+            ],
+            wrench: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            q,
+        };
+        prev = p;
+        let demo = k.is_multiple_of(4).then(|| {
+            (
+                [p0[0], p0[1] + 0.06 * (TAU * 0.8 * t).sin(), p0[2]],
+                4.0 * dt,
+            )
+        });
+        let coach = matches!(c.phase(), Phase::Reproduce | Phase::Coach) && t > 30.0;
+        let g = coach.then(|| &frames[(k / 700) % 4]);
+        let inputs = Inputs {
+            demo,
+            gesture: g,
+            markers: None,
+        };
+        let before = COUNT.with(Cell::get);
+        ON.with(|o| o.set(true));
+        c.step(&fb, &inputs, &mut out);
+        ON.with(|o| o.set(false));
+        allocs += COUNT.with(Cell::get) - before;
+        seen.insert(c.phase());
+        if let Some(qc) = out.joint_position {
+            q = qc;
+        }
+        assert_ne!(c.phase(), Phase::Hold, "{:?}", c.hold_reason());
+    }
+    assert!(
+        seen.contains(&Phase::Demonstrate)
+            && seen.contains(&Phase::Reproduce)
+            && seen.contains(&Phase::Coach),
+        "{seen:?}"
+    );
+    assert_eq!(allocs, 0, "allocations in the joint-space steps");
+}

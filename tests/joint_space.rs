@@ -1,0 +1,323 @@
+//! The joint-space DMP mode (`controller.space = "joint"`, §4.3) on the
+//! simulated CB-i arm, as the paper's Fig. 10: the demonstration's tool
+//! positions are learned as 7 joint trajectories (through IK), the arm
+//! replays them in free space, and gesture coaching in task space reaches the
+//! joints through `C_q = J† C_y`, eq. (37): the pulled part of the period
+//! moves towards the hand and the rest stays; the joint trajectories change;
+//! pointing moves the centre, the open hand slows the motion down.
+
+use perimo::controller::{
+    Controller, ControllerConfig, Feedback, Inputs, MotionSpace, Output, Phase,
+};
+use perimo::scenario::{SurfaceSpec, sim_config};
+use perimo_adapt::{Chain, GestureFrame, GestureKind, Method};
+use perimo_sim::{Command, Demonstrator, ImpedanceCommand, RobotModel, WipingPattern, World};
+use std::f64::consts::TAU;
+
+const RATE: f64 = 500.0;
+const BINS: usize = 40;
+
+struct Rig {
+    world: World,
+    chain: Chain,
+    c: Controller,
+    out: Output,
+    centre: [f64; 3],
+}
+
+fn feedback(world: &World) -> Feedback {
+    Feedback::from_sim(world.time(), &world.state())
+}
+
+fn command(out: &Output) -> Command {
+    Command::CartesianImpedance(ImpedanceCommand {
+        position: out.command.position,
+        orientation: out.command.orientation,
+        stiffness: out.command.stiffness,
+        damping_ratio: out.command.damping_ratio,
+        feedforward_wrench: [0.0; 6],
+    })
+}
+
+fn joint_config() -> ControllerConfig {
+    let mut cfg = ControllerConfig::new(Method::ChangeReference, RATE);
+    cfg.space = MotionSpace::Joint;
+    cfg
+}
+
+impl Rig {
+    /// The CB-i (torque controlled, Cartesian impedance to the FK of the
+    /// joint DMP), the table 10 cm below the demonstrated wipe.
+    fn learned() -> Self {
+        let robot = RobotModel::Cbi;
+        let mut sc = sim_config(robot, SurfaceSpec::Flat, RATE, 3);
+        if let perimo_sim::Surface::Flat { height } = &mut sc.surface {
+            *height -= 0.1;
+        }
+        let chain = Chain::from_urdf_file(sc.urdf(), "base_link", "tool_tip").unwrap();
+        let mut world = World::new(sc).unwrap();
+        let mut c = Controller::new(joint_config())
+            .unwrap()
+            .with_kinematics(chain.clone())
+            .unwrap();
+        let centre = robot.nominal_wiping_center();
+        let mut demo = Demonstrator::new(
+            WipingPattern::LeftRight,
+            [centre[0], centre[1], centre[2] + 0.03],
+            [0.0, 0.08],
+            0.8,
+        )
+        .unwrap()
+        .with_imperfections(0.03, 20.0, 0.001, 120.0, 3)
+        .unwrap();
+        let mut out = Output::default();
+        let mut next = 0.0;
+        let mut last: Option<f64> = None;
+        while c.phase() == Phase::Demonstrate {
+            let fb = feedback(&world);
+            let mut demo_in = None;
+            if fb.time >= next {
+                let gap = last.map_or(1.0 / 120.0, |p| fb.time - p);
+                demo_in = Some((demo.sample(fb.time), gap));
+                last = Some(fb.time);
+                next += 1.0 / 120.0;
+            }
+            let inputs = Inputs {
+                demo: demo_in,
+                ..Inputs::default()
+            };
+            c.step(&fb, &inputs, &mut out);
+            world.step(&command(&out)).unwrap();
+            assert!(
+                fb.time < 60.0,
+                "the joint-space demonstration did not converge"
+            );
+        }
+        assert_eq!(c.phase(), Phase::Reproduce);
+        assert_eq!(c.dmp().dof(), 7);
+        let mut rig = Self {
+            world,
+            chain,
+            c,
+            out,
+            centre,
+        };
+        // Glide in and settle: 4 periods.
+        rig.run(4.0, |_, _| None);
+        rig
+    }
+
+    fn period(&self) -> f64 {
+        TAU / self.c.dmp().frequency()
+    }
+
+    /// Runs `periods` periods; `coach(frac, x)` gives the gesture. Returns
+    /// per step (period fraction, commanded tool position, joint command).
+    fn run(
+        &mut self,
+        periods: f64,
+        coach: impl Fn(f64, &[f64; 3]) -> Option<GestureFrame>,
+    ) -> Vec<(f64, [f64; 3], [f64; 7])> {
+        let n = (periods * self.period() * RATE) as usize;
+        let mut rows = Vec::with_capacity(n);
+        for _ in 0..n {
+            let fb = feedback(&self.world);
+            let frac = self.c.dmp().phase() / TAU;
+            let g = coach(frac, &fb.tool_position);
+            let inputs = Inputs {
+                gesture: g.as_ref(),
+                ..Inputs::default()
+            };
+            self.c.step(&fb, &inputs, &mut self.out);
+            assert_ne!(self.c.phase(), Phase::Hold, "{:?}", self.c.hold_reason());
+            let q = self
+                .out
+                .joint_position
+                .expect("joint space commands joints");
+            rows.push((frac, self.out.command.position, q));
+            self.world.step(&command(&self.out)).unwrap();
+        }
+        rows
+    }
+
+    fn hand(&self) -> ([f64; 3], [f64; 3]) {
+        let c = self.centre;
+        (
+            [c[0] + 0.3, c[1], c[2] + 0.05],
+            [c[0] + 0.55, c[1], c[2] + 0.15],
+        )
+    }
+
+    fn frame(&self, kind: GestureKind, target: [f64; 3]) -> GestureFrame {
+        let (wrist, elbow) = self.hand();
+        GestureFrame {
+            left_wrist: wrist,
+            left_elbow: elbow,
+            right_wrist: [wrist[0], wrist[1] + 2.0, wrist[2]],
+            right_elbow: [elbow[0], elbow[1] + 2.0, elbow[2]],
+            kind,
+            target,
+        }
+    }
+}
+
+/// Mean of the rows' values per part of the period.
+fn binned<const N: usize>(
+    rows: &[(f64, [f64; 3], [f64; 7])],
+    pick: impl Fn(&(f64, [f64; 3], [f64; 7])) -> [f64; N],
+) -> Vec<[f64; N]> {
+    let mut sum = vec![[0.0; N]; BINS];
+    let mut n = vec![0usize; BINS];
+    for r in rows {
+        let b = ((r.0 * BINS as f64) as usize).min(BINS - 1);
+        let v = pick(r);
+        for k in 0..N {
+            sum[b][k] += v[k];
+        }
+        n[b] += 1;
+    }
+    sum.iter()
+        .zip(&n)
+        .map(|(s, &c)| {
+            assert!(c > 0, "a part of the period was not seen");
+            let mut m = [0.0; N];
+            for k in 0..N {
+                m[k] = s[k] / c as f64;
+            }
+            m
+        })
+        .collect()
+}
+
+fn dist_xy(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+#[test]
+fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
+    let mut rig = Rig::learned();
+    let before = rig.run(1.0, |_, _| None);
+    let omega = rig.c.dmp().frequency();
+
+    // Pull with two fingers in 10-40 % of the period, for 4 periods.
+    let pull = rig.frame(GestureKind::TwoFingerPull, [0.0; 3]);
+    rig.run(4.0, |frac, _| (0.1..0.4).contains(&frac).then_some(pull));
+    rig.run(1.0, |_, _| None); // released after coach_release_s
+    assert_eq!(rig.c.phase(), Phase::Reproduce);
+    let after = rig.run(1.0, |_, _| None);
+
+    let (wrist, _) = rig.hand();
+    let b = binned(&before, |r| r.1);
+    let a = binned(&after, |r| r.1);
+    let closer: Vec<f64> = b
+        .iter()
+        .zip(&a)
+        .map(|(b, a)| dist_xy(b, &wrist) - dist_xy(a, &wrist))
+        .collect();
+    let frac = |i: usize| (i as f64 + 0.5) / BINS as f64;
+    let inside: Vec<f64> = (0..BINS)
+        .filter(|&i| (0.1..0.4).contains(&frac(i)))
+        .map(|i| closer[i])
+        .collect();
+    let opposite: Vec<f64> = (0..BINS)
+        .filter(|&i| frac(i) >= 0.7)
+        .map(|i| closer[i])
+        .collect();
+    let mean_inside = inside.iter().sum::<f64>() / inside.len() as f64;
+    let max_opposite = opposite.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mm: Vec<String> = closer.iter().map(|v| format!("{:.1}", v * 1e3)).collect();
+    assert!(
+        mean_inside > 0.004,
+        "coached part moved {mean_inside} m towards the hand: {mm:?}"
+    );
+    assert!(
+        max_opposite < 0.002,
+        "the opposite part moved {max_opposite} m: {mm:?}"
+    );
+    // The joint trajectories carry the change (eq. (37)).
+    let qb = binned(&before, |r| r.2);
+    let qa = binned(&after, |r| r.2);
+    let dq = qb
+        .iter()
+        .zip(&qa)
+        .flat_map(|(b, a)| b.iter().zip(a).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(dq > 0.005, "largest joint change {dq} rad");
+
+    // Point with one finger to a centre 5 cm along +y.
+    let c0: [f64; 3] = mean(&after);
+    let target = [c0[0], c0[1] + 0.05, c0[2]];
+    let point = rig.frame(GestureKind::OneFingerPoint, target);
+    rig.run(3.0, |_, _| Some(point));
+    rig.run(1.0, |_, _| None);
+    let moved = rig.run(1.0, |_, _| None);
+    let c1 = mean(&moved);
+    assert!(
+        (c1[1] - c0[1] - 0.05).abs() < 0.01,
+        "centre {c0:?} -> {c1:?}"
+    );
+    assert!((c1[0] - c0[0]).abs() < 0.01, "centre {c0:?} -> {c1:?}");
+
+    // The open hand halves the frequency while shown; it comes back.
+    let open = rig.frame(GestureKind::OpenHand, [0.0; 3]);
+    rig.run(2.0, |_, _| Some(open));
+    let slow = rig.c.dmp().frequency() / omega;
+    assert!((0.45..0.6).contains(&slow), "frequency ratio {slow}");
+    rig.run(2.0, |_, _| None);
+    let back = rig.c.dmp().frequency() / omega;
+    eprintln!(
+        "joint space, CB-i: pull {:.1} mm towards the hand inside, {:.2} mm at most opposite; \
+         largest joint change {dq:.4} rad; centre moved {:.1} mm along y; open hand {slow:.2}, after {back:.3}",
+        mean_inside * 1e3,
+        max_opposite * 1e3,
+        (c1[1] - c0[1]) * 1e3
+    );
+    assert!((back - 1.0).abs() < 0.03, "frequency ratio after {back}");
+
+    // The skill is a 7-DOF joint-space skill that a joint-space controller
+    // loads and a task-space one refuses.
+    let skill = rig.c.skill();
+    assert_eq!(skill.dmp.dof, 7);
+    assert!(Controller::from_skill(joint_config(), &skill).is_ok());
+    let err = Controller::from_skill(ControllerConfig::new(Method::ChangeReference, RATE), &skill)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("7"), "{err}");
+    let _ = rig.chain.dof();
+}
+
+fn mean(rows: &[(f64, [f64; 3], [f64; 7])]) -> [f64; 3] {
+    let mut m = [0.0; 3];
+    for r in rows {
+        for k in 0..3 {
+            m[k] += r.1[k] / rows.len() as f64;
+        }
+    }
+    m
+}
+
+#[test]
+fn joint_space_without_kinematics_holds_and_says_why() {
+    let mut c = Controller::new(joint_config()).unwrap();
+    let mut out = Output::default();
+    let fb = Feedback {
+        time: 0.002,
+        tool_position: [0.5, 0.0, 0.2],
+        tool_orientation: [0.0, 1.0, 0.0, 0.0],
+        ..Feedback::default()
+    };
+    c.step(&fb, &Inputs::default(), &mut out);
+    assert_eq!(c.phase(), Phase::Hold);
+    assert!(c.hold_reason().unwrap().contains("kinematics"));
+    // A chain that is not a 7-joint arm is refused.
+    let two = r#"<robot name="r"><link name="b"/><link name="l"/><link name="t"/>
+      <joint name="j1" type="revolute"><parent link="b"/><child link="l"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="j2" type="revolute"><parent link="l"/><child link="t"/><origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+    </robot>"#;
+    let chain = Chain::from_urdf_str(two, "b", "t").unwrap();
+    let e = Controller::new(joint_config())
+        .unwrap()
+        .with_kinematics(chain)
+        .unwrap_err();
+    assert!(e.to_string().contains("7-DOF"), "{e}");
+}
