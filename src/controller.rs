@@ -963,6 +963,13 @@ impl Controller {
             self.transition(Phase::Adapt, "coach input gone", out);
         }
 
+        // A non-finite command (a DMP overflowed by a skill with extreme,
+        // finite numbers) is never sent: hold at the last finite command.
+        if out.command.position.iter().any(|v| !v.is_finite()) {
+            out.command = self.base_command(self.hold_position);
+            self.enter_hold("command not finite", out);
+            return;
+        }
         // Workspace box.
         for k in 0..3 {
             let p = out.command.position[k];
@@ -973,9 +980,13 @@ impl Controller {
             }
         }
         if out.workspace_clamped
-            && matches!(self.phase, Phase::Adapt | Phase::Coach | Phase::SeekContact)
+            && matches!(
+                self.phase,
+                Phase::Reproduce | Phase::Adapt | Phase::Coach | Phase::SeekContact
+            )
         {
-            self.hold_position = out.command.position;
+            // Hold at the last command inside the box: a jump out of it (a
+            // DMP overflowed by an extreme skill) is not followed to the wall.
             self.enter_hold("command left the workspace box", out);
         }
         if self.phase != Phase::Hold {
@@ -1196,12 +1207,10 @@ impl Controller {
             self.transition(Phase::Reproduce, "coach input gone", out);
         }
         // Workspace box, on the tool position of the command.
-        for k in 0..3 {
-            let c = p[k].clamp(self.cfg.workspace_min[k], self.cfg.workspace_max[k]);
-            if c != p[k] {
-                out.workspace_clamped = true;
-            }
-        }
+        out.workspace_clamped = p
+            .iter()
+            .zip(self.cfg.workspace_min.iter().zip(&self.cfg.workspace_max))
+            .any(|(v, (lo, hi))| v < lo || v > hi);
         if out.workspace_clamped {
             self.hold_position = fb.tool_position;
             self.enter_hold("command left the workspace box", out);

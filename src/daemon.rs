@@ -52,6 +52,7 @@ use crate::msg::{
 };
 use crate::rtqueue;
 use crate::scenario::{SurfaceSpec, robot_name};
+use crate::stats::{ForcePeriods, ForceSummary, LatencyHistogram, LatencySummary};
 use crate::transport::{Publisher, Subscriber, Transport, TransportConfig, TransportError};
 use perimo_adapt::{Chain, ChainWorkspace, GestureFrame, GestureKind};
 use perimo_dmp::Skill;
@@ -155,6 +156,13 @@ pub struct DaemonSummary {
     pub states_published: u64,
     /// Valid gestures received.
     pub gestures_received: u64,
+    /// Age of each new gesture when the loop took it (CLOCK_MONOTONIC now −
+    /// the message's `timestamp_ns`): the publisher's send to the
+    /// controller's use, i.e. the transport plus the wait for the next cycle
+    /// (at most one control period).
+    pub gesture_age_at_use: LatencySummary,
+    /// Force error per period of contact, from the measured force.
+    pub force: ForceSummary,
     /// Valid marker messages received.
     pub markers_received: u64,
     /// Log records dropped because the queue was full.
@@ -415,6 +423,10 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
     let gesture_age = ms(cfg.transport.gesture_max_age_ms);
     let markers_age = ms(cfg.transport.markers_max_age_ms);
     let mut gestures_received = 0u64;
+    let mut gesture_age_hist = LatencyHistogram::default();
+    // Room for some 3 hours of periods at 0.8 Hz; beyond, the last is kept.
+    let mut force_periods = ForcePeriods::new(8192, cfg.controller.adaptation.contact_threshold_n);
+    let mut force_period_index = u64::MAX;
     let mut markers_received = 0u64;
     let mut cycles = 0u64;
     let mut steps = 0u64;
@@ -456,7 +468,7 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             let have_state = match &mut robot {
                 Robot::Sim(world) => {
                     let st = world.state();
-                    fb = Feedback::from_sim(world.time(), &st);
+                    fb = Feedback::from_sim(world.time(), st);
                     qd = st.qd;
                     true
                 }
@@ -517,6 +529,7 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             if let Some(m) = gesture_sub.latest(now) {
                 gesture = Some((to_adapt_gesture(&m), m.timestamp_ns));
                 gestures_received += 1;
+                gesture_age_hist.record(monotonic_now_ns().saturating_sub(m.timestamp_ns));
             }
             if let Some(m) = markers_sub.latest(now) {
                 let n = m.markers().len();
@@ -577,6 +590,21 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 };
                 controller.step(&fb, &inputs, &mut out);
                 steps += 1;
+                // Force statistics per DMP period of contact.
+                let periods = controller.dmp().periods();
+                if matches!(controller.phase(), Phase::Adapt | Phase::Coach) {
+                    if periods != force_period_index {
+                        if force_period_index != u64::MAX {
+                            force_periods.end_period(controller.phase().name());
+                        }
+                        force_period_index = periods;
+                    }
+                    force_periods.sample(fb.wrench[2], out.desired_force);
+                } else if force_period_index != u64::MAX {
+                    // Contact left (seeking again, hold): that period is cut short.
+                    force_periods.discard_current();
+                    force_period_index = u64::MAX;
+                }
             }
             if let Some(tr) = out.transition.take() {
                 learned |= tr.from == Phase::Demonstrate && tr.to == Phase::Reproduce;
@@ -799,6 +827,8 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
         robot_commands_dropped: cmds_dropped,
         states_published: state_pub.counters().published,
         gestures_received,
+        gesture_age_at_use: gesture_age_hist.summary(),
+        force: force_periods.summary(),
         markers_received,
         log_records_dropped,
         log_messages: stats.messages,
@@ -853,6 +883,23 @@ pub fn summary_text(s: &DaemonSummary) -> String {
         "  coach              {} gestures, {} marker sets\n",
         s.gestures_received, s.markers_received
     );
+    if s.gesture_age_at_use.count > 0 {
+        let g = &s.gesture_age_at_use;
+        t += &format!(
+            "  gesture age        p50 {:.0} us, p99 {:.0} us, max {:.0} us (send to use)\n",
+            g.p50_us, g.p99_us, g.max_us
+        );
+    }
+    if let Some(p) = &s.force.last_period {
+        t += &format!(
+            "  force              {} periods in contact; last: mean |F-F0| {:.3} N, RMS {:.3} N, contact {:.1} %, peak {:.2} N\n",
+            s.force.periods_completed,
+            p.force_mean_error_n,
+            p.force_rms_error_n,
+            100.0 * p.contact_fraction,
+            p.peak_force_n
+        );
+    }
     t += &format!("  published          {} states\n", s.states_published);
     for (time, from, to, why) in &s.transitions {
         t += &format!("  [{time:8.3} s] {from} -> {to}: {why}\n");

@@ -10,7 +10,8 @@
 //! - [`transport`]: typed, polling iceoryx2 publish–subscribe ports,
 //! - [`rtqueue`]: a bounded lock-free queue from the real-time loop to a
 //!   non-real-time thread,
-//! - [`mcaplog`]: an MCAP logger with Foxglove-compatible JSON schemas.
+//! - [`mcaplog`]: an MCAP logger with Foxglove-compatible JSON schemas,
+//! - [`stats`]: allocation-free force-error and latency statistics of the loop.
 #![warn(missing_docs)]
 
 pub mod config;
@@ -20,4 +21,5 @@ pub mod mcaplog;
 pub mod msg;
 pub mod rtqueue;
 pub mod scenario;
+pub mod stats;
 pub mod transport;

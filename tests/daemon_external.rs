@@ -193,3 +193,93 @@ fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
     // Passed: remove the scratch files (kept when a test fails).
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The same wiping (LWR-4, 10° tilted table, 6 N, the same skill and seed)
+/// driven by the daemon's built-in simulator and by `perimo sim-server`
+/// over shared memory gives the same force figures within tolerance: the
+/// external driver adds one cycle of transport delay and nothing else.
+#[test]
+fn the_sim_server_gives_the_metrics_of_the_built_in_simulator() {
+    use perimo::scenario::{Scenario, SurfaceSpec, run_scenario};
+    use perimo_adapt::Method;
+    use perimo_sim::RobotModel;
+    let root = scratch("same");
+    // A skill learned and adapted in-process (faster than real time).
+    let mut sc = Scenario::new(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Tilted { degrees: 10.0 },
+        Method::ChangeReference,
+    );
+    sc.periods = 3;
+    let learned = run_scenario(&sc, None).unwrap();
+    let skill = root.join("learned.json");
+    learned.skill.save(&skill).unwrap();
+
+    let run_with = |name: &str, external: bool| {
+        let dir = root.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = prefix(&format!("same-{name}"));
+        let mut edits = vec![(
+            "save",
+            format!(
+                "load = {:?}\nsave = {:?}",
+                skill.display().to_string(),
+                dir.join("skill.json").display().to_string()
+            ),
+        )];
+        if external {
+            edits.push(("driver", "driver = \"external\"".into()));
+            edits.push(("robot_timeout_ms", "robot_timeout_ms = 500.0".into()));
+        }
+        let cfg = write_config(&dir, &p, &edits);
+        let server = external.then(|| spawn_server(&dir, &p));
+        (dir, cfg, server)
+    };
+    let (dir_sim, cfg_sim, _) = run_with("builtin", false);
+    let (dir_ext, cfg_ext, server) = run_with("external", true);
+    // Both at once (each is a light real-time loop), 16 s: reproduce two
+    // periods, find the table, then some ten periods of adaptation.
+    let mut a = spawn_run(&dir_sim, &cfg_sim, Some(16.0));
+    let mut b = spawn_run(&dir_ext, &cfg_ext, Some(16.0));
+    assert!(
+        a.wait_for(Duration::from_secs(60)).success(),
+        "{}",
+        outputs(&dir_sim)
+    );
+    assert!(
+        b.wait_for(Duration::from_secs(60)).success(),
+        "{}",
+        outputs(&dir_ext)
+    );
+    let mut server = server.unwrap();
+    server.signal(libc::SIGTERM);
+    let _ = server.wait_for(Duration::from_secs(10));
+
+    let sa = summary(&dir_sim);
+    let sb = summary(&dir_ext);
+    for s in [&sa, &sb] {
+        assert_eq!(s["hold_reason"], Value::Null, "{s}");
+        assert!(
+            s["force"]["periods_completed"].as_u64().unwrap() >= 6,
+            "{s}"
+        );
+    }
+    let last = |s: &Value, k: &str| s["force"]["last_period"][k].as_f64().unwrap();
+    for s in [&sa, &sb] {
+        // The tolerances for the LWR-4 on the tilted table.
+        assert!(last(s, "force_mean_error_n") <= 0.5, "{}", s["force"]);
+        assert!(last(s, "force_rms_error_n") <= 1.0, "{}", s["force"]);
+        assert!(last(s, "contact_fraction") >= 0.99, "{}", s["force"]);
+    }
+    let d_mean = (last(&sa, "force_mean_error_n") - last(&sb, "force_mean_error_n")).abs();
+    let d_rms = (last(&sa, "force_rms_error_n") - last(&sb, "force_rms_error_n")).abs();
+    let d_peak = (last(&sa, "peak_force_n") - last(&sb, "peak_force_n")).abs();
+    eprintln!(
+        "built-in {} / sim-server {}",
+        sa["force"]["last_period"], sb["force"]["last_period"]
+    );
+    assert!(d_mean <= 0.25, "mean errors differ by {d_mean} N");
+    assert!(d_rms <= 0.3, "RMS errors differ by {d_rms} N");
+    assert!(d_peak <= 1.5, "peaks differ by {d_peak} N");
+    let _ = std::fs::remove_dir_all(&root);
+}
