@@ -23,10 +23,10 @@
 //! 4. the command: a step of the built-in simulator, or a published
 //!    `RobotCommandMsg` (joint positions through [`JointCommander`] for a
 //!    position-controlled arm, a Cartesian impedance target otherwise);
-//! 5. a `StateMsg` on `{prefix}/state`, and log records pushed into the
-//!    [`rtqueue`] of the MCAP logger thread (never blocking; a full queue
-//!    drops and counts). Phase transitions go through a second queue to a
-//!    thread that prints them.
+//! 5. a `StateMsg` pushed into the [`rtqueue`] of the thread that publishes
+//!    it on `{prefix}/state`, and log records into the queue of the MCAP
+//!    logger thread (never blocking; a full queue drops and counts). Phase
+//!    transitions go through a third queue to a thread that prints them.
 //!
 //! The loop stops when the `stop` flag is set (SIGINT, SIGTERM) or after
 //! `--duration`; then the log is finished, the skill saved atomically
@@ -35,9 +35,16 @@
 //!
 //! # Allocation
 //!
-//! The loop's own code allocates nothing per cycle; iceoryx2 0.10's
-//! `publish` allocates once per message (see [`crate::transport`]), i.e.
-//! twice per cycle here (state and, for an external robot, the command).
+//! The loop's own code allocates nothing per cycle (the controller step is
+//! proven so by `tests/controller_alloc.rs`, the queues by
+//! `tests/rtqueue_alloc.rs`, receiving by `tests/transport_alloc.rs`).
+//! iceoryx2 0.10's `publish` allocates once per message (see
+//! [`crate::transport`]): the states are therefore published by a
+//! non-real-time thread, and the one message the loop itself publishes is an
+//! external robot's command, which must leave within the cycle (one small
+//! allocation per cycle, a thread-cache hit in glibc). The built-in
+//! simulator's step is rapier's, which allocates (see perimo-sim's
+//! `tests/step_allocates_nothing.rs`).
 
 use crate::config::{DaemonConfig, DemoSource, Driver};
 use crate::controller::{Controller, Feedback, Inputs, JointCommander, Output, Phase, Transition};
@@ -154,6 +161,8 @@ pub struct DaemonSummary {
     pub robot_commands_dropped: u64,
     /// `StateMsg`s published.
     pub states_published: u64,
+    /// `StateMsg`s dropped because the queue to the publishing thread was full.
+    pub states_dropped: u64,
     /// Valid gestures received.
     pub gestures_received: u64,
     /// Age of each new gesture when the loop took it (CLOCK_MONOTONIC now −
@@ -323,7 +332,11 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
         TransportConfig::with_prefix(cfg.transport.prefix.clone()),
     )?;
     let ms = |v: f64| (v * 1e6) as u64;
-    let mut state_pub = transport.publisher::<StateMsg>()?;
+    // `{prefix}/state` is published from a non-real-time thread (iceoryx2's
+    // publish allocates): the loop pushes each state into a bounded queue.
+    let state_pub = transport.publisher::<StateMsg>()?;
+    let (mut state_tx, state_rx) = rtqueue::channel::<StateMsg>(1024);
+    let state_thread = spawn_state_publisher(state_pub, state_rx)?;
     let mut gesture_sub =
         transport.subscriber::<GestureMsg>(ms(cfg.transport.gesture_max_age_ms))?;
     let mut markers_sub =
@@ -666,7 +679,7 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 dropped_log_records: log_tx.dropped(),
                 ..StateMsg::default()
             };
-            let _ = state_pub.publish(&state);
+            state_tx.push(state);
             if have_state && steps.is_multiple_of(every) {
                 let q4 = wxyz_to_xyzw(fb.tool_orientation);
                 log_tx.push(LogRecord::ToolPose(PoseRecord {
@@ -749,6 +762,9 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
 
     // Shut down: the log, the skill, the summary — whatever happened above.
     let wall_s = wall.elapsed().as_secs_f64();
+    let states_dropped = state_tx.dropped();
+    drop(state_tx);
+    let states_published = state_thread.join().unwrap_or(0);
     drop(ev_tx);
     let _ = printer.join();
     let log_records_dropped = log_tx.dropped();
@@ -825,7 +841,8 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
         robot_states_rejected: states_rejected,
         robot_commands_published: cmds_published,
         robot_commands_dropped: cmds_dropped,
-        states_published: state_pub.counters().published,
+        states_published,
+        states_dropped,
         gestures_received,
         gesture_age_at_use: gesture_age_hist.summary(),
         force: force_periods.summary(),
@@ -841,6 +858,33 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
     let json = serde_json::to_string_pretty(&summary).expect("the summary is plain data");
     std::fs::write(&path, json + "\n").map_err(|source| DaemonError::Io { path, source })?;
     result.map(|()| summary)
+}
+
+/// The thread that publishes the loop's states on `{prefix}/state`: it wakes
+/// every 0.5 ms and publishes every queued state in order; it returns the
+/// number published once the loop's end of the queue is gone.
+fn spawn_state_publisher(
+    mut publisher: Publisher<StateMsg>,
+    mut rx: rtqueue::Consumer<StateMsg>,
+) -> Result<std::thread::JoinHandle<u64>, DaemonError> {
+    std::thread::Builder::new()
+        .name("perimo-state".into())
+        .spawn(move || {
+            loop {
+                let done = rx.is_abandoned();
+                while let Some(m) = rx.pop() {
+                    let _ = publisher.publish(&m);
+                }
+                if done {
+                    return publisher.counters().published;
+                }
+                std::thread::sleep(Duration::from_micros(500));
+            }
+        })
+        .map_err(|source| DaemonError::Io {
+            path: "perimo-state thread".into(),
+            source,
+        })
 }
 
 /// The summary as a person reads it at the end of `perimo run`.
