@@ -29,6 +29,20 @@ enum Cmd {
     Run(RunArgs),
     /// Run the simulator as a robot driver behind {prefix}/robot/state and {prefix}/robot/command.
     SimServer(SimServerArgs),
+    /// Benchmarks: busy-poll {prefix}/coach/gesture and print, as JSON, how
+    /// old each gesture was when it arrived (its send to its receipt).
+    #[command(hide = true)]
+    GestureProbe(ProbeArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct ProbeArgs {
+    /// Service prefix (as `transport.prefix` of the daemon).
+    #[arg(long, default_value = "perimo")]
+    prefix: String,
+    /// Stop after this many seconds.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
 }
 
 #[derive(clap::Args, Debug)]
@@ -131,7 +145,61 @@ fn main() -> ExitCode {
         Cmd::Config(a) => config_cmd(a),
         Cmd::Run(a) => run_cmd(a),
         Cmd::SimServer(a) => sim_server_cmd(a),
+        Cmd::GestureProbe(a) => gesture_probe(a),
     }
+}
+
+fn gesture_probe(a: ProbeArgs) -> ExitCode {
+    use perimo::msg::{GestureMsg, monotonic_now_ns};
+    use perimo::stats::LatencyHistogram;
+    use perimo::transport::{Transport, TransportConfig};
+    if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 3600.0) {
+        eprintln!("error: --duration must be in (0, 3600] s");
+        return ExitCode::from(2);
+    }
+    let node = format!("perimo-gesture-probe-{}", std::process::id());
+    let t = match Transport::new(&node, TransportConfig::with_prefix(a.prefix.clone())) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    // Every message counts, however old (the publisher may start first).
+    let mut sub = match t.subscriber::<GestureMsg>(u64::MAX / 2) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut hist = LatencyHistogram::default();
+    let end = monotonic_now_ns() + (a.duration * 1e9) as u64;
+    loop {
+        let now = monotonic_now_ns();
+        if now >= end {
+            break;
+        }
+        if let Some(m) = sub.latest(now) {
+            hist.record(monotonic_now_ns().saturating_sub(m.timestamp_ns));
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+    let c = sub.counters();
+    let reasons: serde_json::Map<String, serde_json::Value> = perimo::msg::RejectReason::ALL
+        .iter()
+        .filter(|r| c.by_reason[r.index()] > 0)
+        .map(|r| (format!("{r:?}"), c.by_reason[r.index()].into()))
+        .collect();
+    let out = serde_json::json!({
+        "received": c.received,
+        "superseded": c.superseded,
+        "rejected": reasons,
+        "latency_us": hist.summary(),
+    });
+    println!("{out}");
+    ExitCode::SUCCESS
 }
 
 fn wipe(a: WipeArgs) -> ExitCode {

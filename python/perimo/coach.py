@@ -70,6 +70,7 @@ __all__ = [
     "fig12_session",
     "main",
     "play",
+    "stream",
     "wait_for_phase",
 ]
 
@@ -451,8 +452,39 @@ def play(
     return Recording(segments, centre, wrist, elbow, coach.sent)
 
 
-def _steady(seconds: float) -> List[Step]:
-    return [Step("steady", seconds, GestureKind.NONE)]
+def stream(
+    coach: Coach,
+    duration_s: float,
+    rate_hz: float = 1000.0,
+    kind: GestureKind = GestureKind.NONE,
+) -> int:
+    """Publishes ``kind`` at ``rate_hz`` for ``duration_s`` seconds without
+    waiting for a daemon (latency measurements: each message is stamped
+    just before it is sent); returns the number sent."""
+    if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10_000.0):
+        raise InvalidParameterError("rate_hz must be in [1, 10000]")
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise InvalidParameterError("duration_s must be > 0")
+    period_ns = int(1e9 / rate_hz)
+    start = time.monotonic_ns()
+    end = start + int(duration_s * 1e9)
+    next_ns = start
+    n = 0
+    while True:
+        now = time.monotonic_ns()
+        if now >= end:
+            return n
+        if now >= next_ns:
+            coach.send(kind, wrist=(0.8, 0.0, 0.3), elbow=(1.0, 0.0, 0.4))
+            n += 1
+            next_ns += period_ns
+            if next_ns < now:  # fell behind: skip, keep the rate
+                next_ns = now + period_ns
+        else:
+            # Sleep most of the gap, spin the rest (sleep overshoots ~0.1 ms).
+            gap = next_ns - now
+            if gap > 200_000:
+                time.sleep((gap - 150_000) / 1e9)
 
 
 SESSIONS: Dict[str, Callable[[float], List[Step]]] = {
@@ -479,7 +511,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         choices=sorted(SESSIONS) + ["steady"],
         default="fig12",
         help="fig12: pull, push, point, open hand (default); steady: a NONE "
-        "gesture at --rate for --duration seconds (for latency measurements)",
+        "gesture at --rate for --duration seconds, without waiting for the "
+        "daemon (for latency measurements)",
     )
     ap.add_argument("--rate", type=float, default=200.0, help="gestures per second (1-10000)")
     ap.add_argument("--period", type=float, default=1.3, help="the motion's period, s, that times the steps")
@@ -490,9 +523,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         with Coach(args.prefix) as coach:
             if args.script == "steady":
-                steps = _steady(args.duration)
-            else:
-                steps = SESSIONS[args.script](args.period)
+                n = stream(coach, args.duration, args.rate)
+                print(f"sent {n} gestures in {args.duration} s", flush=True)
+                return 0
+            steps = SESSIONS[args.script](args.period)
 
             def say(step: Step) -> None:
                 what = step.gesture.name if step.gesture is not None else "watch"
