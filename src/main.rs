@@ -136,6 +136,11 @@ struct WipeArgs {
     /// Print nothing but the summary.
     #[arg(long)]
     quiet: bool,
+    /// Take the controller's settings from FILE (the `[controller]` table of
+    /// a `perimo run` configuration, see `perimo config --default`);
+    /// --method, --force and --rate override its method, force and rate.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -230,6 +235,23 @@ fn wipe(a: WipeArgs) -> ExitCode {
     sc.seed = a.seed;
     sc.out_dir = Some(out.clone());
     sc.progress = !a.quiet;
+    if let Some(p) = &a.config {
+        match perimo::config::DaemonConfig::load(p) {
+            Ok(c) if c.controller.space != perimo::controller::MotionSpace::Task => {
+                eprintln!(
+                    "error: {}: controller.space = \"joint\": `perimo wipe` runs the task-space \
+                     wiping pipeline; a joint-space controller runs with `perimo run`",
+                    p.display()
+                );
+                return ExitCode::from(2);
+            }
+            Ok(c) => sc.controller = c.controller,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    }
     if let Some(p) = &a.skill {
         match perimo_dmp::Skill::load(p) {
             Ok(s) => sc.skill = Some(s),

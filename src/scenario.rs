@@ -718,8 +718,15 @@ pub fn run_scenario(
             let adapted = controller.adapted_periods();
             if sc.progress && contact_time.is_some() {
                 let pm = result_trace.last_period_metrics(sc.rate_hz, controller.dmp().frequency());
+                // A bar over the adaptation periods (then the feed-forward
+                // check and the coaching follow).
+                let total = sc.periods.max(1) as u64;
+                let width = 20;
+                let k = (adapted.min(total) * width / total) as usize;
                 eprintln!(
-                    "period {:3}  {:>12}  |F-F0| mean {:5.2} N  rms {:5.2} N  contact {:5.1} %",
+                    "[{}{}] period {:3}  {:>12}  |F-F0| mean {:5.2} N  rms {:5.2} N  contact {:5.1} %",
+                    "#".repeat(k),
+                    ".".repeat(width as usize - k),
                     adapted,
                     controller.phase().name(),
                     pm.0,
