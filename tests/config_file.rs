@@ -324,3 +324,61 @@ fn the_cli_check_exits_2_and_names_the_key() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `perimo wipe --config FILE` takes the controller's settings from FILE:
+/// an invalid file stops it with the key named, a joint-space controller is
+/// refused with the reason, and a value of the file is used.
+#[test]
+fn wipe_takes_the_controller_from_a_config_file() {
+    let dir = std::env::temp_dir().join(format!("perimo-wipe-config-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let wipe = |name: &str, text: &str, extra: &[&str]| {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = Command::new(BIN)
+            .args(["wipe", "--quiet", "--robot", "armar3", "--surface", "flat"])
+            .args(["--coach", "none", "--periods", "2", "--config"])
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.join(name))
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let (code, err) = wipe(
+        "bad",
+        &edit("controller", "force_limit_n", "force_limit_n = -1.0"),
+        &[],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("force_limit_n"), "{err}");
+    let (code, err) = wipe(
+        "joint",
+        &edit("controller", "space", "space = \"joint\""),
+        &[],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("joint") && err.contains("perimo run"), "{err}");
+    // A value of the file reaches the run: 40 % force modulation (Fig. 7).
+    let (code, err) = wipe(
+        "modulated",
+        &edit("controller", "force_modulation", "force_modulation = 0.4"),
+        &[],
+    );
+    assert_eq!(code, 0, "{err}");
+    let log = dir.join("modulated/run.mcap");
+    assert!(log.exists());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("modulated/metrics.json")).unwrap())
+            .unwrap();
+    // The peak force follows F_0 (1 + 0.4 sin φ): well above 6 N.
+    // (Without it the last period peaks at 5.9 N.)
+    let periods = m["periods"].as_array().unwrap();
+    let peak = periods.last().unwrap()["peak_force_n"].as_f64().unwrap();
+    assert!(peak > 7.0, "peak {peak} N with 40 % modulation");
+    let _ = std::fs::remove_dir_all(&dir);
+}
