@@ -26,7 +26,7 @@ struct Rig {
 }
 
 fn feedback(world: &World) -> Feedback {
-    Feedback::from_sim(world.time(), &world.state())
+    Feedback::from_sim(world.time(), world.state())
 }
 
 fn command(out: &Output) -> Command {
@@ -166,8 +166,8 @@ fn binned<const N: usize>(
     rows: &[(f64, [f64; 3], [f64; 7])],
     pick: impl Fn(&(f64, [f64; 3], [f64; 7])) -> [f64; N],
 ) -> Vec<[f64; N]> {
-    let mut sum = vec![[0.0; N]; BINS];
-    let mut n = vec![0usize; BINS];
+    let mut sum = [[0.0; N]; BINS];
+    let mut n = [0usize; BINS];
     for r in rows {
         let b = ((r.0 * BINS as f64) as usize).min(BINS - 1);
         let v = pick(r);
@@ -289,8 +289,8 @@ fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
 fn mean(rows: &[(f64, [f64; 3], [f64; 7])]) -> [f64; 3] {
     let mut m = [0.0; 3];
     for r in rows {
-        for k in 0..3 {
-            m[k] += r.1[k] / rows.len() as f64;
+        for (mk, v) in m.iter_mut().zip(r.1) {
+            *mk += v / rows.len() as f64;
         }
     }
     m
