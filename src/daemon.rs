@@ -239,7 +239,7 @@ fn xyzw_to_wxyz(q: [f64; 4]) -> [f64; 4] {
     [q[3], q[0], q[1], q[2]]
 }
 
-use crate::scenario::{quat_xyzw as wxyz_to_xyzw, sim_config, to_sim_command};
+use crate::scenario::{phase_estimate, quat_xyzw as wxyz_to_xyzw, sim_config, to_sim_command};
 
 fn to_adapt_gesture(m: &GestureMsg) -> GestureFrame {
     GestureFrame {
@@ -659,6 +659,8 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
             // 5. Published state and log.
             let tlog = ns_of(fb.time);
             let dmp = controller.dmp();
+            // The oscillator's estimate while learning, the DMP's after.
+            let estimate = phase_estimate(&controller);
             let state = StateMsg {
                 // Idle until the controller has had a robot state to step on.
                 phase: if steps == 0 {
@@ -668,8 +670,8 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 } as u32,
                 timestamp_ns: now,
                 time_s: fb.time,
-                phi: dmp.phase(),
-                omega: dmp.frequency(),
+                phi: estimate.0,
+                omega: estimate.1,
                 tool_position: fb.tool_position,
                 desired_position: out.command.position,
                 force: [fb.wrench[0], fb.wrench[1], fb.wrench[2]],
@@ -700,8 +702,8 @@ pub fn run_daemon(cfg: &DaemonConfig, opts: &RunOptions) -> Result<DaemonSummary
                 log_tx.push(LogRecord::Phase(PhaseRecord {
                     timestamp_ns: tlog,
                     controller_phase: controller.phase().to_msg(),
-                    phi: dmp.phase(),
-                    omega: dmp.frequency(),
+                    phi: estimate.0,
+                    omega: estimate.1,
                     period_index: dmp.periods(),
                 }));
                 log_tx.push(LogRecord::JointState(JointStateRecord {

@@ -173,6 +173,9 @@ pub struct Scenario {
     pub progress: bool,
     /// Start from this skill instead of a demonstration.
     pub skill: Option<perimo_dmp::Skill>,
+    /// The robot's URDF, if not the one in the source tree's `robots/`
+    /// (e.g. a copy installed with the Python package); same frame names.
+    pub urdf_path: Option<PathBuf>,
 }
 
 impl Scenario {
@@ -195,6 +198,7 @@ impl Scenario {
             demo_frequency_hz: 0.8,
             progress: false,
             skill: None,
+            urdf_path: None,
         }
     }
 
@@ -391,6 +395,16 @@ pub struct RunResult {
     pub frequency_hz: Vec<f64>,
 }
 
+/// The phase and frequency (rad/s) of the motion: the oscillator's estimate
+/// while the controller learns from the demonstration, the DMP's after.
+pub(crate) fn phase_estimate(c: &Controller) -> (f64, f64) {
+    if c.phase() == Phase::Demonstrate {
+        (c.learner().oscillator().phase(), c.learner().frequency())
+    } else {
+        (c.dmp().phase(), c.dmp().frequency())
+    }
+}
+
 /// The simulator of a scenario (and of the daemon's built-in simulator and
 /// the sim-server): `robot` at `rate_hz` with the surface under its wiping
 /// centre, 0.05 N of sensor noise and a 100 Hz low-pass on the sensor.
@@ -420,7 +434,10 @@ pub fn run_scenario(
     ccfg.force_target_n = sc.force_n;
     ccfg.adaptation.method = sc.method;
     ccfg.force_limit_n = ccfg.force_limit_n.max(3.0 * sc.force_n);
-    let sim_cfg = sim_config(sc.robot, sc.surface, sc.rate_hz, sc.seed);
+    let mut sim_cfg = sim_config(sc.robot, sc.surface, sc.rate_hz, sc.seed);
+    if let Some(p) = &sc.urdf_path {
+        sim_cfg.urdf_path = Some(p.clone());
+    }
     let position_mode = matches!(sim_cfg.control, ControlMode::JointPosition { .. });
     let mut world = World::new(sim_cfg.clone())?;
     let chain = Chain::from_urdf_file(sim_cfg.urdf(), "base_link", "tool_tip")?;
@@ -507,7 +524,12 @@ pub fn run_scenario(
         ..CoachingMetrics::default()
     };
     let mut min_freq_ratio: f64 = 1.0;
-    let mut learned_omega = 0.0;
+    // From a skill the controller starts in Reproduce: the skill's frequency.
+    let mut learned_omega = if sc.skill.is_some() {
+        controller.dmp().frequency()
+    } else {
+        0.0
+    };
     let mut goal_before = [0.0; 3];
     let coach_periods = 4u64;
     let settle_after_coach = 3u64;
@@ -670,8 +692,8 @@ pub fn run_scenario(
             log_tx.push(LogRecord::Phase(PhaseRecord {
                 timestamp_ns: ns(st2.time),
                 controller_phase: controller.phase().to_msg(),
-                phi: controller.dmp().phase(),
-                omega: controller.dmp().frequency(),
+                phi: phase_estimate(&controller).0,
+                omega: phase_estimate(&controller).1,
                 period_index: controller.dmp().periods(),
             }));
             log_tx.push(LogRecord::JointState(JointStateRecord {

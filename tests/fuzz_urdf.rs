@@ -330,7 +330,6 @@ proptest! {
     #![proptest_config(config(48, 0x0dd5_0002))]
 
     #[test]
-    #[ignore = "finds a known bug: World::new panics in parry3d on bad URDF geometry (see world_new_rejects_bad_urdf_geometry)"]
     fn mutated_robot_urdfs_build_worlds_or_fail_cleanly((r, xml) in mutated(), tag in any::<u64>()) {
         check_world(ROBOTS[r], &xml, tag)?;
     }
@@ -354,15 +353,13 @@ fn the_mutations_find_their_targets() {
     }
 }
 
-/// What the fuzzing of `World::new` found: `perimo_sim`'s URDF check
-/// (`crates/sim/src/robot.rs`, `validate_robot`) covers joints and the
-/// inertial mass and inertia, but not the inertial origin, the collision
-/// and visual origins, nor the collision geometry. These reach rapier/parry
+/// What the fuzzing of `World::new` found (and `validate_robot` in
+/// `crates/sim/src/robot.rs` now checks): bad inertial, collision and visual
+/// origins, collision sizes and absurd inertias used to reach rapier/parry
 /// unchecked and panic there (`Cylinder::new` asserts a positive size,
 /// `Aabb::loosened` a non-negative margin) instead of a `SimError`. Each
 /// case below is one number of a real robot file changed.
 #[test]
-#[ignore = "known bug in perimo_sim URDF validation: these panic inside parry3d (reported, not fixed here)"]
 fn world_new_rejects_bad_urdf_geometry() {
     let cases: [(RobotModel, &str, &str); 5] = [
         (

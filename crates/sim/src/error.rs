@@ -71,6 +71,14 @@ pub enum SimError {
         /// The offending value.
         value: f64,
     },
+    /// A link's collision or visual shape, or an origin, is unusable.
+    #[error("URDF link `{link}`: {reason}")]
+    InvalidGeometry {
+        /// The link.
+        link: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A configuration or command value is out of its allowed range.
     #[error("{what} = {value} is out of range [{min}, {max}]")]
     OutOfRange {

@@ -260,6 +260,68 @@ pub(crate) fn parse_urdf(text: &str, path: &Path) -> Result<urdf_rs::Robot, SimE
 }
 
 /// Checks the frame contract and the physical sanity of a parsed URDF.
+/// Largest link mass accepted from a URDF, kg.
+const MAX_LINK_MASS_KG: f64 = 1000.0;
+/// Largest link inertia component accepted from a URDF, kg m².
+const MAX_LINK_INERTIA: f64 = 1000.0;
+/// Largest shape dimension accepted from a URDF, m.
+const MAX_SHAPE_SIZE_M: f64 = 10.0;
+
+/// The inertial, collision and visual origins of a link are finite, and its
+/// primitive shapes have sizes in (0, 10] m (rapier and parry assert on
+/// others instead of returning an error).
+fn check_link_geometry(link: &urdf_rs::Link) -> Result<(), SimError> {
+    let bad = |reason: String| SimError::InvalidGeometry {
+        link: link.name.clone(),
+        reason,
+    };
+    let origin_ok = |o: &urdf_rs::Pose| o.xyz.0.iter().chain(&o.rpy.0).all(|v| v.is_finite());
+    if !origin_ok(&link.inertial.origin) {
+        return Err(bad("the inertial origin is not finite".into()));
+    }
+    let shapes = link
+        .collision
+        .iter()
+        .map(|c| ("collision", &c.origin, &c.geometry))
+        .chain(
+            link.visual
+                .iter()
+                .map(|v| ("visual", &v.origin, &v.geometry)),
+        );
+    for (kind, origin, geometry) in shapes {
+        if !origin_ok(origin) {
+            return Err(bad(format!("a {kind} origin is not finite")));
+        }
+        let sizes: Vec<(&str, f64)> = match geometry {
+            urdf_rs::Geometry::Box { size } => vec![
+                ("box size", size.0[0]),
+                ("box size", size.0[1]),
+                ("box size", size.0[2]),
+            ],
+            urdf_rs::Geometry::Cylinder { radius, length } => {
+                vec![("cylinder radius", *radius), ("cylinder length", *length)]
+            }
+            urdf_rs::Geometry::Capsule { radius, length } => {
+                vec![("capsule radius", *radius), ("capsule length", *length)]
+            }
+            urdf_rs::Geometry::Sphere { radius } => vec![("sphere radius", *radius)],
+            urdf_rs::Geometry::Mesh { scale, .. } => scale
+                .iter()
+                .flat_map(|s| s.0)
+                .map(|v| ("mesh scale", v))
+                .collect(),
+        };
+        for (what, v) in sizes {
+            if !(v.is_finite() && v > 0.0 && v <= MAX_SHAPE_SIZE_M) {
+                return Err(bad(format!(
+                    "{kind} {what} = {v} must be in (0, {MAX_SHAPE_SIZE_M}] m"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn validate_robot(robot: &urdf_rs::Robot, path: &Path) -> Result<(), SimError> {
     for name in LINK_NAMES {
         if !robot.links.iter().any(|l| l.name == name) {
@@ -331,6 +393,9 @@ pub(crate) fn validate_robot(robot: &urdf_rs::Robot, path: &Path) -> Result<(), 
         check_finite("URDF joint origin xyz", &j.origin.xyz.0)?;
         check_finite("URDF joint origin rpy", &j.origin.rpy.0)?;
     }
+    for link in &robot.links {
+        check_link_geometry(link)?;
+    }
     // Moving bodies must have mass and inertia: link_1..link_7 and the sponge
     // (it rides on the compliant prismatic joint). flange/ft_sensor may be
     // massless frames; base_link is fixed.
@@ -349,6 +414,13 @@ pub(crate) fn validate_robot(robot: &urdf_rs::Robot, path: &Path) -> Result<(), 
         } else {
             m < 0.0 || diag.iter().any(|&d| d < 0.0)
         };
+        // Bounds of a robot arm's link (the physics engine asserts on
+        // absurd values): at most a tonne, at most 1000 kg m².
+        let bad = bad
+            || m > MAX_LINK_MASS_KG
+            || [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz]
+                .iter()
+                .any(|v| v.abs() > MAX_LINK_INERTIA);
         if bad {
             return Err(SimError::InvalidMass {
                 link: link.name.clone(),
