@@ -7,10 +7,19 @@ motion primitives through physical and visual interaction* (RAS 2016):
 - ``AdaptiveOscillator`` (eqs. 6-11), ``PeriodicDmp`` (eqs. 1-5), ``Ilwr``
   (eqs. 12-15), ``Learner`` / ``learn_offline`` and ``Skill`` (save/load,
   pickling, ``to_dict``/``from_dict``);
-- ``ForceAdaptation``: the three force adaptation laws of Table 1;
+- ``ForceAdaptation``: the three force adaptation laws of Table 1, and
+  ``run_fig2``, the paper's comparison of them (section 5.1, Fig. 2);
+- the coaching laws of section 4: ``ForceCoaching`` (eq. 26),
+  ``MarkerField`` (27), ``PositionErrorCoaching`` (32), ``gesture_coupling``
+  with ``GestureConfig``/``GestureFrame``/``GestureKind``/``Hand`` (28-36),
+  ``JointSpaceMap`` (37), ``apply_coaching`` (25);
 - ``Kinematics``: a serial chain from a URDF file (FK, Jacobian, J†, IK);
 - the simulator: ``World`` (robot, surface, rate), ``Surface``,
-  ``RobotState``, ``Demonstrator``, ``PushCoach``, ``GestureCoach``.
+  ``RobotState``, ``Demonstrator``, ``PushCoach``, ``GestureCoach``;
+- the controller: ``run_wipe`` runs the ``perimo wipe`` scenario (GIL
+  released) and returns a ``WipeResult``; ``read_log`` reads its MCAP log
+  into numpy arrays; ``python -m perimo.report`` plots a run
+  (``pip install perimo[plot]``).
 
 Arrays go in and out as numpy float64. Every error is a ``PerimoError``.
 ``perimo._msgs`` (ctypes mirrors of the iceoryx2 messages) is imported only
@@ -18,6 +27,7 @@ when asked for.
 """
 
 from perimo._core import (
+    PHASE_NAMES,
     SKILL_FORMAT,
     SKILL_VERSION,
     AdaptiveOscillator,
@@ -25,15 +35,24 @@ from perimo._core import (
     Demonstrator,
     FileError,
     ForceAdaptation,
+    ForceCoaching,
     GestureCoach,
+    GestureConfig,
+    GestureCoupling,
+    GestureFrame,
+    GestureKind,
+    Hand,
     Ilwr,
     InternalError,
     InvalidParameterError,
+    JointSpaceMap,
     Kinematics,
     LearnReport,
     Learner,
+    MarkerField,
     PerimoError,
     PeriodicDmp,
+    PositionErrorCoaching,
     PushCoach,
     RobotState,
     ShapeError,
@@ -41,20 +60,22 @@ from perimo._core import (
     Skill,
     Surface,
     TransportError,
+    WipeResult,
     World,
     __version__,
+    apply_coaching,
+    gesture_coupling,
     learn_offline,
     read_demonstration_csv,
+    read_log,
+    robot_names,
     robot_urdf_path,
+    run_fig2,
+    run_wipe,
 )
 
-# ---- CONTROLLER: not bound yet -------------------------------------------
-# `run_wipe` and `Controller` (the root package's controller) will be
-# re-exported here once crates/pybind binds them; see the marked section
-# of crates/pybind/src/lib.rs.
-# ---------------------------------------------------------------------------
-
 __all__ = [
+    "PHASE_NAMES",
     "SKILL_FORMAT",
     "SKILL_VERSION",
     "AdaptiveOscillator",
@@ -62,15 +83,24 @@ __all__ = [
     "Demonstrator",
     "FileError",
     "ForceAdaptation",
+    "ForceCoaching",
     "GestureCoach",
+    "GestureConfig",
+    "GestureCoupling",
+    "GestureFrame",
+    "GestureKind",
+    "Hand",
     "Ilwr",
     "InternalError",
     "InvalidParameterError",
+    "JointSpaceMap",
     "Kinematics",
     "LearnReport",
     "Learner",
+    "MarkerField",
     "PerimoError",
     "PeriodicDmp",
+    "PositionErrorCoaching",
     "PushCoach",
     "RobotState",
     "ShapeError",
@@ -78,9 +108,16 @@ __all__ = [
     "Skill",
     "Surface",
     "TransportError",
+    "WipeResult",
     "World",
     "__version__",
+    "apply_coaching",
+    "gesture_coupling",
     "learn_offline",
     "read_demonstration_csv",
+    "read_log",
+    "robot_names",
     "robot_urdf_path",
+    "run_fig2",
+    "run_wipe",
 ]

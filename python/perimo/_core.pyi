@@ -3,12 +3,14 @@
 Kept true by ``python -m mypy.stubtest perimo._core`` in scripts/python-test.
 Arrays are returned as new float64 ``numpy`` arrays; array arguments take
 anything ``numpy.asarray`` turns into a real float array. Batch calls
-(``run*``, ``rollout*``, ``fit``, ``learn``, ``learn_offline``) release the GIL;
-another thread touching the same object meanwhile gets ``RuntimeError``.
+(``run*``, ``rollout*``, ``fit``, ``learn``, ``learn_offline``, ``run_wipe``,
+``run_fig2``, ``read_log``) release the GIL; another thread touching the same
+object meanwhile gets ``RuntimeError``. Sizes, counts and seeds must be
+non-negative ints (else ``InvalidParameterError``).
 """
 
 from os import PathLike
-from typing import Any, Optional, Union, final
+from typing import Any, ClassVar, Optional, Union, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,6 +40,18 @@ __all__ = [
     "read_demonstration_csv",
     "Kinematics",
     "ForceAdaptation",
+    "ForceCoaching",
+    "PositionErrorCoaching",
+    "MarkerField",
+    "GestureKind",
+    "Hand",
+    "GestureFrame",
+    "GestureConfig",
+    "GestureCoupling",
+    "JointSpaceMap",
+    "gesture_coupling",
+    "apply_coaching",
+    "run_fig2",
     "Surface",
     "RobotState",
     "World",
@@ -45,6 +59,11 @@ __all__ = [
     "PushCoach",
     "GestureCoach",
     "robot_urdf_path",
+    "WipeResult",
+    "run_wipe",
+    "read_log",
+    "robot_names",
+    "PHASE_NAMES",
 ]
 
 __version__: str
@@ -71,7 +90,8 @@ class TransportError(PerimoError):
     """An iceoryx2 transport error (raised by the controller bindings)."""
 
 class ConvergenceError(PerimoError):
-    """An iterative solver (inverse kinematics) did not converge."""
+    """An iterative process did not converge: inverse kinematics (then with the
+    attributes below), or the frequency of a demonstration (``run_wipe``)."""
 
     position_error: float
     orientation_error: float
@@ -403,6 +423,178 @@ class ForceAdaptation:
     @property
     def config(self) -> dict[str, Any]: ...
 
+# ---- perimo-adapt: coaching (section 4) ------------------------------------
+
+@final
+class ForceCoaching:
+    """Force coaching, eq. (26): ``e_j = k_l F_j`` on the coached DOFs, outside
+    a dead band ``deadband_n + friction_coefficient * |F_contact|``."""
+
+    def __new__(
+        cls,
+        dof: int = 3,
+        *,
+        selection: list[bool] = ...,
+        k_l: float = ...,
+        deadband_n: float = ...,
+        friction_coefficient: float = ...,
+    ) -> ForceCoaching: ...
+    def error(self, force: ArrayLike) -> _F64: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
+
+@final
+class PositionErrorCoaching:
+    """Position-error coaching, eq. (32): ``e_j = gain (x_act - x_des)``
+    beyond ``deadband_m`` on the coached (compliant) DOFs."""
+
+    def __new__(
+        cls,
+        dof: int = 3,
+        *,
+        selection: list[bool] = ...,
+        gain: float = ...,
+        deadband_m: float = ...,
+    ) -> PositionErrorCoaching: ...
+    def error(self, desired: ArrayLike, actual: ArrayLike) -> _F64: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
+
+@final
+class MarkerField:
+    """The marker field of eq. (27) (``gain=1``: the equation as printed)."""
+
+    def __new__(
+        cls,
+        *,
+        range: float = ...,
+        strength: float = ...,
+        offset: float = ...,
+        divisor: float = ...,
+        min_distance: float = ...,
+        gain: float = ...,
+    ) -> MarkerField: ...
+    def error(self, tool: ArrayLike, markers: ArrayLike) -> float: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
+
+@final
+class GestureKind:
+    """The coach's gesture (section 5.4, Fig. 11)."""
+
+    NONE: ClassVar[GestureKind]
+    ONE_FINGER_POINT: ClassVar[GestureKind]
+    TWO_FINGER_PULL: ClassVar[GestureKind]
+    FIST_PUSH: ClassVar[GestureKind]
+    OPEN_HAND: ClassVar[GestureKind]
+    def __int__(self) -> int: ...
+
+@final
+class Hand:
+    """Which hand."""
+
+    LEFT: ClassVar[Hand]
+    RIGHT: ClassVar[Hand]
+    def __int__(self) -> int: ...
+
+@final
+class GestureFrame:
+    """What the body tracker sees (base frame, m): wrists, elbows, gesture,
+    pointed target (default: the left wrist)."""
+
+    def __new__(
+        cls,
+        left_wrist: ArrayLike,
+        left_elbow: ArrayLike,
+        right_wrist: ArrayLike,
+        right_elbow: ArrayLike,
+        kind: Union[GestureKind, str, None] = None,
+        target: Optional[ArrayLike] = None,
+    ) -> GestureFrame: ...
+    @property
+    def left_wrist(self) -> _F64: ...
+    @property
+    def left_elbow(self) -> _F64: ...
+    @property
+    def right_wrist(self) -> _F64: ...
+    @property
+    def right_elbow(self) -> _F64: ...
+    @property
+    def kind(self) -> GestureKind: ...
+    @property
+    def target(self) -> _F64: ...
+
+@final
+class GestureConfig:
+    """Parameters of the gesture coupling, eqs. (28)-(31), (33)-(36)."""
+
+    def __new__(
+        cls,
+        dof: int = 3,
+        *,
+        gamma: float = ...,
+        eta: float = ...,
+        r_m: float = ...,
+        beta: float = ...,
+        xi_left: float = ...,
+        xi_right: float = ...,
+        max_coupling: float = ...,
+        slow_down_factor: float = ...,
+        goal_selection: list[bool] = ...,
+    ) -> GestureConfig: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def config(self) -> dict[str, Any]: ...
+
+@final
+class GestureCoupling:
+    """The coupling term of eqs. (29)-(31) and how it was found."""
+
+    @property
+    def c_y(self) -> _F64: ...
+    @property
+    def hand(self) -> Hand: ...
+    @property
+    def pull(self) -> bool: ...
+    @property
+    def distance(self) -> float: ...
+    @property
+    def angle(self) -> float: ...
+
+def gesture_coupling(
+    config: GestureConfig, frame: GestureFrame, x: ArrayLike, xdot: ArrayLike
+) -> Optional[GestureCoupling]: ...
+
+@final
+class JointSpaceMap:
+    """Eq. (37): ``C_q = J^+(q) C_y`` with a damped pseudo-inverse."""
+
+    def __new__(cls, kinematics: Kinematics, damping: float = 0.0) -> JointSpaceMap: ...
+    def map(self, q: ArrayLike, c_y: ArrayLike) -> _F64: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def damping(self) -> float: ...
+
+def apply_coaching(dmp: PeriodicDmp, ilwr: Ilwr, errors: ArrayLike) -> None: ...
+def run_fig2(
+    method: Optional[str] = None,
+    periods: int = 30,
+    frequency_hz: float = 0.5,
+    rate_hz: float = 500.0,
+    saw_amplitude: float = 0.02,
+    k_env: float = 2000.0,
+    force: float = 6.0,
+    n_kernels: int = 50,
+    force_noise_std: float = 0.0,
+    seed: int = 1,
+) -> dict[str, Any]: ...
+
 # ---- perimo-adapt: kinematics ---------------------------------------------
 
 @final
@@ -621,3 +813,48 @@ class GestureCoach:
     def sample(self, t: float) -> dict[str, Any]: ...
     @property
     def segments(self) -> list[dict[str, Any]]: ...
+
+# ---- the controller: the perimo wipe scenario and its log ----------------------
+
+PHASE_NAMES: tuple[str, ...]
+
+@final
+class WipeResult:
+    """A run of ``run_wipe``: metrics (as metrics.json), skill, per-step traces."""
+
+    @property
+    def metrics(self) -> dict[str, Any]: ...
+    @property
+    def skill(self) -> Skill: ...
+    @property
+    def time(self) -> _F64: ...
+    @property
+    def force(self) -> _F64: ...
+    @property
+    def desired_force(self) -> _F64: ...
+    @property
+    def position(self) -> _F64: ...
+    @property
+    def phase(self) -> NDArray[np.uint8]: ...
+    @property
+    def phi(self) -> _F64: ...
+    @property
+    def frequency_hz(self) -> _F64: ...
+    @property
+    def out_dir(self) -> Optional[str]: ...
+    def __len__(self) -> int: ...
+
+def run_wipe(
+    robot: str = "kuka-lwr4",
+    surface: str = "tilted:10",
+    method: str = "change-reference",
+    force: float = 6.0,
+    periods: int = 15,
+    coach: str = "force",
+    rate: float = 500.0,
+    seed: int = 1,
+    out_dir: Optional[_Path] = None,
+    skill: Union[Skill, _Path, None] = None,
+) -> WipeResult: ...
+def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]: ...
+def robot_names() -> list[str]: ...

@@ -30,7 +30,11 @@ def test_phase_wraps_and_activations_are_in_0_1(phase: float, n: int) -> None:
     )
     a = dmp.activations
     assert a.shape == (n,)
-    assert np.all(a > 0.0) and np.all(a <= 1.0)
+    # Kernels far (e^-40) below the largest are exactly 0 (Kernels::activations
+    # skips their exponential); the largest is e^0 = 1 within the rounding
+    # of cos(phi - c_i) - 1 at the nearest centre.
+    assert np.all(a >= 0.0) and np.all(a <= 1.0)
+    assert a.max() > math.exp(-2.5 * n * (1 - math.cos(math.pi / n))) * (1 - 1e-12)
 
 
 # Regression (found by the property test above): PeriodicDmp::set_phase used

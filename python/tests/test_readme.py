@@ -24,3 +24,32 @@ def test_readme_python_example_runs(tmp_path: Path) -> None:
     assert abs(report.frequency_hz - 0.8) < 0.01  # type: ignore[attr-defined]
     assert scope["path"].shape == (2000, 2)  # type: ignore[attr-defined]
     assert (tmp_path / "skill.json").is_file()
+
+
+def test_readme_run_wipe_example_runs_and_the_report_command_works(tmp_path: Path) -> None:
+    text = (REPO / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 2, "the README has no run_wipe example"
+    assert "run_wipe" in blocks[1]
+    cwd = os.getcwd()
+    os.chdir(tmp_path)  # the example writes runs/py/ in the working directory
+    try:
+        scope: dict[str, object] = {}
+        exec(compile(blocks[1], "README.md", "exec"), scope)
+        run = scope["run"]
+        assert len(run.metrics["periods"]) >= 5  # type: ignore[attr-defined]
+        for name in ("run.mcap", "metrics.json", "skill.json", "skill-copy.json"):
+            assert (tmp_path / "runs" / "py" / name).is_file(), name
+        command = re.search(r"`(python -m perimo\.report [^`]*)`", text)
+        assert command, "the README does not show the report command"
+        import importlib.util
+
+        if importlib.util.find_spec("matplotlib") is not None:
+            import subprocess
+            import sys
+
+            args = command.group(1).split()[1:]
+            subprocess.run([sys.executable, *args], check=True, capture_output=True)
+            assert (tmp_path / "runs" / "py" / "figures" / "force.png").is_file()
+    finally:
+        os.chdir(cwd)

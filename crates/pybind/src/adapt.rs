@@ -1,5 +1,5 @@
 //! `ForceAdaptation`: the three force adaptation laws of Table 1 (perimo-adapt).
-//! The coaching laws are not bound yet.
+//! The coaching laws are in `coaching.rs`.
 
 use numpy::PyArray1;
 use perimo_adapt::{AdaptStatus, AdaptationConfig, ForceAdaptation, ForceSample, Method};
@@ -50,7 +50,8 @@ impl PyForceAdaptation {
     /// `AdaptationConfig` (see `config`), over its defaults for `method`.
     #[new]
     #[pyo3(signature = (dof, method="direct", **config))]
-    fn new(dof: usize, method: &str, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(dof: i128, method: &str, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
         let m = method_from(method)?;
         let cfg: AdaptationConfig =
             config_from_kwargs(&AdaptationConfig::new(dof, m), config, "adaptation config")?;

@@ -71,6 +71,21 @@ pub fn array(obj: &Bound<'_, PyAny>, what: &str) -> Result<Array> {
     Ok(Array { data, shape })
 }
 
+/// A non-negative integer argument (a size, a count, an index, a seed).
+/// The bindings take such arguments from Python as `i128` and convert them
+/// here, so that a negative (or too large) value raises
+/// `InvalidParameterError` naming the argument; a `usize` parameter would
+/// make pyo3 raise `OverflowError`, which is no `PerimoError`.
+pub fn count<T: TryFrom<i128>>(v: i128, what: &str) -> Result<T> {
+    T::try_from(v).map_err(|_| {
+        if v < 0 {
+            Error::Param(format!("`{what}` must be a non-negative integer, got {v}"))
+        } else {
+            Error::Param(format!("`{what}` is too large: {v}"))
+        }
+    })
+}
+
 /// Checks that every value is finite, naming `what`: batch calls check
 /// their whole input first, so a bad sample changes nothing.
 pub fn all_finite(values: &[f64], what: &str) -> Result<()> {

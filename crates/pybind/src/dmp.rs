@@ -202,11 +202,13 @@ impl PyDmp {
     #[new]
     #[pyo3(signature = (dof, n_kernels, omega, **config))]
     fn new(
-        dof: usize,
-        n_kernels: usize,
+        dof: i128,
+        n_kernels: i128,
         omega: f64,
         config: Option<&Bound<'_, PyDict>>,
     ) -> Result<Self> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
+        let n_kernels: usize = crate::convert::count(n_kernels, "n_kernels")?;
         let cfg: DmpConfig =
             config_from_kwargs(&DmpConfig::new(dof, n_kernels), config, "DMP config")?;
         if cfg.dof != dof || cfg.n_kernels != n_kernels {
@@ -235,8 +237,9 @@ impl PyDmp {
         &self,
         py: Python<'py>,
         dt: f64,
-        steps: usize,
+        steps: i128,
     ) -> Result<Bound<'py, PyArray2<f64>>> {
+        let steps: usize = crate::convert::count(steps, "steps")?;
         check_steps(steps)?;
         let d = self.dof();
         let dmp = &self.inner;
@@ -254,9 +257,10 @@ impl PyDmp {
     fn rollout_periods<'py>(
         &self,
         py: Python<'py>,
-        periods: u64,
+        periods: i128,
         dt: f64,
     ) -> Result<Bound<'py, PyArray2<f64>>> {
+        let periods: u64 = crate::convert::count(periods, "periods")?;
         let d = self.dof();
         let estimate = periods as f64 * TAU / (self.inner.frequency() * dt);
         if !(dt.is_finite() && dt > 0.0) {
@@ -294,9 +298,11 @@ impl PyDmp {
     fn limit_cycle<'py>(
         &self,
         py: Python<'py>,
-        samples: usize,
-        settle_periods: usize,
+        samples: i128,
+        settle_periods: i128,
     ) -> Result<Bound<'py, PyArray2<f64>>> {
+        let samples: usize = crate::convert::count(samples, "samples")?;
+        let settle_periods: usize = crate::convert::count(settle_periods, "settle_periods")?;
         check_steps(samples)?;
         let d = self.dof();
         let dmp = &self.inner;
@@ -309,7 +315,8 @@ impl PyDmp {
     }
 
     /// The forcing term f of DOF `dof` at `phase`, eq. (3).
-    fn forcing_at(&self, dof: usize, phase: f64) -> Result<f64> {
+    fn forcing_at(&self, dof: i128, phase: f64) -> Result<f64> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
         if dof >= self.dof() {
             return Err(Error::Param(format!(
                 "DOF {dof} does not exist (dof = {})",
@@ -545,7 +552,9 @@ impl PyIlwr {
     /// arguments: `forgetting_factor`, `initial_p`, `p_floor`, `p_ceiling`.
     #[new]
     #[pyo3(signature = (dof, n_kernels, **config))]
-    fn new(dof: usize, n_kernels: usize, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(dof: i128, n_kernels: i128, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
+        let n_kernels: usize = crate::convert::count(n_kernels, "n_kernels")?;
         let cfg: IlwrConfig = config_from_kwargs(&IlwrConfig::default(), config, "ILWR config")?;
         let inner = guard(|| Ok(Ilwr::new(dof, n_kernels, cfg)?))?;
         Ok(Self { inner, dof })
@@ -555,7 +564,11 @@ impl PyIlwr {
     #[staticmethod]
     #[pyo3(signature = (dmp, **config))]
     fn for_dmp(dmp: PyRef<'_, PyDmp>, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
-        Self::new(dmp.inner.dof(), dmp.inner.n_kernels(), config)
+        Self::new(
+            dmp.inner.dof() as i128,
+            dmp.inner.n_kernels() as i128,
+            config,
+        )
     }
 
     /// Imitation, eqs. (12)-(15), for every DOF at the DMP's current phase;
@@ -580,11 +593,12 @@ impl PyIlwr {
     fn update_imitation_dof(
         &mut self,
         mut dmp: PyRefMut<'_, PyDmp>,
-        dof: usize,
+        dof: i128,
         y: f64,
         yd: f64,
         ydd: f64,
     ) -> Result<()> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
         self.check_dof(dof)?;
         guard(|| {
             Ok(self
@@ -594,12 +608,8 @@ impl PyIlwr {
     }
 
     /// Eqs. (13)-(14) with an error signal `e` in place of (15), for one DOF.
-    fn update_with_error(
-        &mut self,
-        mut dmp: PyRefMut<'_, PyDmp>,
-        dof: usize,
-        e: f64,
-    ) -> Result<()> {
+    fn update_with_error(&mut self, mut dmp: PyRefMut<'_, PyDmp>, dof: i128, e: f64) -> Result<()> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
         self.check_dof(dof)?;
         guard(|| Ok(self.inner.update_with_error(&mut dmp.inner, dof, e)?))
     }
@@ -653,7 +663,8 @@ impl PyIlwr {
 
     /// The forcing target of eq. (12) for DOF `dof` of `dmp`.
     #[staticmethod]
-    fn forcing_target(dmp: PyRef<'_, PyDmp>, dof: usize, y: f64, yd: f64, ydd: f64) -> Result<f64> {
+    fn forcing_target(dmp: PyRef<'_, PyDmp>, dof: i128, y: f64, yd: f64, ydd: f64) -> Result<f64> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
         if dof >= dmp.inner.dof() {
             return Err(Error::Param(format!(
                 "DOF {dof} does not exist (dof = {})",
@@ -743,7 +754,9 @@ impl PyLearner {
     /// `min_learned_periods`.
     #[new]
     #[pyo3(signature = (dof, n_kernels, **config))]
-    fn new(dof: usize, n_kernels: usize, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(dof: i128, n_kernels: i128, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+        let dof: usize = crate::convert::count(dof, "dof")?;
+        let n_kernels: usize = crate::convert::count(n_kernels, "n_kernels")?;
         let cfg = learner_config(dof, n_kernels, config)?;
         let inner = guard(|| Ok(Learner::new(cfg)?))?;
         Ok(Self { inner })
@@ -917,9 +930,10 @@ pub fn py_learn_offline(
     py: Python<'_>,
     times: &Bound<'_, PyAny>,
     positions: &Bound<'_, PyAny>,
-    n_kernels: usize,
+    n_kernels: i128,
     config: Option<&Bound<'_, PyDict>>,
 ) -> Result<PyLearnReport> {
+    let n_kernels: usize = crate::convert::count(n_kernels, "n_kernels")?;
     let times = any_vector(times, "times")?;
     let p = crate::convert::array(positions, "positions")?;
     let dof = match p.shape[..] {

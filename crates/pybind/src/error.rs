@@ -6,7 +6,7 @@
 //! │   └── ShapeError(InvalidParameterError)            wrong array shape or length
 //! ├── FileError(PerimoError)                           a file unreadable, unwritable or malformed (.path)
 //! ├── TransportError(PerimoError)                      iceoryx2 transport (the controller's)
-//! ├── ConvergenceError(PerimoError)                    IK did not converge
+//! ├── ConvergenceError(PerimoError)                    IK did not converge, a demonstration did not
 //! ├── SimulationError(PerimoError)                     the physics diverged, a numerical failure
 //! └── InternalError(PerimoError)                       a Rust panic caught at the boundary (a bug)
 //! ```
@@ -22,6 +22,8 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
+use perimo::mcaplog::McapLogError;
+use perimo::scenario::ScenarioError;
 use perimo_adapt::AdaptError;
 use perimo_dmp::DmpError;
 use perimo_sim::SimError;
@@ -39,6 +41,8 @@ pub enum Error {
     Adapt(AdaptError),
     /// From `perimo-sim`.
     Sim(SimError),
+    /// From a `perimo wipe` scenario (the root package).
+    Scenario(ScenarioError),
     /// An argument of the wrong shape.
     Shape {
         /// The argument.
@@ -81,6 +85,12 @@ impl From<AdaptError> for Error {
 impl From<SimError> for Error {
     fn from(e: SimError) -> Self {
         Error::Sim(e)
+    }
+}
+
+impl From<ScenarioError> for Error {
+    fn from(e: ScenarioError) -> Self {
+        Error::Scenario(e)
     }
 }
 
@@ -164,7 +174,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
             py,
             "ConvergenceError",
             &[&p],
-            "An iterative solver did not converge (inverse kinematics).",
+            "An iterative process did not converge: inverse kinematics, or the frequency \
+             of a demonstration (run_wipe).",
         )?;
         let simulation = new_class(
             py,
@@ -249,12 +260,26 @@ fn kind_of_sim(e: &SimError) -> Kind {
         | SimError::MissingFrame { .. }
         | SimError::WrongJointType { .. }
         | SimError::MalformedChain { .. }
-        | SimError::InvalidMass { .. } => Kind::File,
+        | SimError::InvalidMass { .. }
+        | SimError::InvalidGeometry { .. } => Kind::File,
         SimError::NonFinite { .. }
         | SimError::OutOfRange { .. }
         | SimError::JointLimit { .. }
         | SimError::CommandMismatch { .. } => Kind::InvalidParameter,
         SimError::Diverged { .. } => Kind::Simulation,
+        _ => Kind::Perimo,
+    }
+}
+
+fn kind_of_scenario(e: &ScenarioError) -> Kind {
+    match e {
+        ScenarioError::Config(_) => Kind::InvalidParameter,
+        ScenarioError::Sim(inner) => kind_of_sim(inner),
+        ScenarioError::Kinematics(inner) => kind_of_adapt(inner),
+        ScenarioError::Skill(inner) => kind_of_dmp(inner),
+        ScenarioError::Log(McapLogError::Io { .. } | McapLogError::Mcap { .. })
+        | ScenarioError::Io { .. } => Kind::File,
+        ScenarioError::NoConvergence(_) => Kind::Convergence,
         _ => Kind::Perimo,
     }
 }
@@ -269,6 +294,11 @@ fn path_of(e: &Error) -> Option<&Path> {
         | Error::Sim(SimError::UrdfIo { path, .. })
         | Error::Sim(SimError::UrdfParse { path, .. })
         | Error::Sim(SimError::MissingFrame { path, .. })
+        | Error::Scenario(ScenarioError::Io { path, .. })
+        | Error::Scenario(ScenarioError::Log(McapLogError::Io { path, .. }))
+        | Error::Scenario(ScenarioError::Log(McapLogError::Mcap { path, .. }))
+        | Error::Scenario(ScenarioError::Skill(DmpError::Io { path, .. }))
+        | Error::Scenario(ScenarioError::Skill(DmpError::SkillFile { path, .. }))
         | Error::File { path, .. } => Some(path),
         _ => None,
     }
@@ -286,6 +316,7 @@ impl From<Error> for PyErr {
             Error::Dmp(inner) => (kind_of_dmp(inner), inner.to_string()),
             Error::Adapt(inner) => (kind_of_adapt(inner), inner.to_string()),
             Error::Sim(inner) => (kind_of_sim(inner), inner.to_string()),
+            Error::Scenario(inner) => (kind_of_scenario(inner), inner.to_string()),
             Error::Shape {
                 what,
                 expected,

@@ -16,7 +16,7 @@ use crate::error::{Error, Result, detached, guard};
 /// Poses are 4x4 homogeneous transforms in the base link's frame.
 #[pyclass(module = "perimo._core", name = "Kinematics")]
 pub struct PyKinematics {
-    chain: Chain,
+    pub(crate) chain: Chain,
     ws: ChainWorkspace,
     source: String,
 }

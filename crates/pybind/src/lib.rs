@@ -5,8 +5,15 @@
 //! - numpy in and out: inputs are converted to float64 and their shapes
 //!   checked, naming the argument (`convert.rs`); outputs are new float64 arrays.
 //! - Per-step calls (`step`, `update`, ...) for interactive use; batch calls
-//!   (`rollout`, `fit`, `learn`, `run_*`, `learn_offline`) run in Rust with
-//!   the GIL released.
+//!   (`rollout`, `fit`, `learn`, `run_*`, `learn_offline`, `run_wipe`,
+//!   `run_fig2`, `read_log`) run in Rust with the GIL released.
+//! - Sizes, counts and seeds are taken as Python ints and checked here
+//!   (`convert::count`): a negative one is an `InvalidParameterError`
+//!   naming the argument, not pyo3's `OverflowError`.
+//! - Modules: `dmp.rs` (perimo-dmp), `adapt.rs` (force adaptation),
+//!   `coaching.rs` (the coaching laws), `kinematics.rs`, `sim.rs`
+//!   (perimo-sim), `controller.rs` (the root package: `run_wipe`, the
+//!   Fig. 2 experiment, the MCAP log reader).
 //! - One exception tree under `perimo.PerimoError` and one mapping from the
 //!   crates' errors (`error.rs`); every call into the crates runs inside
 //!   `catch_unwind`, so no panic reaches Python as `PanicException`.
@@ -18,6 +25,8 @@
 //!   structs (serde names, the paper's words); `.config` returns them.
 
 mod adapt;
+mod coaching;
+mod controller;
 mod convert;
 mod dmp;
 mod error;
@@ -55,9 +64,21 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
     // perimo-adapt: kinematics (eq. (37)).
     m.add_class::<kinematics::PyKinematics>()?;
-    // perimo-adapt: the three force adaptation laws (Table 1). The coaching
-    // laws (coaching.rs) are not bound yet: their API was being written.
+    // perimo-adapt: the three force adaptation laws (Table 1), the coaching
+    // laws (§4: eqs. (25)-(37)) and the Fig. 2 experiment.
     m.add_class::<adapt::PyForceAdaptation>()?;
+    m.add_class::<coaching::PyForceCoaching>()?;
+    m.add_class::<coaching::PyPositionErrorCoaching>()?;
+    m.add_class::<coaching::PyMarkerField>()?;
+    m.add_class::<coaching::PyGestureKind>()?;
+    m.add_class::<coaching::PyHand>()?;
+    m.add_class::<coaching::PyGestureFrame>()?;
+    m.add_class::<coaching::PyGestureConfig>()?;
+    m.add_class::<coaching::PyGestureCoupling>()?;
+    m.add_class::<coaching::PyJointSpaceMap>()?;
+    m.add_function(wrap_pyfunction!(coaching::gesture_coupling, m)?)?;
+    m.add_function(wrap_pyfunction!(coaching::apply_coaching, m)?)?;
+    m.add_function(wrap_pyfunction!(controller::run_fig2, m)?)?;
 
     // perimo-sim
     m.add_class::<sim::PySurface>()?;
@@ -69,14 +90,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::robot_urdf_path, m)?)?;
     m.setattr("_embedded_urdf", wrap_pyfunction!(sim::_embedded_urdf, m)?)?;
 
-    // ---- CONTROLLER (root package `perimo`): NOT BOUND YET ----------------
-    // `run_wipe(...)` and the `Controller` object are being written in the
-    // root package. When they land: add `perimo` (the root crate) to this
-    // crate's [dependencies], a `controller.rs` module here with a
-    // `#[pyclass(name = "Controller")]` whose long calls use
-    // `error::detached`, map its transport errors to `TransportError` in
-    // `error.rs` (the class already exists), register them here, and add
-    // them to `_core.pyi` and `perimo/__init__.py`.
-    // ----------------------------------------------------------------------
+    // The root package: the `perimo wipe` scenario and its MCAP logs.
+    m.add_class::<controller::PyWipeResult>()?;
+    m.add_function(wrap_pyfunction!(controller::run_wipe, m)?)?;
+    m.add_function(wrap_pyfunction!(controller::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(controller::robot_names, m)?)?;
+    m.add(
+        "PHASE_NAMES",
+        pyo3::types::PyTuple::new(m.py(), controller::PHASE_NAMES)?,
+    )?;
     Ok(())
 }

@@ -66,7 +66,7 @@ fn embedded_urdf(model: RobotModel) -> &'static str {
 }
 
 /// A readable URDF file of `model`: the source tree's, or the compiled-in copy.
-fn robot_urdf(model: RobotModel) -> Result<PathBuf> {
+pub(crate) fn robot_urdf(model: RobotModel) -> Result<PathBuf> {
     let path = model.urdf_path();
     if path.is_file() {
         return Ok(path);
@@ -498,14 +498,17 @@ impl PyWorld {
         surface: Option<PyRef<'_, PySurface>>,
         rate_hz: f64,
         control: Option<&Bound<'_, PyAny>>,
-        substeps: u32,
-        solver_iterations: u32,
+        substeps: i128,
+        solver_iterations: i128,
         initial_q: Option<&Bound<'_, PyAny>>,
         urdf_path: Option<PathBuf>,
         sponge: Option<&Bound<'_, PyDict>>,
         sensor: Option<&Bound<'_, PyDict>>,
-        seed: u64,
+        seed: i128,
     ) -> Result<Self> {
+        let substeps: u32 = crate::convert::count(substeps, "substeps")?;
+        let solver_iterations: u32 = crate::convert::count(solver_iterations, "solver_iterations")?;
+        let seed: u64 = crate::convert::count(seed, "seed")?;
         let model = robot_from_name(robot)?;
         let mut cfg = SimConfig::for_robot(model);
         if let Some(s) = surface {
@@ -577,9 +580,10 @@ impl PyWorld {
     fn run_joint_position<'py>(
         &mut self,
         py: Python<'py>,
-        steps: usize,
+        steps: i128,
         q: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyDict>> {
+        let steps: usize = crate::convert::count(steps, "steps")?;
         check_rows(steps)?;
         let q = rows_or_broadcast(q, "q", steps, DOF)?;
         let commands = q
@@ -602,13 +606,14 @@ impl PyWorld {
     fn run_impedance<'py>(
         &mut self,
         py: Python<'py>,
-        steps: usize,
+        steps: i128,
         position: &Bound<'py, PyAny>,
         orientation: &Bound<'py, PyAny>,
         stiffness: Option<&Bound<'py, PyAny>>,
         damping_ratio: f64,
         feedforward_wrench: Option<&Bound<'py, PyAny>>,
     ) -> Result<Bound<'py, PyDict>> {
+        let steps: usize = crate::convert::count(steps, "steps")?;
         check_rows(steps)?;
         let hold = ImpedanceCommand::hold([0.0; 3], [1.0, 0.0, 0.0, 0.0]);
         let p = rows_or_broadcast(position, "position", steps, 3)?;
@@ -793,8 +798,9 @@ impl PyDemonstrator {
         drift_period_s: f64,
         noise_std_m: f64,
         sample_rate_hz: f64,
-        seed: u64,
+        seed: i128,
     ) -> Result<Self> {
+        let seed: u64 = crate::convert::count(seed, "seed")?;
         let p = pattern_from(pattern)?;
         let inner = guard(|| {
             Ok(Demonstrator::new(
@@ -883,16 +889,25 @@ impl PyPushCoach {
     /// phase_end (fractions of the period); active in periods
     /// first_period <= k < last_period.
     #[new]
-    #[pyo3(signature = (pulses, first_period=0, last_period=u64::MAX))]
-    fn new(pulses: &Bound<'_, PyAny>, first_period: u64, last_period: u64) -> Result<Self> {
+    #[pyo3(signature = (pulses, first_period=0, last_period=i128::from(u64::MAX)))]
+    fn new(pulses: &Bound<'_, PyAny>, first_period: i128, last_period: i128) -> Result<Self> {
+        let first_period: u64 = crate::convert::count(first_period, "first_period")?;
+        let last_period: u64 = crate::convert::count(last_period, "last_period")?;
         let pulses: Vec<PushPulse> = from_json_value(to_value(pulses, "pulses")?, "pulses")?;
         let inner = guard(|| Ok(PushCoach::new(pulses, first_period, last_period)?))?;
         Ok(Self { inner })
     }
 
     /// The push force (3,) N at time t and unwrapped phase (rad).
-    fn force_at<'py>(&self, py: Python<'py>, t: f64, phase: f64) -> Bound<'py, PyArray1<f64>> {
-        out1(py, &self.inner.force_at(t, phase))
+    fn force_at<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+        phase: f64,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        crate::convert::all_finite(&[t], "t")?;
+        crate::convert::all_finite(&[phase], "phase")?;
+        Ok(out1(py, &self.inner.force_at(t, phase)))
     }
 
     /// Forces for arrays of times and phases (N,): shape (N, 3).
@@ -904,6 +919,8 @@ impl PyPushCoach {
     ) -> Result<Bound<'py, PyArray2<f64>>> {
         let t = crate::convert::any_vector(t, "t")?;
         let phase = crate::convert::vector(phase, "phase", t.len())?;
+        crate::convert::all_finite(&t, "t")?;
+        crate::convert::all_finite(&phase, "phase")?;
         let v: Vec<f64> = t
             .iter()
             .zip(&phase)
