@@ -1023,6 +1023,10 @@ pub struct SimServerOptions {
     pub damping_ratio: f64,
     /// Commands older than this are ignored, ms.
     pub command_max_age_ms: f64,
+    /// Watchdog: without a valid command for this long (after the first
+    /// one), the arm stops: 1 cm up from where the tool is (impedance
+    /// mode), or at its joint angles (position mode), ms.
+    pub watchdog_ms: f64,
     /// Stop after this long; `None` runs until `stop`.
     pub duration: Option<Duration>,
     /// Set by SIGINT/SIGTERM.
@@ -1048,6 +1052,8 @@ pub struct SimServerSummary {
     pub commands_wrong_mode: u64,
     /// Steps that ended after the next deadline.
     pub deadline_misses: u64,
+    /// Times the watchdog stopped the arm (the commands had stopped).
+    pub watchdog_holds: u64,
 }
 
 /// Runs the simulator behind `{prefix}/robot/state` (published after each
@@ -1085,7 +1091,11 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, DaemonEr
         commands_rejected: 0,
         commands_wrong_mode: 0,
         deadline_misses: 0,
+        watchdog_holds: 0,
     };
+    let watchdog_ns = (o.watchdog_ms * 1e6) as u64;
+    let mut last_cmd_ns: Option<u64> = None;
+    let mut holding = false;
     let period_ns = (1e9 / o.rate_hz).round() as u64;
     let start = monotonic_now_ns();
     let wall = Instant::now();
@@ -1101,6 +1111,8 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, DaemonEr
         }
         if let Some(m) = cmd_sub.latest(now) {
             sum.commands_received += 1;
+            last_cmd_ns = Some(now);
+            holding = false;
             match (CommandMode::from_u32(m.mode), position_mode) {
                 (Some(CommandMode::JointPosition), true) => {
                     command = Command::JointPosition { q: m.q }
@@ -1116,6 +1128,24 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, DaemonEr
                 }
                 _ => sum.commands_wrong_mode += 1,
             }
+        } else if let Some(t) = last_cmd_ns
+            && !holding
+            && now.saturating_sub(t) > watchdog_ns
+        {
+            // The controller is gone: stop. In impedance mode the target is
+            // the tool's pose 1 cm up (as the controller's own hold backs
+            // off), so the arm stops pushing and the sponge relaxes; in
+            // position mode the joints stay where they are.
+            let st = world.state();
+            command = if position_mode {
+                Command::JointPosition { q: st.q }
+            } else {
+                let mut up = st.tool_position;
+                up[2] += 0.01;
+                Command::CartesianImpedance(ImpedanceCommand::hold(up, st.tool_orientation))
+            };
+            holding = true;
+            sum.watchdog_holds += 1;
         }
         world.step(&command)?;
         let st = world.state();

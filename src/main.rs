@@ -96,6 +96,11 @@ struct SimServerArgs {
     /// Commands older than this are ignored, ms.
     #[arg(long, default_value_t = 100.0)]
     command_max_age_ms: f64,
+    /// Watchdog: without a valid command for this long (after the first),
+    /// the arm stops (torque-controlled arms 1 cm up from the tool's pose,
+    /// position-controlled ones at their joint angles), ms.
+    #[arg(long, default_value_t = 200.0)]
+    watchdog_ms: f64,
     /// Stop cleanly after this many seconds (default: run until SIGINT/SIGTERM).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
@@ -369,6 +374,13 @@ fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    if !(a.watchdog_ms.is_finite() && (1.0..=10_000.0).contains(&a.watchdog_ms)) {
+        eprintln!(
+            "error: --watchdog-ms must be in [1, 10000], got {}",
+            a.watchdog_ms
+        );
+        return ExitCode::from(2);
+    }
     let duration = match duration_arg(a.duration) {
         Ok(d) => d,
         Err(code) => return code,
@@ -383,6 +395,7 @@ fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
         seed: a.seed,
         damping_ratio: a.damping_ratio,
         command_max_age_ms: a.command_max_age_ms,
+        watchdog_ms: a.watchdog_ms,
         duration,
         stop,
     };

@@ -211,20 +211,8 @@ fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
 #[test]
 fn the_sim_server_gives_the_metrics_of_the_built_in_simulator() {
     let _one = exclusive();
-    use perimo::scenario::{Scenario, SurfaceSpec, run_scenario};
-    use perimo_adapt::Method;
-    use perimo_sim::RobotModel;
     let root = scratch("same");
-    // A skill learned and adapted in-process (faster than real time).
-    let mut sc = Scenario::new(
-        RobotModel::KukaLwr4,
-        SurfaceSpec::Tilted { degrees: 10.0 },
-        Method::ChangeReference,
-    );
-    sc.periods = 3;
-    let learned = run_scenario(&sc, None).unwrap();
-    let skill = root.join("learned.json");
-    learned.skill.save(&skill).unwrap();
+    let skill = learned_skill(&root);
 
     let run_with = |name: &str, external: bool| {
         let dir = root.join(name);
@@ -306,4 +294,97 @@ fn the_sim_server_gives_the_metrics_of_the_built_in_simulator() {
     assert!(d_mean <= 0.3, "mean errors differ by {d_mean} N");
     assert!(d_rms <= 0.4, "RMS errors differ by {d_rms} N");
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A skill learned and adapted in-process (faster than real time) for the
+/// LWR-4 on the 10° table, saved in `dir`.
+fn learned_skill(dir: &Path) -> std::path::PathBuf {
+    use perimo::scenario::{Scenario, SurfaceSpec, run_scenario};
+    let mut sc = Scenario::new(
+        perimo_sim::RobotModel::KukaLwr4,
+        SurfaceSpec::Tilted { degrees: 10.0 },
+        perimo_adapt::Method::ChangeReference,
+    );
+    sc.periods = 3;
+    let learned = run_scenario(&sc, None).unwrap();
+    let skill = dir.join("learned.json");
+    learned.skill.save(&skill).unwrap();
+    skill
+}
+
+/// The daemon dies (SIGKILL) while the arm presses on the table: the
+/// sim-server's watchdog stops the arm within `--watchdog-ms` (200 ms),
+/// 1 cm above where the tool was, so the tool lifts off.
+#[test]
+fn the_sim_server_lifts_the_arm_off_when_the_daemon_dies() {
+    let _one = exclusive();
+    use perimo::msg::RobotStateMsg;
+    use perimo::transport::{Transport, TransportConfig};
+    let dir = scratch("watchdog");
+    let p = prefix("watchdog");
+    let skill = learned_skill(&dir);
+    let cfg = write_config(
+        &dir,
+        &p,
+        &[
+            ("driver", "driver = \"external\"".into()),
+            ("robot_timeout_ms", "robot_timeout_ms = 500.0".into()),
+            (
+                "save",
+                format!(
+                    "load = {:?}\nsave = {:?}",
+                    skill.display().to_string(),
+                    dir.join("skill.json").display().to_string()
+                ),
+            ),
+        ],
+    );
+    let mut server = spawn_server(&dir, &p);
+    let (_t, mut sub) = state_subscriber("watchdog", &p);
+    let robot = Transport::new(
+        &format!("perimo-test-watchdog-{}", std::process::id()),
+        TransportConfig::with_prefix(p.clone()),
+    )
+    .unwrap();
+    let mut robot_state = robot.subscriber::<RobotStateMsg>(u64::MAX / 2).unwrap();
+    let mut run = spawn_run(&dir, &cfg, None);
+    // Pressing: two seconds into adaptation.
+    let s = wait_state(&mut sub, Duration::from_secs(40), |m| {
+        m.phase == ControllerPhase::Adapt as u32 && m.force[2] > 4.0
+    });
+    let t_adapt = s.time_s;
+    wait_state(&mut sub, Duration::from_secs(20), |m| {
+        m.time_s > t_adapt + 2.0
+    });
+    let before = robot_state.latest(monotonic_now_ns()).unwrap();
+    assert!(
+        before.wrench[2] > 3.0,
+        "pressing with {:?} N",
+        before.wrench
+    );
+    run.0.kill().unwrap();
+    let killed = monotonic_now_ns();
+    run.0.wait().unwrap();
+    // After 200 ms without commands the server stops the arm 1 cm above
+    // where the tool was: the tool lifts off.
+    let mut lifted_after = None;
+    let end = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < end {
+        if let Some(m) = robot_state.latest(monotonic_now_ns())
+            && m.tool_position[2] > before.tool_position[2] + 0.007
+        {
+            lifted_after = Some((m.timestamp_ns.saturating_sub(killed)) as f64 / 1e6);
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let ms = lifted_after.expect("the arm did not lift off after the daemon died");
+    assert!(ms > 150.0 && ms < 1500.0, "lifted {ms} ms after the kill");
+    server.signal(libc::SIGTERM);
+    assert!(server.wait_for(Duration::from_secs(10)).success());
+    let out = std::fs::read_to_string(dir.join("server-stdout.txt")).unwrap();
+    let ss: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(ss["watchdog_holds"], 1, "{ss}");
+    eprintln!("lifted off {ms:.0} ms after the daemon was killed");
+    let _ = std::fs::remove_dir_all(&dir);
 }
