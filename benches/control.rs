@@ -2,67 +2,208 @@
 //! controller cycle, and one simulator step per arm in contact.
 //!
 //! ```text
-//! cargo bench --bench control                  # everything
-//! cargo bench --bench control -- law           # the three laws only
+//! cargo bench --bench control                        # everything
+//! cargo bench --bench control -- law/                # the adaptation laws only
+//! cargo bench --bench control -- controller          # the controller cycles
+//! cargo bench --bench control -- 'sim step'          # the simulator
 //! ```
 //!
 //! Inputs are seeded; states are warmed up (in contact, on the limit cycle)
 //! before timing. As in `benches/dmp.rs`, a worst-case pass after the
-//! criterion groups times single calls and prints median, p99, p99.99 and max.
+//! criterion groups times single calls and prints median, p99, p99.99, max
+//! and heap allocations per call (a counting global allocator, see
+//! `common/alloc.rs`).
+//!
+//! What is timed (see `benches/README.md` for the table):
+//! * `law/<method>/6dof_50k_Sz_hot`: one `ForceAdaptation::update` on a
+//!   6-DOF × 50-kernel DMP (it steps the DMP itself, so this is the whole
+//!   6 × 50 control cycle without an oscillator) adapting z; the state is
+//!   the one of the previous call (in cache, as in a control loop), the
+//!   force sample comes from a seeded table (the `iter_batched` setup).
+//! * `law/derived/6dof_50k_Sall_hot`: the same with all 6 DOFs selected
+//!   (the most expensive law at its most expensive).
+//! * `law/<method>/6dof_50k_Sz_cold`: the first variant from a fresh clone
+//!   of the state each call (`iter_batched_ref`, cloned outside the timing):
+//!   the cost when the state is not in cache.
+//! * `controller/<method>/lwr4_sim`: `Controller::step` (3 DOF × 40 kernels,
+//!   the adapt phase) fed by the rapier LWR-4 pressing on a 10°-tilted table
+//!   at 500 Hz; only `Controller::step` is timed (`iter_custom`), the
+//!   simulator step between two cycles is not.
+//! * `controller/<method>/point_robot`: the same cycle against a point robot
+//!   on an elastic table (nothing but the controller runs).
+//! * `sim step 1 kHz, in contact, 10° tilted table/<arm>`: `World::step` of
+//!   each arm pressing its sponge on the table while sliding sideways.
+//!
+//! `PERIMO_BENCH_DRIFT=1` replaces the worst-case pass by a check that the
+//! hot Derived law's cost does not drift with its state (2 M calls in chunks).
 
+use std::f64::consts::TAU;
 use std::hint::black_box;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+#[path = "common/alloc.rs"]
+mod alloc;
+
+#[global_allocator]
+static GLOBAL: alloc::Counting = alloc::Counting;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use perimo::controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
-use perimo_adapt::{
-    AdaptationConfig, ForceAdaptation, ForceSample, GestureCoach, GestureConfig, GestureFrame,
-    GestureKind, Method,
+use perimo::controller::{
+    CartesianCommand, Controller, ControllerConfig, Feedback, Inputs, JointCommander, Output, Phase,
 };
-use perimo_dmp::{DmpConfig, Ilwr, IlwrConfig, PeriodicDmp};
-use perimo_sim::{Command, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
+use perimo_adapt::{
+    AdaptationConfig, Chain, ForceAdaptation, ForceSample, GestureCoach, GestureConfig,
+    GestureFrame, GestureKind, Method,
+};
+use perimo_dmp::{DmpConfig, Ilwr, IlwrConfig, PeriodicDmp, Skill};
+use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
 
+/// Control period (500 Hz), s.
 const DT: f64 = 0.002;
+/// The surface tilt of the contact benchmarks: 10° about x.
+const TILT_DEG: f64 = 10.0;
+/// Rows of precomputed force samples; a power of two (the index is a mask).
+const TABLE: usize = 1024;
 
-/// A 6-DOF × 50-kernel DMP and a law on it, adapting z against an elastic table.
-fn law_setup(method: Method) -> (PeriodicDmp, Ilwr, ForceAdaptation) {
-    let mut dmp = PeriodicDmp::new(DmpConfig::new(6, 50), 5.0).unwrap();
-    let mut ilwr = Ilwr::for_dmp(&dmp, IlwrConfig::default()).unwrap();
-    for _ in 0..2000 {
-        dmp.step(DT, &[]).unwrap();
-        ilwr.update_imitation(&mut dmp, &[0.1; 6], &[0.0; 6], &[0.0; 6])
-            .unwrap();
-    }
-    let mut cfg = AdaptationConfig::new(6, method);
-    cfg.selection = vec![false, false, true, false, false, false];
-    let law = ForceAdaptation::new(cfg, 6).unwrap();
-    (dmp, ilwr, law)
+fn rng(stream: u64) -> StdRng {
+    StdRng::seed_from_u64(0x7065_7269_6d6f ^ stream)
 }
 
-fn force_at(k: usize) -> [f64; 6] {
-    [
-        0.3,
-        -0.2,
-        6.0 + 2.0 * ((k as f64) * 0.01).sin(),
-        0.0,
-        0.0,
-        0.0,
-    ]
+// ---------------------------------------------------------------------------
+// The laws on a 6-DOF x 50-kernel DMP.
+
+/// Which DOFs a law adapts.
+#[derive(Clone, Copy)]
+enum Selected {
+    /// z only (a table).
+    Z,
+    /// All 6 DOFs (the worst case).
+    All,
+}
+
+impl Selected {
+    fn mask(self) -> Vec<bool> {
+        match self {
+            Selected::Z => vec![false, false, true, false, false, false],
+            Selected::All => vec![true; 6],
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            Selected::Z => "Sz",
+            Selected::All => "Sall",
+        }
+    }
+}
+
+/// A 6-DOF × 50-kernel DMP that has imitated a two-harmonic motion for
+/// 4 periods, its regression, and a law on it, already in contact and
+/// adapting (500 untimed cycles on the force table).
+fn law_setup(method: Method, sel: Selected) -> (PeriodicDmp, Ilwr, ForceAdaptation, Vec<f64>) {
+    let mut dmp = PeriodicDmp::new(DmpConfig::new(6, 50), TAU).unwrap();
+    let mut ilwr = Ilwr::for_dmp(&dmp, IlwrConfig::default()).unwrap();
+    let (mut y, mut yd, mut ydd) = ([0.0; 6], [0.0; 6], [0.0; 6]);
+    for _ in 0..2000 {
+        dmp.step(DT, &[]).unwrap();
+        let p = dmp.phase();
+        for d in 0..6 {
+            let a = 0.05 / (d + 1) as f64;
+            y[d] = a * p.sin() + 0.3 * a * (2.0 * p).cos();
+            yd[d] = TAU * a * (p.cos() - 0.6 * (2.0 * p).sin());
+            ydd[d] = TAU * TAU * a * (-p.sin() - 1.2 * (2.0 * p).cos());
+        }
+        ilwr.update_imitation(&mut dmp, &y, &yd, &ydd).unwrap();
+    }
+    let mut cfg = AdaptationConfig::new(6, method);
+    cfg.selection = sel.mask();
+    let mut law = ForceAdaptation::new(cfg, 6).unwrap();
+    let forces = force_table(sel, 11);
+    let desired = [6.0; 6];
+    for k in 0..500 {
+        let m = &forces[(k & (TABLE - 1)) * 6..][..6];
+        let f = ForceSample {
+            measured: m,
+            desired: &desired,
+        };
+        law.update(&mut dmp, &mut ilwr, &f, &[], DT).unwrap();
+    }
+    (dmp, ilwr, law, forces)
+}
+
+/// `TABLE` rows of 6 measured forces: 6 ± 2.5 N on the selected DOFs (in
+/// contact, errors of both signs), ±0.5 N on the others. Each column's
+/// error is made exactly zero-mean over the table, so that cycling through
+/// it does not integrate into a drift of the hot state.
+fn force_table(sel: Selected, seed: u64) -> Vec<f64> {
+    let mut r = rng(seed);
+    let mask = sel.mask();
+    let mut t: Vec<f64> = (0..TABLE)
+        .flat_map(|_| mask.clone())
+        .map(|s| {
+            if s {
+                r.random_range(-2.5..2.5)
+            } else {
+                r.random_range(-0.5..0.5)
+            }
+        })
+        .collect();
+    for (d, &s) in mask.iter().enumerate() {
+        let mean = (0..TABLE).map(|k| t[k * 6 + d]).sum::<f64>() / TABLE as f64;
+        for k in 0..TABLE {
+            t[k * 6 + d] += if s { 6.0 } else { 0.0 } - mean;
+        }
+    }
+    t
 }
 
 fn laws(c: &mut Criterion) {
-    let desired = [0.0, 0.0, 6.0, 0.0, 0.0, 0.0];
-    for method in Method::ALL {
-        let (dmp, ilwr, law) = law_setup(method);
+    let desired = [6.0; 6];
+    let mut g = c.benchmark_group("law");
+    let variants = [
+        (Method::ChangeReference, Selected::Z),
+        (Method::Direct, Selected::Z),
+        (Method::Derived, Selected::Z),
+        (Method::Derived, Selected::All),
+    ];
+    for (method, sel) in variants {
+        // Hot: the state carries over from call to call (in cache, as in the
+        // control loop); the setup hands each call its force row.
+        let (mut dmp, mut ilwr, mut law, forces) = law_setup(method, sel);
         let mut k = 0usize;
-        c.bench_function(&format!("law {method} 6dof x 50"), |b| {
-            b.iter_batched_ref(
-                || (dmp.clone(), ilwr.clone(), law.clone()),
-                |(d, i, l)| {
-                    k += 1;
-                    let m = force_at(k);
+        g.bench_function(format!("{method}/6dof_50k_{}_hot", sel.name()), |b| {
+            b.iter_batched(
+                || {
+                    k = k.wrapping_add(1);
+                    k & (TABLE - 1)
+                },
+                |row| {
                     let f = ForceSample {
-                        measured: &m,
+                        measured: &forces[row * 6..][..6],
+                        desired: &desired,
+                    };
+                    black_box(law.update(&mut dmp, &mut ilwr, &f, &[], DT).unwrap());
+                },
+                BatchSize::SmallInput,
+            )
+        });
+        assert!(dmp.y().iter().all(|v| v.is_finite()));
+    }
+    for method in Method::ALL {
+        // Cold: a fresh clone of the same state every call (cloned in the
+        // setup, outside the timing; dropped outside it too).
+        let (dmp, ilwr, law, forces) = law_setup(method, Selected::Z);
+        let mut k = 0usize;
+        g.bench_function(format!("{method}/6dof_50k_Sz_cold"), |b| {
+            b.iter_batched_ref(
+                || {
+                    k = k.wrapping_add(1);
+                    (dmp.clone(), ilwr.clone(), law.clone(), k & (TABLE - 1))
+                },
+                |(d, i, l, row)| {
+                    let f = ForceSample {
+                        measured: &forces[*row * 6..][..6],
                         desired: &desired,
                     };
                     black_box(l.update(d, i, &f, &[], DT).unwrap());
@@ -71,6 +212,8 @@ fn laws(c: &mut Criterion) {
             )
         });
     }
+    g.finish();
+
     let mut dmp = PeriodicDmp::new(DmpConfig::new(3, 50), 5.0).unwrap();
     let mut coach = GestureCoach::new(GestureConfig::new(3), 3).unwrap();
     let frame = GestureFrame {
@@ -97,20 +240,20 @@ fn laws(c: &mut Criterion) {
     });
 }
 
+// ---------------------------------------------------------------------------
+// The controller against a point robot on an elastic table.
+
 /// A controller driven to the adapt phase against a point robot on an elastic table.
-fn adapting_controller() -> (Controller, Feedback, [f64; 3]) {
-    let mut c = Controller::new(ControllerConfig::new(Method::ChangeReference, 500.0)).unwrap();
+fn adapting_controller(method: Method) -> (Controller, Feedback, [f64; 3]) {
+    let mut c = Controller::new(ControllerConfig::new(method, 500.0)).unwrap();
     let mut out = Output::default();
     let mut pos = [0.55, 0.0, 0.15];
     let mut fb = Feedback::default();
     for k in 0..100_000usize {
         let t = (k + 1) as f64 * DT;
-        let demo = k.is_multiple_of(4).then(|| {
-            (
-                [0.55, 0.08 * (std::f64::consts::TAU * 0.8 * t).sin(), 0.13],
-                4.0 * DT,
-            )
-        });
+        let demo = k
+            .is_multiple_of(4)
+            .then(|| ([0.55, 0.08 * (TAU * 0.8 * t).sin(), 0.13], 4.0 * DT));
         let fz = if pos[2] < 0.1 {
             1000.0 * (0.1 - pos[2])
         } else {
@@ -137,7 +280,7 @@ fn adapting_controller() -> (Controller, Feedback, [f64; 3]) {
             break;
         }
     }
-    assert_eq!(c.phase(), Phase::Adapt);
+    assert_eq!(c.phase(), Phase::Adapt, "{method}: {:?}", c.hold_reason());
     (c, fb, pos)
 }
 
@@ -153,131 +296,476 @@ fn close_loop(fb: &mut Feedback, pos: [f64; 3]) {
     };
 }
 
-/// Fails the benchmark if the controller left adaptation (a bench of the
-/// hold path would look fast and mean nothing).
-fn assert_adapting(c: &Controller) {
-    assert!(
-        matches!(c.phase(), Phase::Adapt | Phase::Coach),
-        "controller in {:?}: {:?}",
-        c.phase(),
-        c.hold_reason()
-    );
+/// The controller of [`adapting_controller`] and its point robot.
+struct PointRobot {
+    ctl: Controller,
+    fb: Feedback,
+    pos: [f64; 3],
+    out: Output,
+    ctl_allocs: u64,
+}
+
+impl PointRobot {
+    fn new(method: Method) -> Self {
+        let (ctl, fb, pos) = adapting_controller(method);
+        Self {
+            ctl,
+            fb,
+            pos,
+            out: Output::default(),
+            ctl_allocs: 0,
+        }
+    }
+
+    /// One adapt-phase cycle (rebuilt first, untimed, if it left the phase);
+    /// returns the time `Controller::step` took.
+    fn adapting_cycle(&mut self, method: Method, restarts: &mut u32) -> Duration {
+        if !matches!(self.ctl.phase(), Phase::Adapt | Phase::Coach) {
+            *self = Self::new(method);
+            *restarts += 1;
+        }
+        close_loop(&mut self.fb, self.pos);
+        let a0 = alloc::allocations();
+        let t0 = Instant::now();
+        self.ctl.step(&self.fb, &Inputs::default(), &mut self.out);
+        let d = t0.elapsed();
+        self.ctl_allocs += alloc::allocations() - a0;
+        self.pos = black_box(self.out.command.position);
+        d
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The controller fed by the simulated LWR-4 on a tilted table.
+
+/// The LWR-4 world at `rate_hz` over the 10°-tilted table through its wiping centre.
+fn tilted_world(robot: RobotModel, rate_hz: f64) -> World {
+    let centre = robot.nominal_wiping_center();
+    let mut cfg = SimConfig::for_robot(robot);
+    cfg.rate_hz = rate_hz;
+    cfg.surface = Surface::Tilted {
+        height: centre[2],
+        angle_x_rad: TILT_DEG.to_radians(),
+        angle_y_rad: 0.0,
+        center: [centre[0], centre[1]],
+    };
+    World::new(cfg).unwrap()
+}
+
+/// A 3-DOF × 40-kernel wiping skill (±6 cm along y at 0.5 Hz, 1 cm above
+/// the LWR-4's wiping centre), learned by imitation of the analytic motion.
+fn wiping_skill() -> Skill {
+    let c = RobotModel::KukaLwr4.nominal_wiping_center();
+    let omega = TAU * 0.5;
+    let (a, dz) = (0.06, 0.01);
+    let mut dmp = PeriodicDmp::new(DmpConfig::new(3, 40), omega).unwrap();
+    dmp.set_goal_immediate(&[c[0], c[1], c[2] + dz]).unwrap();
+    let mut ilwr = Ilwr::for_dmp(&dmp, IlwrConfig::default()).unwrap();
+    for _ in 0..(6.0 * TAU / omega / DT) as usize {
+        dmp.step(DT, &[]).unwrap();
+        let p = dmp.phase();
+        ilwr.update_imitation(
+            &mut dmp,
+            &[c[0], c[1] + a * p.sin(), c[2] + dz],
+            &[0.0, a * omega * p.cos(), 0.0],
+            &[0.0, -a * omega * omega * p.sin(), 0.0],
+        )
+        .unwrap();
+    }
+    Skill::from_dmp(&dmp)
+}
+
+fn feedback(world: &World) -> Feedback {
+    let s = world.state();
+    Feedback {
+        time: s.time,
+        tool_position: s.tool_position,
+        tool_orientation: s.tool_orientation,
+        tool_velocity: [s.tool_velocity[0], s.tool_velocity[1], s.tool_velocity[2]],
+        wrench: s.wrench_base,
+        q: s.q,
+    }
+}
+
+fn impedance(cmd: &CartesianCommand) -> Command {
+    Command::CartesianImpedance(ImpedanceCommand {
+        position: cmd.position,
+        orientation: cmd.orientation,
+        stiffness: cmd.stiffness,
+        damping_ratio: cmd.damping_ratio,
+        feedforward_wrench: [0.0; 6],
+    })
+}
+
+/// The controller (from [`wiping_skill`]) and the simulated LWR-4, run until
+/// the controller has adapted 3 periods in contact with the tilted table.
+struct Lwr4Loop {
+    ctl: Controller,
+    world: World,
+    out: Output,
+    /// Heap allocations made inside `Controller::step` so far (rapier's
+    /// own, in `World::step`, are not counted here).
+    ctl_allocs: u64,
+}
+
+impl Lwr4Loop {
+    fn new(method: Method) -> Self {
+        let world = tilted_world(RobotModel::KukaLwr4, 500.0);
+        let ctl =
+            Controller::from_skill(ControllerConfig::new(method, 500.0), &wiping_skill()).unwrap();
+        let mut lp = Self {
+            ctl,
+            world,
+            out: Output::default(),
+            ctl_allocs: 0,
+        };
+        for _ in 0..(60.0 / DT) as usize {
+            lp.cycle();
+            if lp.ctl.phase() == Phase::Adapt && lp.ctl.adapted_periods() >= 3 {
+                break;
+            }
+        }
+        assert_eq!(
+            lp.ctl.phase(),
+            Phase::Adapt,
+            "{method} on the LWR-4: {:?}",
+            lp.ctl.hold_reason()
+        );
+        lp
+    }
+
+    /// One cycle in the adapt phase: if the controller has left it (the
+    /// Direct law on the tilted table ends in a hold on the force limit after
+    /// a minute or two of simulated time), the loop is rebuilt first,
+    /// untimed, and `restarts` counts it; a hold cycle is never timed.
+    fn adapting_cycle(&mut self, method: Method, restarts: &mut u32) -> Duration {
+        if !matches!(self.ctl.phase(), Phase::Adapt | Phase::Coach) {
+            *self = Self::new(method);
+            *restarts += 1;
+        }
+        self.cycle()
+    }
+
+    /// One cycle; returns the time `Controller::step` took.
+    fn cycle(&mut self) -> Duration {
+        let fb = feedback(&self.world);
+        let a0 = alloc::allocations();
+        let t0 = Instant::now();
+        self.ctl.step(&fb, &Inputs::default(), &mut self.out);
+        let dt = t0.elapsed();
+        self.ctl_allocs += alloc::allocations() - a0;
+        self.world
+            .step(&impedance(&self.out.command))
+            .expect("the simulation stays finite");
+        dt
+    }
 }
 
 fn controller(c: &mut Criterion) {
-    // One controller that keeps adapting as it is timed (its state advances
-    // call after call, as in the control loop).
-    let (mut ctl, mut fb, mut pos) = adapting_controller();
-    let mut out = Output::default();
-    c.bench_function(
-        "controller cycle (3 dof x 40, change-reference, adapting)",
-        |b| {
-            b.iter(|| {
-                close_loop(&mut fb, pos);
-                ctl.step(&fb, &Inputs::default(), &mut out);
-                pos = black_box(out.command.position);
+    let mut g = c.benchmark_group("controller");
+    for method in Method::ALL {
+        let mut lp = Lwr4Loop::new(method);
+        let mut restarts = 0;
+        g.bench_function(format!("{method}/lwr4_sim"), |b| {
+            b.iter_custom(|iters| {
+                (0..iters)
+                    .map(|_| lp.adapting_cycle(method, &mut restarts))
+                    .sum()
             })
-        },
-    );
-    assert_adapting(&ctl);
+        });
+        if restarts > 0 {
+            eprintln!(
+                "controller/{method}/lwr4_sim: rebuilt {restarts} times (left the adapt phase)"
+            );
+        }
+    }
+    for method in Method::ALL {
+        // One controller that keeps adapting as it is timed (its state
+        // advances call after call, as in the control loop); rebuilt,
+        // untimed, if it leaves the adapt phase.
+        let mut pr = PointRobot::new(method);
+        let mut restarts = 0;
+        g.bench_function(format!("{method}/point_robot"), |b| {
+            b.iter_custom(|iters| {
+                (0..iters)
+                    .map(|_| pr.adapting_cycle(method, &mut restarts))
+                    .sum()
+            })
+        });
+        if restarts > 0 {
+            eprintln!(
+                "controller/{method}/point_robot: rebuilt {restarts} times (left the adapt phase)"
+            );
+        }
+    }
+    g.finish();
 }
 
-fn sim(c: &mut Criterion) {
-    let mut group = c.benchmark_group("sim step 1 kHz, in contact, tilted table");
-    group.sample_size(20);
-    for robot in RobotModel::ALL {
-        let centre = robot.nominal_wiping_center();
-        let mut cfg = SimConfig::for_robot(robot);
-        cfg.rate_hz = 1000.0;
-        cfg.surface = Surface::Tilted {
-            height: centre[2],
-            angle_x_rad: 0.17,
-            angle_y_rad: 0.0,
-            center: [centre[0], centre[1]],
+// ---------------------------------------------------------------------------
+// The simulator.
+
+/// An arm pressing its sponge on the 10°-tilted table at 1 kHz while its
+/// target slides ±4 cm along y at 0.5 Hz, warmed up 2 s, in contact.
+struct Pressing {
+    world: World,
+    commander: Option<JointCommander>,
+    orientation: [f64; 4],
+    centre: [f64; 3],
+}
+
+impl Pressing {
+    fn new(robot: RobotModel) -> Self {
+        let world = tilted_world(robot, 1000.0);
+        let joint = matches!(world.config().control, ControlMode::JointPosition { .. });
+        let commander = joint.then(|| {
+            let chain = Chain::from_urdf_file(world.config().urdf(), "base_link", "tool_tip")
+                .expect("the arm's URDF loads");
+            JointCommander::new(chain).unwrap()
+        });
+        let mut p = Self {
+            orientation: world.state().tool_orientation,
+            centre: robot.nominal_wiping_center(),
+            world,
+            commander,
         };
-        let mut world = World::new(cfg).unwrap();
-        let orientation = world.state().tool_orientation;
-        let press = |t: f64| {
-            let y = centre[1] + 0.04 * (std::f64::consts::TAU * 0.5 * t).sin();
-            let z = centre[2] + 0.17f64.tan() * (y - centre[1]) - 0.006;
-            [centre[0], y, z]
-        };
-        let joint = matches!(
-            world.config().control,
-            perimo_sim::ControlMode::JointPosition { .. }
+        for _ in 0..2000 {
+            p.step();
+        }
+        assert!(
+            p.world.state().in_contact,
+            "{robot:?} not in contact for the benchmark"
         );
-        let chain =
-            perimo_adapt::Chain::from_urdf_file(world.config().urdf(), "base_link", "tool_tip")
-                .unwrap();
-        let mut jc = perimo::controller::JointCommander::new(chain).unwrap();
-        let mut command = |world: &World| {
-            let p = press(world.time());
-            if joint {
-                let cmd = perimo::controller::CartesianCommand {
+        p
+    }
+
+    /// The tool target at time `t`: on the sliding line, 6 mm into the table.
+    fn target(&self, t: f64) -> [f64; 3] {
+        let c = self.centre;
+        let y = c[1] + 0.04 * (TAU * 0.5 * t).sin();
+        let z = c[2] + TILT_DEG.to_radians().tan() * (y - c[1]) - 0.006;
+        [c[0], y, z]
+    }
+
+    fn step(&mut self) {
+        let p = self.target(self.world.time());
+        let cmd = match &mut self.commander {
+            Some(jc) => {
+                let cart = CartesianCommand {
                     position: p,
-                    orientation,
+                    orientation: self.orientation,
                     stiffness: [0.0; 6],
                     damping_ratio: 1.0,
                 };
                 Command::JointPosition {
-                    q: jc.solve(&cmd, &world.state().q),
+                    q: jc.solve(&cart, &self.world.state().q),
                 }
-            } else {
-                Command::CartesianImpedance(ImpedanceCommand {
-                    position: p,
-                    orientation,
-                    stiffness: [2000.0, 2000.0, 2000.0, 150.0, 150.0, 150.0],
-                    damping_ratio: 0.9,
-                    feedforward_wrench: [0.0; 6],
-                })
             }
+            None => Command::CartesianImpedance(ImpedanceCommand {
+                position: p,
+                orientation: self.orientation,
+                stiffness: [2000.0, 2000.0, 2000.0, 150.0, 150.0, 150.0],
+                damping_ratio: 0.9,
+                feedforward_wrench: [0.0; 6],
+            }),
         };
-        for _ in 0..2000 {
-            let cmd = command(&world);
-            world.step(&cmd).unwrap();
-        }
-        assert!(
-            world.state().in_contact,
-            "{robot:?} not in contact for the benchmark"
-        );
+        self.world.step(&cmd).unwrap();
+    }
+}
+
+fn sim(c: &mut Criterion) {
+    let mut group = c.benchmark_group("sim step 1 kHz, in contact, 10° tilted table");
+    group.sample_size(20);
+    for robot in RobotModel::ALL {
+        let mut p = Pressing::new(robot);
         group.bench_function(format!("{robot:?}"), |b| {
             b.iter(|| {
-                let cmd = command(&world);
-                world.step(&cmd).unwrap();
-                black_box(world.state().wrench_base[2]);
+                p.step();
+                black_box(p.world.state().wrench_base[2]);
             })
         });
     }
     group.finish();
 }
 
-/// Single-call timing of the full controller cycle: median, p99, p99.99, max.
-fn worst_case(_: &mut Criterion) {
-    let (mut ctl, mut fb, mut pos) = adapting_controller();
-    let mut out = Output::default();
-    let n = if std::env::args().any(|a| a == "--test") {
-        1000
-    } else {
-        200_000
-    };
-    let mut ns = Vec::with_capacity(n);
-    for _ in 0..n {
-        close_loop(&mut fb, pos);
-        let t0 = Instant::now();
-        ctl.step(&fb, &Inputs::default(), &mut out);
-        ns.push(t0.elapsed().as_nanos() as f64);
-        pos = black_box(out.command.position);
+// ---------------------------------------------------------------------------
+// Worst case: single calls timed with Instant, and their allocations.
+
+/// Latency distribution of single calls, ns, and heap allocations per call.
+struct Latency {
+    median: u64,
+    p99: u64,
+    p9999: u64,
+    max: u64,
+    allocs_per_call: f64,
+}
+
+fn summarise(mut ns: Vec<u64>, allocs: u64) -> Latency {
+    let calls = ns.len();
+    ns.sort_unstable();
+    let at = |q: f64| ns[((calls as f64 * q) as usize).min(calls - 1)];
+    Latency {
+        median: at(0.5),
+        p99: at(0.99),
+        p9999: at(0.9999),
+        max: ns[calls - 1],
+        allocs_per_call: allocs as f64 / calls as f64,
     }
-    ns.sort_by(f64::total_cmp);
-    let q = |p: f64| ns[((ns.len() - 1) as f64 * p) as usize];
-    assert_adapting(&ctl);
+}
+
+/// Times `calls` single calls of `op` (index → duration of the timed part),
+/// after `calls / 10` untimed warm-up calls; the buffer is allocated first.
+fn latency(calls: usize, mut op: impl FnMut(usize) -> Duration) -> Latency {
+    for i in 0..calls / 10 {
+        op(i);
+    }
+    let mut ns = vec![0u64; calls];
+    let a0 = alloc::allocations();
+    for (i, slot) in ns.iter_mut().enumerate() {
+        *slot = op(i).as_nanos() as u64;
+    }
+    let allocs = alloc::allocations() - a0;
+    summarise(ns, allocs)
+}
+
+/// Times the whole closure.
+fn timed(f: impl FnOnce()) -> Duration {
+    let t0 = Instant::now();
+    f();
+    t0.elapsed()
+}
+
+/// `PERIMO_BENCH_DRIFT=1`: the cost of the hot law over 2 M calls in
+/// chunks, to see whether the state drifts into a slower regime.
+fn drift() {
+    let desired = [6.0; 6];
+    let (mut dmp, mut ilwr, mut law, forces) = law_setup(Method::Derived, Selected::Z);
+    for chunk in 0..20 {
+        let t0 = Instant::now();
+        for i in 0..100_000usize {
+            let f = ForceSample {
+                measured: &forces[(i & (TABLE - 1)) * 6..][..6],
+                desired: &desired,
+            };
+            black_box(law.update(&mut dmp, &mut ilwr, &f, &[], DT).unwrap());
+        }
+        let ns = t0.elapsed().as_nanos() as f64 / 1e5;
+        let wmax = dmp.weights().iter().fold(0.0f64, |m, w| m.max(w.abs()));
+        let pmin = ilwr.p().iter().fold(f64::MAX, |m, p| m.min(*p));
+        eprintln!(
+            "chunk {chunk}: {ns:.0} ns/call, y {:?}, |w|max {wmax:.3e}, P min {pmin:.3e}, phase {:.3}",
+            dmp.y(),
+            dmp.phase()
+        );
+    }
+}
+
+fn worst_case(_: &mut Criterion) {
+    if std::env::var_os("PERIMO_BENCH_DRIFT").is_some() {
+        drift();
+        return;
+    }
+    let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "--list") {
+        return;
+    }
+    let quick = args.iter().any(|a| a == "--test");
+    let scale = |n: usize| if quick { 1000.min(n) } else { n };
+    let timer = latency(scale(100_000), |i| {
+        timed(|| {
+            black_box(i);
+        })
+    });
+    eprintln!();
     eprintln!(
-        "controller cycle, {n} single calls: median {:.0} ns, p99 {:.0} ns, p99.99 {:.0} ns, max {:.0} ns",
-        q(0.5),
-        q(0.99),
-        q(0.9999),
-        q(1.0)
+        "worst case: single calls, ns (incl. one Instant::now pair: median {} ns); allocs = heap allocations per call",
+        timer.median
     );
+    eprintln!(
+        "{:<52} {:>7} {:>8} {:>8} {:>8} {:>8} {:>7}",
+        "operation", "calls", "median", "p99", "p99.99", "max", "allocs"
+    );
+    let report = |name: &str, calls: usize, l: Latency| {
+        eprintln!(
+            "{name:<52} {calls:>7} {:>8} {:>8} {:>8} {:>8} {:>7.2}",
+            l.median, l.p99, l.p9999, l.max, l.allocs_per_call
+        );
+    };
+
+    let desired = [6.0; 6];
+    for (method, sel) in [
+        (Method::ChangeReference, Selected::Z),
+        (Method::Direct, Selected::Z),
+        (Method::Derived, Selected::Z),
+        (Method::Derived, Selected::All),
+    ] {
+        let (mut dmp, mut ilwr, mut law, forces) = law_setup(method, sel);
+        let n = scale(100_000);
+        let l = latency(n, |i| {
+            let f = ForceSample {
+                measured: &forces[(i & (TABLE - 1)) * 6..][..6],
+                desired: &desired,
+            };
+            timed(|| {
+                black_box(law.update(&mut dmp, &mut ilwr, &f, &[], DT).unwrap());
+            })
+        });
+        report(&format!("law/{method}/6dof_50k_{}_hot", sel.name()), n, l);
+    }
+
+    for method in Method::ALL {
+        let mut lp = Lwr4Loop::new(method);
+        let n = scale(50_000);
+        let mut restarts = 0;
+        for _ in 0..n / 10 {
+            lp.adapting_cycle(method, &mut restarts);
+        }
+        let mut allocs = 0;
+        let ns = (0..n)
+            .map(|_| {
+                let a0 = lp.ctl_allocs;
+                let d = lp.adapting_cycle(method, &mut restarts);
+                allocs += lp.ctl_allocs - a0;
+                d.as_nanos() as u64
+            })
+            .collect();
+        let l = summarise(ns, allocs);
+        report(&format!("controller/{method}/lwr4_sim"), n, l);
+        if restarts > 0 {
+            eprintln!("    (rebuilt {restarts} times: the controller left the adapt phase)");
+        }
+    }
+    for method in Method::ALL {
+        let mut pr = PointRobot::new(method);
+        let n = scale(200_000);
+        let mut restarts = 0;
+        for _ in 0..n / 10 {
+            pr.adapting_cycle(method, &mut restarts);
+        }
+        let mut allocs = 0;
+        let ns = (0..n)
+            .map(|_| {
+                let a0 = pr.ctl_allocs;
+                let d = pr.adapting_cycle(method, &mut restarts);
+                allocs += pr.ctl_allocs - a0;
+                d.as_nanos() as u64
+            })
+            .collect();
+        report(
+            &format!("controller/{method}/point_robot"),
+            n,
+            summarise(ns, allocs),
+        );
+        if restarts > 0 {
+            eprintln!("    (rebuilt {restarts} times: the controller left the adapt phase)");
+        }
+    }
+
+    for robot in RobotModel::ALL {
+        let mut p = Pressing::new(robot);
+        let n = scale(20_000);
+        let l = latency(n, |_| timed(|| p.step()));
+        report(&format!("sim step 1 kHz tilted 10°/{robot:?}"), n, l);
+    }
 }
 
 criterion_group!(benches, laws, controller, sim, worst_case);

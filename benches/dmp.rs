@@ -21,6 +21,12 @@ use std::f64::consts::TAU;
 use std::hint::black_box;
 use std::time::Instant;
 
+#[path = "common/alloc.rs"]
+mod alloc;
+
+#[global_allocator]
+static GLOBAL: alloc::Counting = alloc::Counting;
+
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use perimo_adapt::Chain;
 use perimo_dmp::{
@@ -94,13 +100,31 @@ fn periodic_signal(dof: usize, seed: u64) -> Vec<f64> {
     out
 }
 
+/// [`warm_dmp`] at `omega` rad/s instead of 0.8 Hz.
+fn warm_dmp_at(dof: usize, n_kernels: usize, seed: u64, omega: f64) -> PeriodicDmp {
+    let mut dmp = warm_dmp(dof, n_kernels, seed);
+    dmp.set_frequency_immediate(omega)
+        .expect("positive frequency");
+    dmp
+}
+
+/// The `dmp_step` variants: name, DOFs, kernels, Ω. At 0.8 Hz the linear part
+/// is integrated in 5 sub-steps per cycle (Ω α_z dt / 0.1 = 4.8); at
+/// Ω = 1 rad/s (pydmps' rhythmic canonical system, benches/peers) in one, as
+/// pydmps' single Euler step.
+const DMP_STEPS: [(&str, usize, usize, f64); 3] = [
+    ("3dof_25kernels", 3, 25, TAU * 0.8),
+    ("6dof_50kernels", 6, 50, TAU * 0.8),
+    ("6dof_50kernels_omega1", 6, 50, 1.0),
+];
+
 fn bench_dmp_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("dmp_step");
-    for (dof, n) in [(3, 25), (6, 50)] {
-        let mut dmp = warm_dmp(dof, n, 1);
+    for (name, dof, n, omega) in DMP_STEPS {
+        let mut dmp = warm_dmp_at(dof, n, 1, omega);
         let coupling = table(dof, -5.0..5.0, 2);
         let mut k = 0usize;
-        g.bench_function(format!("{dof}dof_{n}kernels"), |b| {
+        g.bench_function(name, |b| {
             b.iter(|| {
                 let cpl = &coupling[(k & (TABLE - 1)) * dof..][..dof];
                 k = k.wrapping_add(1);
@@ -110,6 +134,20 @@ fn bench_dmp_step(c: &mut Criterion) {
         });
     }
     g.finish();
+
+    // Profile: the kernel activations alone (eq. (4), 50 kernels, h = 2.5 N),
+    // which every DMP step evaluates once and the Derived law once more.
+    let dmp = warm_dmp(6, 50, 1);
+    let mut psi = vec![0.0; 50];
+    let phases = table(1, 0.0..TAU, 9);
+    let mut k = 0usize;
+    c.bench_function("kernels/activations_50", |b| {
+        b.iter(|| {
+            let p = phases[k & (TABLE - 1)];
+            k = k.wrapping_add(1);
+            black_box(dmp.kernels().activations(black_box(p), &mut psi))
+        });
+    });
 }
 
 fn bench_ilwr(c: &mut Criterion) {
@@ -263,12 +301,14 @@ fn bench_kinematics(c: &mut Criterion) {
 // ---------------------------------------------------------------------------
 // Worst case: individual calls timed with Instant.
 
-/// Latency distribution of single calls, ns.
+/// Latency distribution of single calls, ns, and heap allocations per call
+/// (`None` where the loop also ran untimed work between the calls).
 struct Latency {
     median: u64,
     p99: u64,
     p9999: u64,
     max: u64,
+    allocs_per_call: Option<f64>,
 }
 
 /// Times `calls` individual calls of `op` (after `calls / 10` untimed warm-up
@@ -278,12 +318,17 @@ fn latency(calls: usize, mut op: impl FnMut(usize)) -> Latency {
         op(i);
     }
     let mut ns = vec![0u64; calls];
+    let a0 = alloc::allocations();
     for (i, slot) in ns.iter_mut().enumerate() {
         let t0 = Instant::now();
         op(i);
         *slot = t0.elapsed().as_nanos() as u64;
     }
-    summarise(ns)
+    let allocs = alloc::allocations() - a0;
+    Latency {
+        allocs_per_call: Some(allocs as f64 / calls as f64),
+        ..summarise(ns)
+    }
 }
 
 /// Prints median, p99, p99.99 and max of single calls of every benchmarked
@@ -309,21 +354,24 @@ fn worst_case(_: &mut Criterion) {
         timer.median
     );
     eprintln!(
-        "{:<44} {:>8} {:>8} {:>8} {:>8}",
-        "operation", "median", "p99", "p99.99", "max"
+        "{:<44} {:>8} {:>8} {:>8} {:>8} {:>7}",
+        "operation", "median", "p99", "p99.99", "max", "allocs"
     );
     let report = |name: &str, l: Latency| {
+        let allocs = l
+            .allocs_per_call
+            .map_or_else(|| "-".to_string(), |a| format!("{a:.2}"));
         eprintln!(
-            "{name:<44} {:>8} {:>8} {:>8} {:>8}",
+            "{name:<44} {:>8} {:>8} {:>8} {:>8} {allocs:>7}",
             l.median, l.p99, l.p9999, l.max
         );
     };
 
-    for (dof, n) in [(3, 25), (6, 50)] {
-        let mut dmp = warm_dmp(dof, n, 1);
+    for (name, dof, n, omega) in DMP_STEPS {
+        let mut dmp = warm_dmp_at(dof, n, 1, omega);
         let coupling = table(dof, -5.0..5.0, 2);
         report(
-            &format!("dmp_step/{dof}dof_{n}kernels"),
+            &format!("dmp_step/{name}"),
             latency(calls, |i| {
                 let cpl = &coupling[(i & (TABLE - 1)) * dof..][..dof];
                 dmp.step(black_box(DT), black_box(cpl))
@@ -340,6 +388,9 @@ fn worst_case(_: &mut Criterion) {
     let demo = table(3 * dof, -1.0..1.0, 4);
     let errors = table(1, -0.1..0.1, 5);
     let mut ns = vec![0u64; calls];
+    // Allocations are counted over the whole loop, the untimed DMP steps
+    // included (they allocate nothing either: tests/alloc_free.rs).
+    let a0 = alloc::allocations();
     for (i, slot) in ns.iter_mut().enumerate() {
         let s = &demo[(i & (TABLE - 1)) * 3 * dof..][..3 * dof];
         let t0 = Instant::now();
@@ -348,8 +399,12 @@ fn worst_case(_: &mut Criterion) {
         *slot = t0.elapsed().as_nanos() as u64;
         dmp.step(DT, &[]).expect("finite state");
     }
-    report("ilwr/update_imitation_6dof_50kernels", summarise(ns));
+    report(
+        "ilwr/update_imitation_6dof_50kernels",
+        with_allocs(summarise(ns), a0, calls),
+    );
     let mut ns = vec![0u64; calls];
+    let a0 = alloc::allocations();
     for (i, slot) in ns.iter_mut().enumerate() {
         let e = errors[i & (TABLE - 1)];
         let t0 = Instant::now();
@@ -358,7 +413,10 @@ fn worst_case(_: &mut Criterion) {
         *slot = t0.elapsed().as_nanos() as u64;
         dmp.step(DT, &[]).expect("finite state");
     }
-    report("ilwr/update_with_error_6dof_50kernels", summarise(ns));
+    report(
+        "ilwr/update_with_error_6dof_50kernels",
+        with_allocs(summarise(ns), a0, calls),
+    );
 
     let signal = periodic_signal(1, 6);
     let mut osc = warm_oscillator(&signal);
@@ -413,6 +471,14 @@ fn worst_case(_: &mut Criterion) {
     );
 }
 
+/// `l` with the allocations counted since `a0`, per call.
+fn with_allocs(l: Latency, a0: u64, calls: usize) -> Latency {
+    Latency {
+        allocs_per_call: Some((alloc::allocations() - a0) as f64 / calls as f64),
+        ..l
+    }
+}
+
 /// The [`Latency`] of samples timed elsewhere.
 fn summarise(mut ns: Vec<u64>) -> Latency {
     ns.sort_unstable();
@@ -423,6 +489,7 @@ fn summarise(mut ns: Vec<u64>) -> Latency {
         p99: at(0.99),
         p9999: at(0.9999),
         max: ns[calls - 1],
+        allocs_per_call: None,
     }
 }
 

@@ -217,26 +217,26 @@ impl PeriodicDmp {
             *r += a * (t - *r);
         }
         let omega = self.omega;
-        let (az, bz) = (self.cfg.alpha_z, self.cfg.beta_z);
-        let n = self.cfg.n_kernels;
+        let az = self.cfg.alpha_z;
         let inv_sum = 1.0 / self.psi_sum.max(f64::MIN_POSITIVE);
         let sub = (dt * omega * az / 0.1).ceil().clamp(1.0, 1000.0) as usize;
         let h = dt / sub as f64;
-        for d in 0..self.cfg.dof {
-            let w = &self.weights[d * n..(d + 1) * n];
-            let wsum: f64 = w.iter().zip(&self.psi).map(|(w, p)| w * p).sum();
-            let f = self.amplitude[d] * wsum * inv_sum; // (3)
-            self.forcing[d] = f;
-            let c = coupling.get(d).copied().unwrap_or(0.0);
-            let (mut y, mut z, mut zd) = (self.y[d], self.z[d], 0.0);
-            for _ in 0..sub {
-                zd = omega * (az * (bz * (self.goal[d] - y) - z) + f + c); // (1)
-                z += h * zd;
-                y += h * omega * z; // (2)
-            }
-            self.zdot[d] = zd;
-            self.z[d] = z;
-            self.y[d] = y;
+        // DOFs in blocks of 4, 2 or 1: within a block the DOFs' dependency
+        // chains (the sum of eq. (3), the sub-steps of (1)-(2)) are
+        // interleaved, so they run in parallel instead of one after the other.
+        // Each DOF sees exactly the same operations in the same order as one
+        // DOF at a time would: the result is bit for bit the same.
+        let mut d0 = 0;
+        while d0 < self.cfg.dof {
+            let left = self.cfg.dof - d0;
+            let b = if left >= 4 {
+                self.step_block::<4>(d0, coupling, inv_sum, sub, h)
+            } else if left >= 2 {
+                self.step_block::<2>(d0, coupling, inv_sum, sub, h)
+            } else {
+                self.step_block::<1>(d0, coupling, inv_sum, sub, h)
+            };
+            d0 += b;
         }
         self.phi += dt * omega; // (5)
         if self.phi >= TAU {
@@ -245,6 +245,61 @@ impl PeriodicDmp {
         }
         self.refresh_activations();
         Ok(())
+    }
+
+    /// Eqs. (3), (1), (2) for the `B` DOFs from `d0` (see [`PeriodicDmp::step`]);
+    /// returns `B`.
+    #[inline(always)]
+    fn step_block<const B: usize>(
+        &mut self,
+        d0: usize,
+        coupling: &[f64],
+        inv_sum: f64,
+        sub: usize,
+        h: f64,
+    ) -> usize {
+        let n = self.cfg.n_kernels;
+        let omega = self.omega;
+        let (az, bz) = (self.cfg.alpha_z, self.cfg.beta_z);
+        let psi = &self.psi[..n];
+        let rows: [&[f64]; B] =
+            std::array::from_fn(|j| &self.weights[(d0 + j) * n..(d0 + j + 1) * n]);
+        // Σ w_i Γ_i, summed in kernel order from -0.0 as `Iterator::sum` does.
+        let mut wsum = [-0.0f64; B];
+        for (i, &p) in psi.iter().enumerate() {
+            for j in 0..B {
+                wsum[j] += rows[j][i] * p;
+            }
+        }
+        let mut f = [0.0; B];
+        let mut c = [0.0; B];
+        let mut g = [0.0; B];
+        let mut y = [0.0; B];
+        let mut z = [0.0; B];
+        let mut zd = [0.0; B];
+        for j in 0..B {
+            let d = d0 + j;
+            f[j] = self.amplitude[d] * wsum[j] * inv_sum; // (3)
+            c[j] = coupling.get(d).copied().unwrap_or(0.0);
+            g[j] = self.goal[d];
+            y[j] = self.y[d];
+            z[j] = self.z[d];
+        }
+        for _ in 0..sub {
+            for j in 0..B {
+                zd[j] = omega * (az * (bz * (g[j] - y[j]) - z[j]) + f[j] + c[j]); // (1)
+                z[j] += h * zd[j];
+                y[j] += h * omega * z[j]; // (2)
+            }
+        }
+        for j in 0..B {
+            let d = d0 + j;
+            self.forcing[d] = f[j];
+            self.zdot[d] = zd[j];
+            self.z[d] = z[j];
+            self.y[d] = y[j];
+        }
+        B
     }
 
     /// Offline rollout of `out.len() / dof` steps of `dt` from a copy of the

@@ -82,6 +82,13 @@ pub struct Ilwr {
     n: usize,
     p: Vec<f64>,
     psi: Vec<f64>,
+    /// The phase (bits) at which `psi` was evaluated by
+    /// [`Ilwr::update_with_error_at_phase`], and the kernel widths it was
+    /// evaluated with: a later call at the same phase with the same kernels
+    /// (the Derived law, one call per adapted DOF each cycle) reuses it.
+    /// `None` when `psi` holds something else.
+    psi_phase: Option<u64>,
+    psi_widths: Vec<f64>,
 }
 
 impl Ilwr {
@@ -97,6 +104,8 @@ impl Ilwr {
         Ok(Self {
             p: vec![config.initial_p; dof * n_kernels],
             psi: vec![0.0; n_kernels],
+            psi_phase: None,
+            psi_widths: vec![0.0; n_kernels],
             cfg: config,
             dof,
             n: n_kernels,
@@ -220,7 +229,12 @@ impl Ilwr {
         self.check_dof(dmp, dof)?;
         finite("e", e)?;
         finite("phase", phase)?;
-        dmp.kernels().activations(phase, &mut self.psi);
+        let widths = dmp.kernels().widths();
+        if self.psi_phase != Some(phase.to_bits()) || self.psi_widths != widths {
+            dmp.kernels().activations(phase, &mut self.psi);
+            self.psi_widths.copy_from_slice(widths);
+            self.psi_phase = Some(phase.to_bits());
+        }
         self.apply_at(dmp, dof, Target::Error(e), false);
         Ok(())
     }
@@ -234,6 +248,7 @@ impl Ilwr {
     fn apply_at(&mut self, dmp: &mut PeriodicDmp, d: usize, target: Target, current: bool) {
         if current {
             self.psi.copy_from_slice(dmp.activations());
+            self.psi_phase = None;
         }
         let n = self.n;
         let r = dmp.amplitude()[d];

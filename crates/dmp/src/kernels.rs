@@ -85,24 +85,54 @@ impl Kernels {
 
     /// Writes `Γ_i(φ)` into `out` (length `N`) and returns `Σ Γ_i`.
     ///
+    /// A kernel whose exponent `h_i (cos(φ − c_i) − 1)` is more than
+    /// [`Kernels::NEGLIGIBLE_LOG`] below the largest one is written as exactly
+    /// 0 without evaluating its exponential: it is below `e^-40 ≈ 4e-18` of the
+    /// largest activation, under the rounding of `Σ Γ_i` and of every
+    /// regression update it would weigh. With the default width `h = 2.5 N`
+    /// that leaves about a quarter of the kernels to evaluate, and the
+    /// exponentials are most of the cost of a DMP step.
+    ///
     /// `out` must have length `N`; this is checked in debug builds only because
     /// every caller in this crate sizes the buffer at construction.
     pub fn activations(&self, phase: f64, out: &mut [f64]) -> f64 {
         debug_assert_eq!(out.len(), self.len());
         let (s, c) = phase.sin_cos();
-        let mut sum = 0.0;
-        for (((o, &h), &cc), &sc) in out
+        // Pass 1: the exponents (no transcendental call) and their maximum,
+        // kept in 4 running maxima so that the comparisons do not wait on
+        // each other (max is exact: the order does not change the result).
+        let mut tops = [f64::NEG_INFINITY; 4];
+        for (k, (((o, &h), &cc), &sc)) in out
             .iter_mut()
             .zip(&self.widths)
             .zip(&self.cos_c)
             .zip(&self.sin_c)
+            .enumerate()
         {
-            let g = (h * (c * cc + s * sc - 1.0)).exp();
-            *o = g;
-            sum += g;
+            let a = h * (c * cc + s * sc - 1.0);
+            *o = a;
+            tops[k & 3] = tops[k & 3].max(a);
+        }
+        let top = tops[0].max(tops[1]).max(tops[2].max(tops[3]));
+        // Pass 2: the exponentials that matter. A NaN exponent (NaN phase)
+        // fails `<` and stays NaN, as before.
+        let cut = top - Self::NEGLIGIBLE_LOG;
+        let mut sum = 0.0;
+        for o in out.iter_mut() {
+            if *o < cut {
+                *o = 0.0; // adding it to the sum would change nothing
+            } else {
+                let g = o.exp();
+                *o = g;
+                sum += g;
+            }
         }
         sum
     }
+
+    /// How far (in the exponent) below the largest activation a kernel is
+    /// taken as 0 by [`Kernels::activations`]: `e^-40 ≈ 4.2e-18`.
+    pub const NEGLIGIBLE_LOG: f64 = 40.0;
 }
 
 #[cfg(test)]
@@ -123,6 +153,36 @@ mod tests {
             }
             assert!((sum - s2).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn negligible_kernels_are_exactly_zero_and_change_nothing_that_matters() {
+        // Default width: most kernels are beyond the cut-off at any phase.
+        let n = 50;
+        let k = Kernels::new(n, Kernels::default_width(n)).unwrap();
+        let mut out = vec![0.0; n];
+        for step in 0..1000 {
+            let phi = std::f64::consts::TAU * f64::from(step) / 1000.0 + 1e-3;
+            let sum = k.activations(phi, &mut out);
+            // Every exponential, evaluated as before the cut-off existed.
+            let (s, c) = phi.sin_cos();
+            let full: Vec<f64> = (0..n)
+                .map(|i| (k.widths[i] * (c * k.cos_c[i] + s * k.sin_c[i] - 1.0)).exp())
+                .collect();
+            let top = full.iter().copied().fold(0.0, f64::max);
+            let s2: f64 = full.iter().sum();
+            assert!((sum - s2).abs() <= 2.0 * f64::EPSILON * s2, "sum at {phi}");
+            for (i, (&o, &d)) in out.iter().zip(&full).enumerate() {
+                if o == 0.0 {
+                    assert!(d < 5e-18 * top, "kernel {i} at {phi} dropped at {d}");
+                } else {
+                    assert_eq!(o, d, "kernel {i} at {phi}");
+                }
+            }
+            assert!(out.iter().filter(|&&o| o != 0.0).count() < n / 2);
+        }
+        // A NaN phase still gives NaN, not silently 0.
+        assert!(k.activations(f64::NAN, &mut out).is_nan());
     }
 
     #[test]
