@@ -5,13 +5,17 @@
 //! `cargo run -p perimo-sim --example alloc_trace -- [lwr|cbi|armar3] [steps] [moving] [push]`
 //!
 //! `moving` puts the arm on [`Surface::Moving`]; `push` adds a coach's push.
-//! What it shows with rapier3d 0.36.1 (per step, 2 solver iterations):
-//! 4 per solver iteration in `Multibody::update_mass_matrix` (two `LU`s of
-//! `into_owned` copies, each with its permutation vector), 2 `DVector`s in
-//! the staged solver's `init_solver_buffers`, 1 `StageSync::new`; in a dev
-//! build 3 more from rapier's `debug_validate_*`; with a moving surface 1
-//! more (rapier's body-change list, taken and dropped every step). None in
-//! perimo-sim's own code.
+//! With the patched rapier3d in `third_party/rapier3d` (see its
+//! `PERIMO_PATCHES.md`) it prints nothing after the first line: a warm step
+//! allocates nothing, dev or release, any surface. Kept to find the culprit
+//! should an allocation come back. What it showed with the unpatched
+//! rapier3d 0.36.1 (per step, 2 solver iterations): 4 per solver iteration in
+//! `Multibody::update_mass_matrix` (two `LU`s of `into_owned` copies, each
+//! with its permutation vector), 2 `DVector`s in the staged solver's
+//! `init_solver_buffers`, 1 `StageSync::new`; in a dev build 3 more from
+//! rapier's `debug_validate_*`; with a moving surface 1 more (rapier's
+//! body-change list, taken and dropped every step). None in perimo-sim's own
+//! code.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -2,22 +2,28 @@
 //! no perimo code in the loop: the floor under `World::step`.
 //!
 //! Run: `cargo run --release -p perimo-sim --example rapier_allocation_floor`
-//! (a dev build adds rapier's `debug_validate_*` checks, 1–3 more per step).
+//! (a dev build runs rapier's `debug_validate_*` checks too; with the patched
+//! copy they allocate nothing either).
 //!
-//! Measured with rapier3d 0.36.1, release:
+//! Measured with rapier3d 0.36.1, release, upstream and as patched in
+//! `third_party/rapier3d` (`PERIMO_PATCHES.md`), which the workspace uses:
 //!
-//! | scene | allocations per step |
-//! | --- | --- |
-//! | one free dynamic box | 1 (`StageSync::new`) |
-//! | 7-link impulse-joint chain with motors | 1 (up to 4 while CCD sweeps run) |
-//! | LWR-4 URDF on impulse joints, sponge on a table | 1 |
-//! | `World` (LWR-4 multibody, 2 solver iterations), for comparison | 11 |
+//! | scene | upstream | patched |
+//! | --- | --- | --- |
+//! | one free dynamic box | 1 (`StageSync::new`) | 0 |
+//! | 7-link impulse-joint chain with motors | 1 (up to 4 while CCD sweeps run) | 0 (up to 3 while CCD sweeps run) |
+//! | LWR-4 URDF on impulse joints, sponge on a table | 1 | 0 |
+//! | `World` (LWR-4 multibody, 2 solver iterations), for comparison | 11 | 0 |
 //!
-//! Every step with an awake island builds a fresh `StageSync` (a `Vec` of
-//! one cache-padded cursor per worker, `staged_island_solver/sync.rs`), so no
-//! articulation — multibody or impulse joints — steps without allocating.
-//! Set `TRACE=1` to print the backtrace of every allocation of one more step
-//! per scene on stderr.
+//! Upstream, every step with an awake island built a fresh `StageSync` (a
+//! `Vec` of one cache-padded cursor per worker,
+//! `staged_island_solver/sync.rs`), so no articulation — multibody or impulse
+//! joints — stepped without allocating; the patch resets it instead. What
+//! is left is CCD: on the steps where the swinging chain's links move fast
+//! enough for continuous collision detection, `CCDSolver::solve_continuous`
+//! collects into fresh `Vec`s (not patched: no perimo body triggers CCD,
+//! `World::step` measures 0). Set `TRACE=1` to print the backtrace of every
+//! allocation of one more step per scene on stderr.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

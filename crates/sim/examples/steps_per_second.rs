@@ -8,8 +8,10 @@
 //! left–right at 0.5 Hz, so friction is sliding. Timed: 10 s of simulated
 //! time after 1 s of warm-up. Two rows per arm: the default 2 rapier solver
 //! iterations and rapier's own default of 4. Also prints heap allocations
-//! per step (all of them inside rapier: multibody mass-matrix LUs, solver
-//! buffers and one `StageSync`; see `tests/step_allocates_nothing.rs`).
+//! per step: 0 with the patched rapier3d in `third_party/rapier3d` (the
+//! unpatched 0.36.1 made 11 and 19, inside rapier: multibody mass-matrix
+//! LUs, solver buffers and one `StageSync`; see
+//! `tests/step_allocates_nothing.rs`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -31,15 +31,13 @@
 //!   URDF loader); rapier's tool frame agrees with the f64 model to
 //!   ~5e-7 m. The reported tool pose comes from the f64 [`ArmKinematics`] of
 //!   the measured joint angles, as a real robot reports its pose.
-//! - **Allocation**: perimo-sim's own per-step code allocates nothing, but
-//!   rapier 0.36.1 allocates 11 times per step in a release build (2 solver
-//!   iterations; 19 with 4): two `LU` factorisations of copied matrices per
-//!   solver iteration in `Multibody::update_mass_matrix`, two solver
-//!   `DVector`s, and one `StageSync` per step. The last is built for any
-//!   scene with an awake dynamic body, so an impulse-joint arm would still
-//!   allocate (1 per step, measured by `examples/rapier_allocation_floor.rs`):
-//!   no public rapier configuration reaches zero. A [`Surface::Moving`] adds
-//!   one (rapier's body-change list). See `tests/step_allocates_nothing.rs`.
+//! - **Allocation**: after warm-up, [`World::step`] allocates nothing (dev
+//!   or release, any surface, with a coach's push). perimo-sim's own per-step
+//!   code never did; rapier3d 0.36.1 allocated 11 times per step (release,
+//!   2 solver iterations; 19 with 4; more in a dev build or on a
+//!   [`Surface::Moving`]), so the workspace builds a patched copy of it,
+//!   `third_party/rapier3d` (its `PERIMO_PATCHES.md` lists the changes, meant
+//!   for upstream). See `tests/step_allocates_nothing.rs`.
 //!
 //! ## Frames
 //! All three URDFs name their frames `base_link`, `link_1` … `link_7`,

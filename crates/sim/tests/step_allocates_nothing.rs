@@ -1,36 +1,31 @@
-//! After warm-up, `World::step` should not touch the heap (the control loop
+//! After warm-up, `World::step` does not touch the heap (the control loop
 //! is real time). A counting global allocator counts every allocation made
 //! on this test's thread.
 //!
-//! KNOWN LIMITATION (rapier3d 0.36.1), traced with `examples/alloc_trace.rs`
-//! (a backtrace per allocation). Per `World::step` at 1 substep and the
-//! default 2 solver iterations, release build, every arm, in contact:
-//! - 8 = 4 per solver iteration: `Multibody::update_mass_matrix` builds two
+//! This holds because the workspace builds rapier3d 0.36.1 from the patched
+//! copy in `third_party/rapier3d` (`[patch.crates-io]` in the root
+//! `Cargo.toml`; `third_party/rapier3d/PERIMO_PATCHES.md` lists the
+//! changes). Unpatched, rapier allocated 11 times per step in a release build
+//! (1 substep, 2 solver iterations, every arm in contact; 19 with 4
+//! iterations), as traced by `examples/alloc_trace.rs`:
+//! - 4 per solver iteration: `Multibody::update_mass_matrix` built two
 //!   `LU`s from `into_owned()` copies of the mass matrix, each with a fresh
-//!   permutation vector ("TODO: avoid allocation inside LU at each
-//!   timestep", multibody.rs:1074-1083);
-//! - 2: `init_solver_buffers` re-creates the two multibody solver velocity
-//!   `DVector`s (staged_island_solver/helpers.rs:101-102);
-//! - 1: `init_and_solve` builds a fresh `StageSync` (a `Vec` of cache-padded
-//!   cursors) for every step with an awake island
-//!   (staged_island_solver/init.rs:618, sync.rs:54-63).
+//!   permutation vector; now decomposed into kept storage (`ReusableLU`);
+//! - 2: `init_solver_buffers` re-created the two multibody solver velocity
+//!   `DVector`s; now zeroed in place;
+//! - 1: `init_and_solve` built a fresh `StageSync` (a `Vec` of cache-padded
+//!   cursors) for every step with an awake island, even for a single free
+//!   rigid body; now reset in place.
 //!
-//! That is 11 (19 with 4 iterations); a dev build adds rapier's
-//! `debug_validate_*` checks (3 more with one contact pair), and
-//! [`Surface::Moving`] adds 1: moving its kinematic body needs
-//! `RigidBodySet::get_mut`, and rapier takes and drops that change list
-//! every step (`RigidBodySet::take_modified`).
-//!
-//! None of it is perimo-sim's own code (it touches no rigid body for a
-//! static surface), and none can be configured away: the `StageSync` is
-//! built for *any* scene with a dynamic body awake — a single free rigid
-//! body, or the arm on impulse joints instead of a multibody
-//! (`examples/rapier_allocation_floor.rs` measures both: 1 per step) — and
-//! the public API offers no other solver. Zero needs a rapier fix, not a
-//! perimo one. The strict test is therefore `#[ignore]`d; the bounded test
-//! pins the count so that any new allocation (ours or a rapier regression)
-//! fails, and `rapier_still_allocates_for_a_single_rigid_body` fails the day
-//! rapier stops allocating, as the signal to revisit this.
+//! A dev build added 3 more (rapier's `debug_validate_*` shadow checks,
+//! behind `debug_assertions`, which the dev profile keeps on), now run on
+//! kept buffers; and [`Surface::Moving`] added 1 (moving its kinematic body
+//! needs `RigidBodySet::get_mut`, and rapier dropped that change list every
+//! step), now handed back for reuse; as it moves, it also makes a new
+//! broad-phase pair now and then (1 allocation on that step), now collected
+//! into a kept buffer. perimo-sim's own per-step code never allocated. The tests below run in the dev profile, so they cover the
+//! debug-assertion checks too; `examples/steps_per_second.rs` prints the
+//! release count (0).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -64,13 +59,15 @@ fn allocations() -> u64 {
     COUNT.with(Cell::get)
 }
 
-fn warm_world() -> (World, Command) {
-    warm_world_of(RobotModel::KukaLwr4)
-}
-
-/// `robot` in its paper control mode on a tilted table, 1000 steps pressing
-/// (6 N in impedance mode, a 0.105 rad shoulder offset in position mode).
-fn warm_world_of(robot: RobotModel) -> (World, Command) {
+/// `robot` in its paper control mode on a tilted table (`tweak` may change
+/// the configuration), 1000 steps pressing (6 N in impedance mode, a
+/// 0.105 rad shoulder offset in position mode), with `push` (N, base frame)
+/// from a coach if given.
+fn warm_world_of(
+    robot: RobotModel,
+    push: Option<[f64; 3]>,
+    tweak: impl FnOnce(&mut SimConfig),
+) -> (World, Command) {
     let mut config = SimConfig::for_robot(robot);
     let c = robot.nominal_wiping_center();
     config.surface = Surface::Tilted {
@@ -79,6 +76,7 @@ fn warm_world_of(robot: RobotModel) -> (World, Command) {
         angle_y_rad: -0.05,
         center: [c[0], c[1]],
     };
+    tweak(&mut config);
     let mut world = World::new(config).expect("default world");
     let s = *world.state();
     let cmd = match world.config().control {
@@ -94,6 +92,9 @@ fn warm_world_of(robot: RobotModel) -> (World, Command) {
             Command::CartesianImpedance(cmd)
         }
     };
+    if let Some(f) = push {
+        world.set_external_force(f).expect("push");
+    }
     for _ in 0..1000 {
         world.step(&cmd).expect("warm-up step");
     }
@@ -114,45 +115,58 @@ fn allocations_per_step(world: &mut World, cmd: &Command, n: u64) -> (u64, u64) 
     (min, max)
 }
 
+/// The issue's requirement: every arm, in contact, with a coach's push, at
+/// the configured 1 substep and 2 solver iterations.
 #[test]
-#[ignore = "rapier3d 0.36.1 allocates every step: multibody LUs and solver buffers, StageSync"]
 fn step_in_contact_allocates_nothing() {
-    let (mut world, cmd) = warm_world();
-    let (_, max) = allocations_per_step(&mut world, &cmd, 500);
-    assert_eq!(max, 0, "World::step allocated up to {max} times per step");
-}
-
-/// rapier's per-step allocations are a fixed number for each arm (see the
-/// header: 11 in a release build with 2 solver iterations, 19 with 4, as
-/// `examples/steps_per_second.rs` prints; a dev build adds rapier's
-/// `debug_validate_*` checks, 14 here): constant from step to step, never
-/// growing.
-#[test]
-fn step_allocation_count_is_bounded_and_constant() {
     for robot in RobotModel::ALL {
-        let (mut world, cmd) = warm_world_of(robot);
+        let config = SimConfig::for_robot(robot);
+        assert_eq!((config.substeps, config.solver_iterations), (1, 2));
+        let (mut world, cmd) = warm_world_of(robot, Some([3.0, -2.0, 1.0]), |_| {});
         let (min, max) = allocations_per_step(&mut world, &cmd, 500);
-        println!("{robot:?}: allocations per step: min {min}, max {max}");
-        assert!(
-            max <= 30,
-            "{robot:?}: up to {max} allocations per step (budget 30)"
-        );
-        assert!(
-            max - min <= 4,
-            "{robot:?}: allocation count varies: {min}..{max}"
+        assert_eq!(
+            max, 0,
+            "{robot:?}: World::step allocated {min}..{max} times per step"
         );
     }
 }
 
-/// The floor under `World::step`: rapier3d 0.36.1 allocates on every step of
-/// a world holding nothing but one free dynamic rigid body (`StageSync::new`
-/// in the staged island solver; a dev build adds `debug_validate_*`), so no
-/// articulation choice (multibody or impulse joints) can make `World::step`
-/// allocation-free. When this fails, rapier has removed that allocation:
-/// re-measure with `examples/rapier_allocation_floor.rs` and revisit
-/// `step_in_contact_allocates_nothing`.
+/// More physics substeps and rapier's own default of 4 solver iterations:
+/// still nothing (the LUs are redone every iteration on the same storage).
 #[test]
-fn rapier_still_allocates_for_a_single_rigid_body() {
+fn step_with_more_substeps_and_iterations_allocates_nothing() {
+    let (mut world, cmd) = warm_world_of(RobotModel::KukaLwr4, None, |c| {
+        c.substeps = 2;
+        c.solver_iterations = 4;
+    });
+    let (min, max) = allocations_per_step(&mut world, &cmd, 300);
+    assert_eq!(max, 0, "World::step allocated {min}..{max} times per step");
+}
+
+/// A [`Surface::Moving`] moves a kinematic rigid body every step, which goes
+/// through rapier's body-change list: its buffer is reused too.
+#[test]
+fn step_on_moving_surface_allocates_nothing() {
+    let (mut world, cmd) = warm_world_of(RobotModel::KukaLwr4, None, |c| {
+        let z = c.robot.nominal_wiping_center()[2];
+        c.surface = Surface::Moving {
+            height: z,
+            amplitude: 0.01,
+            period_s: 4.0,
+        };
+    });
+    let (min, max) = allocations_per_step(&mut world, &cmd, 500);
+    assert_eq!(max, 0, "World::step allocated {min}..{max} times per step");
+}
+
+/// The floor under `World::step`: a world holding nothing but one free
+/// dynamic rigid body. Unpatched rapier3d 0.36.1 allocated on every step of
+/// it (`StageSync::new`; a dev build added `debug_validate_*`); the patched
+/// copy does not. If this fails while the tests above pass, the patch has
+/// been lost (e.g. the `[patch.crates-io]` entry dropped for an upstream
+/// rapier that still allocates).
+#[test]
+fn rapier_step_allocates_nothing_for_a_single_rigid_body() {
     use rapier3d::prelude::{ColliderBuilder, PhysicsWorld, RigidBodyBuilder, Vector};
     let mut physics = PhysicsWorld {
         gravity: Vector::ZERO,
@@ -171,15 +185,14 @@ fn rapier_still_allocates_for_a_single_rigid_body() {
     for _ in 0..100 {
         physics.step();
     }
-    let mut min = u64::MAX;
+    let mut max = 0;
     for _ in 0..100 {
         let before = allocations();
         physics.step();
-        min = min.min(allocations() - before);
+        max = max.max(allocations() - before);
     }
-    assert!(
-        min >= 1,
-        "rapier no longer allocates per step for a plain rigid body: \
-         the floor that keeps World::step from zero may be gone"
+    assert_eq!(
+        max, 0,
+        "rapier allocated up to {max} times per step for a plain rigid body"
     );
 }
