@@ -1,31 +1,43 @@
 //! Proves that pushing into (and popping from) the real-time queue
-//! allocates nothing: a counting global allocator wraps the system one.
+//! allocates nothing: a counting global allocator wraps the system one and
+//! counts the allocations of the test's own thread (the test harness's
+//! other threads may allocate meanwhile, e.g. on a loaded machine).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 use perimo::mcaplog::{ForceRecord, LogRecord};
 use perimo::rtqueue::channel;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
 
 // SAFETY: forwards to the system allocator, only counting calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -35,8 +47,6 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn hundred_thousand_pushes_allocate_nothing() {
-    // Only this test runs in this binary, so no other thread allocates while
-    // it counts (the harness's own thread is idle until the test returns).
     let (mut tx, mut rx) = channel::<LogRecord>(1024);
     let rec = |i: u64| {
         LogRecord::Force(ForceRecord {
@@ -49,7 +59,7 @@ fn hundred_thousand_pushes_allocate_nothing() {
     assert!(tx.push(rec(0)));
     assert!(rx.pop().is_some());
 
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     let mut pushed = 0u64;
     let mut popped = 0u64;
     for i in 0..100_000u64 {
@@ -64,7 +74,7 @@ fn hundred_thousand_pushes_allocate_nothing() {
             }
         }
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert_eq!(after - before, 0, "push/pop allocated");
     assert!(tx.dropped() > 0, "the full-queue path was not exercised");
     assert_eq!(pushed + tx.dropped(), 100_000);
