@@ -1029,16 +1029,20 @@ impl Controller {
     }
 }
 
+/// The tool pose at position `p` (m) and orientation `o` (`[w, x, y, z]`).
+fn target_pose(p: &[f64; 3], o: [f64; 4]) -> nalgebra::Isometry3<f64> {
+    let [w, x, y, z] = o;
+    let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+    nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(p[0], p[1], p[2]), rot)
+}
+
 impl JointSpace {
     /// IK of the tool position `p` at orientation `o` (`[w, x, y, z]`) from
     /// `start`, into `q_buf`. False if it failed (non-finite input); a
     /// configuration that did not fully converge is kept (the best found
     /// within the joint limits).
     fn solve(&mut self, p: &[f64; 3], o: [f64; 4], start: &[f64; 7]) -> bool {
-        let [w, x, y, z] = o;
-        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-        let target =
-            nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(p[0], p[1], p[2]), rot);
+        let target = target_pose(p, o);
         matches!(
             self.map.chain().inverse_kinematics(
                 &target,
@@ -1260,12 +1264,7 @@ impl JointCommander {
     /// IK does not converge the best configuration found is returned (within
     /// the joint limits).
     pub fn solve(&mut self, cmd: &CartesianCommand, q_now: &[f64; 7]) -> [f64; 7] {
-        let [w, x, y, z] = cmd.orientation;
-        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-        let target = nalgebra::Isometry3::from_parts(
-            nalgebra::Translation3::new(cmd.position[0], cmd.position[1], cmd.position[2]),
-            rot,
-        );
+        let target = target_pose(&cmd.position, cmd.orientation);
         match self.chain.inverse_kinematics(
             &target,
             q_now,

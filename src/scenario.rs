@@ -689,11 +689,12 @@ pub fn run_scenario(
                 measured: [st2.wrench_base[0], st2.wrench_base[1], st2.wrench_base[2]],
                 desired: [0.0, 0.0, out.desired_force],
             }));
+            let estimate = phase_estimate(&controller);
             log_tx.push(LogRecord::Phase(PhaseRecord {
                 timestamp_ns: ns(st2.time),
                 controller_phase: controller.phase().to_msg(),
-                phi: phase_estimate(&controller).0,
-                omega: phase_estimate(&controller).1,
+                phi: estimate.0,
+                omega: estimate.1,
                 period_index: controller.dmp().periods(),
             }));
             log_tx.push(LogRecord::JointState(JointStateRecord {

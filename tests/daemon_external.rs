@@ -218,14 +218,7 @@ fn the_sim_server_gives_the_metrics_of_the_built_in_simulator() {
         let dir = root.join(name);
         std::fs::create_dir_all(&dir).unwrap();
         let p = prefix(&format!("same-{name}"));
-        let mut edits = vec![(
-            "save",
-            format!(
-                "load = {:?}\nsave = {:?}",
-                skill.display().to_string(),
-                dir.join("skill.json").display().to_string()
-            ),
-        )];
+        let mut edits = vec![load_and_save(&skill, &dir)];
         if external {
             edits.push(("driver", "driver = \"external\"".into()));
             edits.push(("robot_timeout_ms", "robot_timeout_ms = 500.0".into()));
@@ -296,6 +289,18 @@ fn the_sim_server_gives_the_metrics_of_the_built_in_simulator() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// The config edit that loads `skill` and saves into `dir/skill.json`.
+fn load_and_save(skill: &Path, dir: &Path) -> (&'static str, String) {
+    (
+        "save",
+        format!(
+            "load = {:?}\nsave = {:?}",
+            skill.display().to_string(),
+            dir.join("skill.json").display().to_string()
+        ),
+    )
+}
+
 /// A skill learned and adapted in-process (faster than real time) for the
 /// LWR-4 on the 10° table, saved in `dir`.
 fn learned_skill(dir: &Path) -> std::path::PathBuf {
@@ -329,14 +334,7 @@ fn the_sim_server_lifts_the_arm_off_when_the_daemon_dies() {
         &[
             ("driver", "driver = \"external\"".into()),
             ("robot_timeout_ms", "robot_timeout_ms = 500.0".into()),
-            (
-                "save",
-                format!(
-                    "load = {:?}\nsave = {:?}",
-                    skill.display().to_string(),
-                    dir.join("skill.json").display().to_string()
-                ),
-            ),
+            load_and_save(&skill, &dir),
         ],
     );
     let mut server = spawn_server(&dir, &p);
