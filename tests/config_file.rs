@@ -375,10 +375,15 @@ fn wipe_takes_the_controller_from_a_config_file() {
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("modulated/metrics.json")).unwrap())
             .unwrap();
-    // The peak force follows F_0 (1 + 0.4 sin φ): well above 6 N.
-    // (Without it the last period peaks at 5.9 N.)
+    // With feedback the force follows F_0 (1 + 0.4 sin φ) and peaks near
+    // 8.4 N; without modulation the highest peak is the first contact's,
+    // 6.7 N. (The last period runs on feed-forward alone, learned from two
+    // periods only: its peak says little.)
     let periods = m["periods"].as_array().unwrap();
-    let peak = periods.last().unwrap()["peak_force_n"].as_f64().unwrap();
-    assert!(peak > 7.0, "peak {peak} N with 40 % modulation");
+    let peak = periods
+        .iter()
+        .map(|p| p["peak_force_n"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(peak > 7.5, "peak {peak} N with 40 % modulation");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -377,6 +377,21 @@ fn the_sim_server_lifts_the_arm_off_when_the_daemon_dies() {
         std::thread::sleep(Duration::from_millis(2));
     }
     let ms = lifted_after.expect("the arm did not lift off after the daemon died");
+    // Off the table the sensor reads its noise only (σ = 0.05 N): contact
+    // points the solver had stopped using once kept their last impulses,
+    // and the arm reported 1-3 N, 1 cm in the air.
+    std::thread::sleep(Duration::from_millis(300));
+    for _ in 0..10 {
+        std::thread::sleep(Duration::from_millis(50));
+        let m = robot_state.latest(monotonic_now_ns()).unwrap();
+        assert!(
+            m.tool_position[2] > before.tool_position[2] + 0.007,
+            "the arm came down again: {:?}",
+            m.tool_position
+        );
+        let f = m.wrench[..3].iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(f < 0.4, "{f} N on the lifted tool: {:?}", m.wrench);
+    }
     assert!(ms > 150.0 && ms < 1500.0, "lifted {ms} ms after the kill");
     server.signal(libc::SIGTERM);
     assert!(server.wait_for(Duration::from_secs(10)).success());

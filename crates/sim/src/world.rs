@@ -235,6 +235,16 @@ impl World {
         let physics_dt = 1.0 / (config.rate_hz * f64::from(config.substeps));
         physics.integration_parameters.dt = physics_dt as f32;
         physics.integration_parameters.num_solver_iterations = config.solver_iterations as usize;
+        // rapier keeps a touching pair's contact points while the pair's
+        // relative pose drifts less than this (5 cm by default), solving on
+        // the old contact geometry. On a curved surface 5 cm of sliding puts
+        // the old point millimetres off the surface, as much as the sponge is
+        // compressed. At 1 mm (a full update every few steps while wiping)
+        // the step time did not measurably change, and the error on a 30 cm
+        // sphere is a few micrometres.
+        physics
+            .integration_parameters
+            .normalized_contact_recycle_distance = 1e-3;
         let handles = urdf_robot.insert_using_multibody_joints(
             &mut physics.bodies,
             &mut physics.colliders,
@@ -814,7 +824,15 @@ impl World {
             for m in pair.solver_manifolds() {
                 // The solver pushes body 1 along −normal.
                 let dir1 = -from_rapier(m.data.normal);
-                for p in &m.points {
+                // Only the points the solver used this step: a manifold point
+                // it left out (beyond the prediction distance, or dropped by
+                // the 4-point reduction) keeps the impulse of the last step
+                // it was solved in, so summing every point would count stale
+                // forces (a phantom contact after lift-off).
+                for sc in &m.data.solver_contacts {
+                    let Some(p) = m.points.get(sc.contact_indices()[0] as usize) else {
+                        continue;
+                    };
                     let imp = f64::from(p.data.impulse);
                     let ws = p.data.warmstart_tangent_impulse.norm();
                     let tangent = if ws > 0.0 {

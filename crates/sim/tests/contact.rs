@@ -5,7 +5,7 @@
 mod common;
 
 use common::{impedance_config, press_command, run};
-use perimo_sim::{RobotModel, Surface, World};
+use perimo_sim::{Command, ImpedanceCommand, RobotModel, Surface, World};
 
 /// Presses `force` N on the default table and checks sensor and compression.
 fn press_and_check(robot: RobotModel, rate_hz: f64, force: f64, k_env: f64) {
@@ -266,4 +266,72 @@ fn substeps_keep_the_control_period() {
         "{}",
         s.wrench_base[2]
     );
+}
+
+/// An impedance command at `position`, compliant along z, pressing `force` N.
+fn press_at(position: [f64; 3], orientation: [f64; 4], force: f64) -> Command {
+    let mut c = ImpedanceCommand::hold(position, orientation);
+    c.stiffness[2] = 0.0;
+    c.feedforward_wrench[2] = -force;
+    Command::CartesianImpedance(c)
+}
+
+/// Wiping-like motion: the sponge slides 6 cm back and forth under a force
+/// that changes between 2 and 10 N, then lifts 1 cm straight up. The sensor
+/// must read the sponge spring's force all along (contact points that the
+/// solver stopped using once held their old impulses, and summing them read
+/// 5.3 N for 2 N), and exactly nothing once the tool is off.
+#[test]
+fn sliding_and_lifting_off_reads_only_live_contacts() {
+    let k_env = 2000.0;
+    let mut config = impedance_config(RobotModel::KukaLwr4);
+    config.rate_hz = 1000.0;
+    config.sponge.stiffness_n_per_m = k_env;
+    let mut world = World::new(config).expect("world");
+    let s0 = *world.state();
+    run(
+        &mut world,
+        &press_at(s0.tool_position, s0.tool_orientation, 6.0),
+        2000,
+    );
+    let damping = world.config().sponge.damping_ns_per_m;
+    let mut c_prev = world.state().sponge_compression_m;
+    let mut worst: f64 = 0.0;
+    for k in 0..3000 {
+        let t = k as f64 / 1000.0;
+        let mut p = s0.tool_position;
+        p[0] += 0.06 * (t / 3.0 * std::f64::consts::TAU).sin();
+        p[1] += 0.03 * (t / 1.5 * std::f64::consts::TAU).sin();
+        let force = 6.0 + 4.0 * (t / 0.7).sin();
+        world
+            .step(&press_at(p, s0.tool_orientation, force))
+            .unwrap();
+        let s = world.state();
+        assert!(s.in_contact, "lost contact at t = {t}");
+        // The contact force is the sponge's spring and damper force, within
+        // 0.3 N (the worst seen is 0.18 N: the sponge's own inertia and the
+        // solver's contact softness).
+        let c = s.sponge_compression_m;
+        let spring = k_env * c + damping * (c - c_prev) * 1000.0;
+        c_prev = c;
+        let err = (s.wrench_true_base[2] - spring).abs();
+        worst = worst.max(err);
+        assert!(
+            err <= 0.3,
+            "t = {t}: contact z {} N, spring {spring} N",
+            s.wrench_true_base[2]
+        );
+    }
+    assert!(worst > 0.0, "the force was never compared");
+    let s = *world.state();
+    let mut up = s.tool_position;
+    up[2] += 0.01;
+    let hold = Command::CartesianImpedance(ImpedanceCommand::hold(up, s.tool_orientation));
+    run(&mut world, &hold, 500);
+    for _ in 0..1500 {
+        world.step(&hold).unwrap();
+        let s = world.state();
+        assert!(!s.in_contact, "still in contact 1 cm up");
+        assert_eq!(s.wrench_true_base, [0.0; 6], "a force 1 cm up");
+    }
 }
