@@ -223,6 +223,7 @@ fn laws(c: &mut Criterion) {
         right_elbow: [2.2, 0.5, 0.0],
         kind: GestureKind::TwoFingerPull,
         target: [0.0; 3],
+        hand: None,
     };
     c.bench_function("gesture coupling (28)-(36)", |b| {
         b.iter(|| {

@@ -242,6 +242,12 @@ fn xyzw_to_wxyz(q: [f64; 4]) -> [f64; 4] {
 use crate::scenario::{phase_estimate, quat_xyzw as wxyz_to_xyzw, sim_config, to_sim_command};
 
 fn to_adapt_gesture(m: &GestureMsg) -> GestureFrame {
+    // The recogniser names the gesturing hand; the coupling uses it (the
+    // other hand's positions may be anything, zeros for instance).
+    let hand = m.gesturing_hand().map(|h| match h {
+        crate::msg::Hand::Left => perimo_adapt::Hand::Left,
+        crate::msg::Hand::Right => perimo_adapt::Hand::Right,
+    });
     GestureFrame {
         left_wrist: m.left_wrist,
         left_elbow: m.left_elbow,
@@ -255,6 +261,7 @@ fn to_adapt_gesture(m: &GestureMsg) -> GestureFrame {
             Some(crate::msg::GestureKind::None) | None => GestureKind::None,
         },
         target: m.target,
+        hand,
     }
 }
 
@@ -1183,6 +1190,29 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, DaemonEr
 mod tests {
     use super::*;
     use crate::msg::Message;
+
+    #[test]
+    fn the_gesturing_hand_reaches_the_coupling() {
+        use crate::msg::{GestureKind as K, GestureMsg, Hand as H};
+        // A right-hand fist 0.6 m from the tool, the left hand's positions
+        // left at zero (nearer the tool): the right hand is the active one.
+        let m = GestureMsg {
+            gesture: K::FistPush as u32,
+            hand: H::Right as u32,
+            right_wrist: [0.5, 0.6, 0.1],
+            right_elbow: [0.5, 0.85, 0.1],
+            ..GestureMsg::default()
+        };
+        let f = to_adapt_gesture(&m);
+        assert_eq!(f.hand, Some(perimo_adapt::Hand::Right));
+        assert_eq!(f.kind, GestureKind::FistPush);
+        let cfg = perimo_adapt::GestureConfig::new(3);
+        let c = perimo_adapt::gesture_coupling(&cfg, &f, &[0.5, 0.0, 0.1], &[0.0; 3])
+            .unwrap()
+            .expect("a field of the right hand");
+        assert_eq!(c.hand, perimo_adapt::Hand::Right);
+        assert!(c.c_y[1] < 0.0, "pushed towards -y: {c:?}");
+    }
 
     #[test]
     fn quaternion_conversions_are_inverse() {

@@ -487,7 +487,10 @@ fn check_quaternion(field: &'static str, q: &[f64; 4]) -> Result<(), MsgError> {
 /// sent by the camera process. 144 bytes, alignment 8.
 ///
 /// The gesturing hand is stated explicitly in `hand` (not derived from the
-/// positions), because the recogniser knows which hand made the gesture.
+/// positions), because the recogniser knows which hand made the gesture: the
+/// pull and push fields are that hand's, whatever the other hand's positions.
+/// With gesture 0 (none) both hands are fields and the one nearer the tool
+/// is active, as in the paper (§5.3).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("perimo::GestureMsg")]
 #[repr(C)]

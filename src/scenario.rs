@@ -1063,6 +1063,10 @@ fn to_adapt_frame(f: &perimo_sim::GestureFrame) -> GestureFrame {
             perimo_sim::GestureKind::OpenHand => GestureKind::OpenHand,
         },
         target: f.target.unwrap_or(f.left_wrist),
+        hand: f.active_hand.map(|h| match h {
+            perimo_sim::Hand::Left => perimo_adapt::Hand::Left,
+            perimo_sim::Hand::Right => perimo_adapt::Hand::Right,
+        }),
     }
 }
 

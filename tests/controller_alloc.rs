@@ -66,6 +66,7 @@ fn every_phase_of_the_control_step_allocates_nothing() {
         right_elbow: [2.2, 0.5, 0.0],
         kind: GestureKind::TwoFingerPull,
         target: [0.55, 0.05, 0.1],
+        hand: None,
     };
     let markers = [[0.53, 0.0, 0.13], [0.53, 0.0, 0.1]];
     let mut seen = std::collections::BTreeSet::new();
@@ -160,6 +161,7 @@ fn the_joint_space_step_allocates_nothing() {
         right_elbow: [2.2, 2.0, 0.0],
         kind,
         target: [p0[0], p0[1] + 0.03, p0[2]],
+        hand: None,
     };
     let kinds = [
         GestureKind::TwoFingerPull,

@@ -157,6 +157,7 @@ impl Rig {
             right_elbow: [elbow[0], elbow[1] + 2.0, elbow[2]],
             kind,
             target,
+            hand: None,
         }
     }
 }

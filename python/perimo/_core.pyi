@@ -504,7 +504,8 @@ class Hand:
 @final
 class GestureFrame:
     """What the body tracker sees (base frame, m): wrists, elbows, gesture,
-    pointed target (default: the left wrist)."""
+    pointed target (default: the left wrist), and the hand making the
+    gesture if the recogniser says (else the hand nearer the tool)."""
 
     def __new__(
         cls,
@@ -514,6 +515,7 @@ class GestureFrame:
         right_elbow: ArrayLike,
         kind: Union[GestureKind, str, None] = None,
         target: Optional[ArrayLike] = None,
+        hand: Union[Hand, str, None] = None,
     ) -> GestureFrame: ...
     @property
     def left_wrist(self) -> _F64: ...
@@ -527,6 +529,8 @@ class GestureFrame:
     def kind(self) -> GestureKind: ...
     @property
     def target(self) -> _F64: ...
+    @property
+    def hand(self) -> Optional[Hand]: ...
 
 @final
 class GestureConfig:

@@ -173,7 +173,8 @@ class Coach:
         timestamp_ns: Optional[int] = None,
     ) -> GestureMsg:
         """Publishes one gesture of ``hand`` (the other hand's positions are
-        zero), stamped now unless ``timestamp_ns`` is given
+        zero: the daemon's coupling uses the hand named here, not the hand
+        nearer the tool), stamped now unless ``timestamp_ns`` is given
         (``time.monotonic_ns()``, CLOCK_MONOTONIC, as the daemon's clock)."""
         w = _vec3("wrist", wrist)
         e = _vec3("elbow", elbow)

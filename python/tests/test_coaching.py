@@ -159,6 +159,34 @@ def test_gesture_coupling_right_hand_pushes_and_clamps() -> None:
     np.testing.assert_allclose(clamped.c_y, 5.0 * want / n, rtol=1e-10)
 
 
+def test_the_named_gesturing_hand_is_the_active_one() -> None:
+    # A right-hand fist 0.6 m from the tool; the left hand's positions are
+    # zeros, nearer the tool (what a one-hand publisher leaves).
+    cfg = perimo.GestureConfig()
+    x = [0.5, 0.0, 0.1]
+    zero = [0.0, 0.0, 0.0]
+    wrist, elbow = [0.5, 0.6, 0.1], [0.5, 0.85, 0.1]
+    unnamed = perimo.GestureFrame(zero, zero, wrist, elbow, kind="fist_push")
+    assert unnamed.hand is None
+    assert perimo.gesture_coupling(cfg, unnamed, x, zero) is None
+    for hand in (perimo.Hand.RIGHT, "right", "Right"):
+        named = perimo.GestureFrame(zero, zero, wrist, elbow, kind="fist_push", hand=hand)
+        assert named.hand == perimo.Hand.RIGHT
+        assert "hand=Hand.RIGHT" in repr(named)
+        c = perimo.gesture_coupling(cfg, named, x, zero)
+        assert c is not None and c.hand == perimo.Hand.RIGHT and not c.pull
+        assert c.c_y[1] < 0.0
+        assert math.isclose(c.distance, 0.5, rel_tol=1e-12)
+    # Without a gesture the nearer hand is active whatever the frame names.
+    none = perimo.GestureFrame(zero, zero, wrist, elbow, hand="right")
+    c = perimo.gesture_coupling(cfg, none, x, zero)
+    assert c is None  # the (zero) left hand is nearer: no forearm, no field
+    with pytest.raises(perimo.InvalidParameterError, match="hand"):
+        perimo.GestureFrame(zero, zero, wrist, elbow, hand="middle")
+    with pytest.raises(perimo.InvalidParameterError, match="hand"):
+        perimo.GestureFrame(zero, zero, wrist, elbow, hand=3)
+
+
 def test_gestures_that_are_no_field_give_none() -> None:
     cfg = perimo.GestureConfig()
     for kind in (perimo.GestureKind.ONE_FINGER_POINT, perimo.GestureKind.OPEN_HAND):

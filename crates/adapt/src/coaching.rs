@@ -311,6 +311,11 @@ pub struct GestureFrame {
     pub kind: GestureKind,
     /// The pointed target (for [`GestureKind::OneFingerPoint`]).
     pub target: [f64; 3],
+    /// The hand making the gesture, when the recogniser says which one (as
+    /// a camera's gesture recogniser does). `None`: the hand whose wrist is
+    /// nearer the tool is the active one, the paper's rule (§5.3), which is
+    /// also what a gesture of [`GestureKind::None`] always uses.
+    pub hand: Option<Hand>,
 }
 
 /// Which hand.
@@ -413,7 +418,8 @@ impl GestureConfig {
 pub struct GestureCoupling {
     /// The coupling term `C_y` of (29) (after the norm clamp).
     pub c_y: [f64; 3],
-    /// The hand nearer the tool.
+    /// The active hand: the gesturing hand if the frame names it, else the
+    /// one nearer the tool.
     pub hand: Hand,
     /// True for a pull (towards the hand), false for a push.
     pub pull: bool,
@@ -433,9 +439,11 @@ pub struct GestureCoupling {
 /// d_L = −(x_w,L − x_e,L)/‖·‖, o_L = x_w,L − ξ_L d_L         (34), (36)  pull
 /// ```
 ///
-/// The active hand is the one whose wrist is nearer the tool. A fist makes
-/// the active hand push and two fingers make it pull, whichever hand it is
-/// (§5.4); without a gesture the left hand pulls and the right pushes (§5.3).
+/// The active hand is the one that makes the gesture when the frame names
+/// it ([`GestureFrame::hand`]), and otherwise the one whose wrist is nearer
+/// the tool (§5.3), as always without a gesture. A fist makes the active hand
+/// push and two fingers make it pull, whichever hand it is (§5.4); without a
+/// gesture the left hand pulls and the right pushes (§5.3).
 /// When the tool is (nearly) at rest the angle is taken as π/2. Returns
 /// `None` for the gestures that are not a field (one finger, open hand) or
 /// when a hand's wrist and elbow coincide (no direction).
@@ -459,10 +467,20 @@ pub fn gesture_coupling(
             what: "gesture frame or tool state",
         });
     }
-    let (hand, wrist, elbow) = if dist(&frame.left_wrist, x) <= dist(&frame.right_wrist, x) {
-        (Hand::Left, frame.left_wrist, frame.left_elbow)
-    } else {
-        (Hand::Right, frame.right_wrist, frame.right_elbow)
+    let named = match frame.kind {
+        GestureKind::None => None,
+        _ => frame.hand,
+    };
+    let hand = named.unwrap_or(
+        if dist(&frame.left_wrist, x) <= dist(&frame.right_wrist, x) {
+            Hand::Left
+        } else {
+            Hand::Right
+        },
+    );
+    let (wrist, elbow) = match hand {
+        Hand::Left => (frame.left_wrist, frame.left_elbow),
+        Hand::Right => (frame.right_wrist, frame.right_elbow),
     };
     let pull = match frame.kind {
         GestureKind::TwoFingerPull => true,

@@ -64,6 +64,7 @@ fn every_law_cycle_allocates_nothing() {
         right_elbow: [0.8, 0.6, 0.1],
         kind,
         target: [0.55, 0.05, 0.1],
+        hand: None,
     })
     .collect();
     let mut e = [0.0; 3];

@@ -155,6 +155,7 @@ fn frame(kind: GestureKind, left: bool) -> GestureFrame {
         right_elbow: if left { far } else { elbow },
         kind,
         target: [0.6, 0.1, 0.1],
+        hand: None,
     }
 }
 
@@ -221,6 +222,48 @@ fn gesture_coupling_matches_eqs_29_to_36() {
     let mut bad = frame(GestureKind::None, false);
     bad.left_wrist[0] = f64::NAN;
     assert!(gesture_coupling(&cfg, &bad, &x, &[0.0; 3]).is_err());
+}
+
+/// A recogniser that says which hand gestures is believed, even when the
+/// other hand is nearer the tool (a publisher that sends one hand's
+/// positions leaves the other's at the base origin, 0.5 m from the tool).
+/// Without a gesture the nearer hand is active, as the paper has it.
+#[test]
+fn the_named_gesturing_hand_is_the_active_one() {
+    let cfg = GestureConfig::new(3);
+    let x = [0.5, 0.0, 0.1];
+    // The right hand gestures 0.6 m from the tool; the left hand's
+    // positions are all zero, 0.51 m from it.
+    let mut f = frame(GestureKind::FistPush, false);
+    f.right_wrist = [0.5, 0.6, 0.1];
+    f.right_elbow = [0.5, 0.85, 0.1];
+    f.left_wrist = [0.0; 3];
+    f.left_elbow = [0.0; 3];
+    // Unnamed, the zero hand is the nearer one: it has no forearm, no field.
+    assert_eq!(gesture_coupling(&cfg, &f, &x, &[0.0; 3]).unwrap(), None);
+    f.hand = Some(Hand::Right);
+    let c = gesture_coupling(&cfg, &f, &x, &[0.0; 3]).unwrap().unwrap();
+    assert_eq!(c.hand, Hand::Right);
+    // A push from +y: the centre o_R = x_w + ξ d_R = (0.5, 0.5, 0.1), the
+    // motion pushed towards −y.
+    assert!(!c.pull && c.c_y[1] < 0.0, "{c:?}");
+    assert!((c.distance - 0.5).abs() < 1e-12, "{c:?}");
+    // No gesture: the named hand is ignored, the nearer (left) one is used.
+    let mut none = frame(GestureKind::None, false);
+    none.hand = Some(Hand::Left);
+    let c = gesture_coupling(&cfg, &none, &x, &[0.0; 3])
+        .unwrap()
+        .unwrap();
+    assert_eq!(c.hand, Hand::Right);
+    // Naming the far hand of the usual frame uses that hand's (far) field.
+    let mut named = frame(GestureKind::TwoFingerPull, true);
+    named.hand = Some(Hand::Right);
+    named.right_elbow = [5.0, 5.3, 5.0];
+    let c = gesture_coupling(&cfg, &named, &x, &[0.0; 3])
+        .unwrap()
+        .unwrap();
+    assert_eq!(c.hand, Hand::Right);
+    assert!(c.distance > 5.0, "{c:?}");
 }
 
 #[test]

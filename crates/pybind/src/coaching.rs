@@ -349,8 +349,50 @@ pub enum PyHand {
     Right,
 }
 
+impl PyHand {
+    /// A Hand, or "left" / "right".
+    fn extract(obj: &Bound<'_, PyAny>) -> Result<Self> {
+        if let Ok(h) = obj.cast::<PyHand>() {
+            return Ok(*h.get());
+        }
+        let name: String = obj
+            .extract()
+            .map_err(|_| Error::Param("`hand` must be a Hand, \"left\" or \"right\"".into()))?;
+        match name.to_lowercase().as_str() {
+            "left" => Ok(Self::Left),
+            "right" => Ok(Self::Right),
+            other => Err(Error::Param(format!(
+                "`hand`: `{other}` is not left or right"
+            ))),
+        }
+    }
+
+    fn to_adapt(self) -> Hand {
+        match self {
+            Self::Left => Hand::Left,
+            Self::Right => Hand::Right,
+        }
+    }
+
+    fn from_adapt(h: Hand) -> Self {
+        match h {
+            Hand::Left => Self::Left,
+            Hand::Right => Self::Right,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Left => "LEFT",
+            Self::Right => "RIGHT",
+        }
+    }
+}
+
 /// What the body tracker sees, base frame, m: both wrists and elbows, the
-/// gesture, and the pointed target (for ONE_FINGER_POINT).
+/// gesture, the pointed target (for ONE_FINGER_POINT) and, if the recogniser
+/// says, the hand making the gesture (else the hand nearer the tool is the
+/// active one).
 #[pyclass(module = "perimo._core", name = "GestureFrame", frozen)]
 pub struct PyGestureFrame {
     inner: GestureFrame,
@@ -359,7 +401,7 @@ pub struct PyGestureFrame {
 #[pymethods]
 impl PyGestureFrame {
     #[new]
-    #[pyo3(signature = (left_wrist, left_elbow, right_wrist, right_elbow, kind=None, target=None))]
+    #[pyo3(signature = (left_wrist, left_elbow, right_wrist, right_elbow, kind=None, target=None, hand=None))]
     fn new(
         left_wrist: &Bound<'_, PyAny>,
         left_elbow: &Bound<'_, PyAny>,
@@ -367,7 +409,9 @@ impl PyGestureFrame {
         right_elbow: &Bound<'_, PyAny>,
         kind: Option<&Bound<'_, PyAny>>,
         target: Option<&Bound<'_, PyAny>>,
+        hand: Option<&Bound<'_, PyAny>>,
     ) -> Result<Self> {
+        let hand = hand.map(PyHand::extract).transpose()?;
         let lw: [f64; 3] = fixed(left_wrist, "left_wrist")?;
         let le: [f64; 3] = fixed(left_elbow, "left_elbow")?;
         let rw: [f64; 3] = fixed(right_wrist, "right_wrist")?;
@@ -394,6 +438,7 @@ impl PyGestureFrame {
                 right_elbow: re,
                 kind: kind.to_adapt(),
                 target,
+                hand: hand.map(PyHand::to_adapt),
             },
         })
     }
@@ -428,18 +473,27 @@ impl PyGestureFrame {
     fn target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         out1(py, &self.inner.target)
     }
+    /// The hand making the gesture, None if the frame does not say.
+    #[getter]
+    fn hand(&self) -> Option<PyHand> {
+        self.inner.hand.map(PyHand::from_adapt)
+    }
 
     fn __repr__(&self) -> String {
         let g = &self.inner;
         format!(
             "GestureFrame(left_wrist={}, left_elbow={}, right_wrist={}, right_elbow={}, \
-             kind=GestureKind.{}, target={})",
+             kind=GestureKind.{}, target={}, hand={})",
             crate::convert::fl(&g.left_wrist),
             crate::convert::fl(&g.left_elbow),
             crate::convert::fl(&g.right_wrist),
             crate::convert::fl(&g.right_elbow),
             PyGestureKind::from_adapt(g.kind).name(),
             crate::convert::fl(&g.target),
+            g.hand.map_or("None".to_string(), |h| format!(
+                "Hand.{}",
+                PyHand::from_adapt(h).name()
+            )),
         )
     }
 }
@@ -509,13 +563,10 @@ impl PyGestureCoupling {
     fn c_y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         out1(py, &self.inner.c_y)
     }
-    /// The hand nearer the tool (the active one).
+    /// The active hand: the frame's gesturing hand, else the one nearer the tool.
     #[getter]
     fn hand(&self) -> PyHand {
-        match self.inner.hand {
-            Hand::Left => PyHand::Left,
-            Hand::Right => PyHand::Right,
-        }
+        PyHand::from_adapt(self.inner.hand)
     }
     /// True for a pull (towards the hand), False for a push.
     #[getter]
@@ -538,11 +589,7 @@ impl PyGestureCoupling {
         format!(
             "GestureCoupling(c_y={}, hand={}, pull={}, distance={}, angle={})",
             crate::convert::fl(&c.c_y),
-            if c.hand == Hand::Left {
-                "LEFT"
-            } else {
-                "RIGHT"
-            },
+            PyHand::from_adapt(c.hand).name(),
             if c.pull { "True" } else { "False" },
             f(c.distance),
             f(c.angle)
