@@ -105,6 +105,30 @@ fn the_three_methods_on_the_tilted_surface() {
     assert!(derived.metrics.final_.force_rms_error_n < direct.metrics.final_.force_rms_error_n);
 }
 
+/// Direct learns the force error period after period (iterative learning):
+/// applied at the current phase, a harmonic whose response lags by more than
+/// a quarter period grows, and on the LWR-4 the force limit stopped the run
+/// after 70 periods (error 0.15 N at period 12, 9 N at period 69). With the
+/// error low-passed and given to the phase that caused it, the error keeps
+/// shrinking.
+#[test]
+fn direct_stays_stable_over_a_hundred_periods() {
+    let mut sc = Scenario::new(RobotModel::KukaLwr4, SurfaceSpec::Flat, Method::Direct);
+    sc.coach = CoachSpec::None;
+    sc.periods = 100;
+    let r = run_scenario(&sc, None).unwrap();
+    let m = &r.metrics;
+    assert!(m.aborted.is_none(), "{:?}", m.aborted);
+    let rms: Vec<f64> = m.periods.iter().map(|p| p.force_rms_error_n).collect();
+    assert!(rms.len() >= 100, "{} periods", rms.len());
+    let mean = |a: usize, b: usize| rms[a..b].iter().sum::<f64>() / (b - a) as f64;
+    let (early, late) = (mean(15, 25), mean(90, 100));
+    assert!(
+        late < 0.1 && late <= early + 0.01,
+        "the force error grew from {early} N to {late} N"
+    );
+}
+
 #[test]
 fn the_feedback_share_shrinks_as_the_feedforward_learns() {
     // §6: the first period after contact needs the feedback; at the end the

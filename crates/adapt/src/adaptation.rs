@@ -107,9 +107,11 @@ pub struct AdaptationConfig {
     pub k_l: f64,
     /// Direct: gain `k_fb` of the acceleration-level feedback `d(F)` of eq. (23); 0 for none.
     pub k_fb: f64,
-    /// Derived and Changing the reference: cutoff of the critically damped
-    /// second-order filter that gives the first and second derivatives of the
-    /// noisy signal they differentiate, Hz.
+    /// Cutoff of the critically damped second-order filter, Hz: for Derived
+    /// and Changing the reference it gives the first and second derivatives
+    /// of the noisy signal they differentiate; for Direct it low-passes the
+    /// force error that the weights learn, so that harmonics the loop cannot
+    /// follow are not learned (they would grow, period after period).
     pub derivative_cutoff_hz: f64,
 }
 
@@ -500,7 +502,11 @@ impl ForceAdaptation {
                 }
                 Method::Direct | Method::Derived => {
                     if self.cfg.method == Method::Direct {
-                        -self.cfg.k_l * e_f // (22), sign of the module docs
+                        // (22), sign of the module docs, on the force error
+                        // low-passed by the derivative filter (see the
+                        // learning step below for why).
+                        let (e_lp, _, _) = self.filters[j].update(e_f, dt);
+                        -self.cfg.k_l * e_lp
                     } else {
                         // (24): the force error as a position change, k_2 ȳ = k_l k_env (y_0 − y),
                         // which for an elastic contact is q = k_l (F_0 − F) up to the sign
@@ -519,10 +525,30 @@ impl ForceAdaptation {
             if self.learning_on {
                 match self.cfg.method {
                     Method::ChangeReference => {}
-                    Method::Direct => ilwr.update_with_error(dmp, j, e_j).map_err(dmp_error)?,
+                    Method::Direct => {
+                        // Learning from period to period is iterative learning
+                        // control: a harmonic of the error whose response lags
+                        // by more than a quarter of its period is learned with
+                        // the wrong sign and grows. Applied at the current
+                        // phase, (22) let the 8th harmonic grow 4 % a period
+                        // on the LWR-4 (the force limit after 70 periods).
+                        // So the error is low-passed (the filter above) and
+                        // given to the kernels of the phase whose forcing
+                        // term caused it: the filter's delay 2/ω_c plus the
+                        // DMP's own, 2/ω_n with ω_n = Ω √(α_z β_z) (its
+                        // transformation system is critically damped).
+                        let c = dmp.config();
+                        let omega = dmp.frequency();
+                        let delay = 2.0 / (std::f64::consts::TAU * self.cfg.derivative_cutoff_hz)
+                            + 2.0 / (omega * (c.alpha_z * c.beta_z).sqrt());
+                        let phase = dmp.phase() - omega * delay;
+                        ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
+                            .map_err(dmp_error)?;
+                    }
                     Method::Derived => {
                         // The derivative filter delays q by about 2/ω_c: give the
                         // correction to the kernels of the phase it was measured at.
+                        // (Derived's δf already inverts the DMP's dynamics.)
                         let delay = 2.0 / (std::f64::consts::TAU * self.cfg.derivative_cutoff_hz);
                         let phase = dmp.phase() - dmp.frequency() * delay;
                         ilwr.update_with_error_at_phase(dmp, j, e_j, phase)

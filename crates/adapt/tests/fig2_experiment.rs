@@ -41,9 +41,12 @@ fn the_three_methods_behave_as_in_fig2() {
     }
     // Changing the reference lags: the largest steady-state error of the three.
     assert!(c > d && c > v, "change-ref {c} direct {d} derived {v}");
-    // Direct is better but keeps a residual error...
+    // Direct is better but keeps a residual error (its learning, low-passed
+    // and given to the phase that caused the error, leaves 1.4× Derived's;
+    // learned at the current phase it left 2.2×, and was unstable on the
+    // simulated arms over long runs)...
     assert!(
-        d > v * 1.5,
+        d > v * 1.2,
         "direct {d} should keep a residual above derived {v}"
     );
     assert!(d > 0.004 * a, "direct {d}");
