@@ -2,9 +2,10 @@
 //! `World::step`s (after 1000 steps of warm-up pressing on a tilted table),
 //! printed on stderr.
 //!
-//! `cargo run -p perimo-sim --example alloc_trace -- [lwr|cbi|armar3] [steps] [moving] [push]`
+//! `cargo run -p perimo-sim --example alloc_trace -- [lwr|cbi|armar3] [steps] [moving] [push] [slide]`
 //!
-//! `moving` puts the arm on [`Surface::Moving`]; `push` adds a coach's push.
+//! `moving` puts the arm on [`Surface::Moving`]; `push` adds a coach's push;
+//! `slide` (impedance mode) slides the pressed sponge ±4 cm along y at 0.5 Hz.
 //! With the patched rapier3d in `third_party/rapier3d` (see its
 //! `PERIMO_PATCHES.md`) it prints nothing after the first line: a warm step
 //! allocates nothing, dev or release, any surface. Kept to find the culprit
@@ -109,9 +110,26 @@ fn main() -> Result<(), perimo_sim::SimError> {
         world.step(&cmd)?;
     }
     eprintln!("{robot:?}, in contact: {}", world.state().in_contact);
+    let slide = |world: &World| match cmd {
+        Command::CartesianImpedance(mut c) if flag("slide") => {
+            c.position[1] += 0.04 * (std::f64::consts::PI * world.time()).sin();
+            Command::CartesianImpedance(c)
+        }
+        _ => cmd,
+    };
+    for _ in 0..1000 {
+        let c = slide(&world);
+        world.step(&c)?;
+    }
     ARMED.store(true, Ordering::Relaxed);
-    for _ in 0..steps {
-        world.step(&cmd)?;
+    for k in 0..steps {
+        let c = slide(&world);
+        if flag("slide") {
+            IN_HOOK.with(|g| g.set(true));
+            eprintln!("--- step {k}");
+            IN_HOOK.with(|g| g.set(false));
+        }
+        world.step(&c)?;
     }
     ARMED.store(false, Ordering::Relaxed);
     Ok(())

@@ -159,6 +159,59 @@ fn step_on_moving_surface_allocates_nothing() {
     assert_eq!(max, 0, "World::step allocated {min}..{max} times per step");
 }
 
+/// Wiping: the pressed sponge slides ±4 cm over the tilted table and the
+/// curved surface (a sphere), so rapier redoes the full contact update every
+/// few steps. parry3d 0.31.1 cloned the old contact points into a new `Vec`
+/// on each of those updates (0.1 allocations per step); the patched copy in
+/// `third_party/parry3d` keeps them on the stack.
+#[test]
+fn sliding_in_contact_allocates_nothing() {
+    for robot in [RobotModel::KukaLwr4, RobotModel::Cbi] {
+        for curved in [false, true] {
+            let (mut world, cmd) = warm_world_of(robot, None, |c| {
+                if curved {
+                    let w = c.robot.nominal_wiping_center();
+                    c.surface = Surface::Sphere {
+                        radius: 0.5,
+                        center: [w[0], w[1]],
+                        top_height: w[2],
+                    };
+                }
+            });
+            let Command::CartesianImpedance(hold) = cmd else {
+                unreachable!("impedance arms")
+            };
+            let slide = |t: f64| {
+                let mut c = hold;
+                c.position[1] += 0.04 * (std::f64::consts::PI * t).sin();
+                Command::CartesianImpedance(c)
+            };
+            // One period of sliding to warm up, then two measured.
+            for _ in 0..2000 {
+                world.step(&slide(world.time())).expect("warm-up step");
+            }
+            let mut max = 0;
+            let mut total = 0;
+            for _ in 0..4000 {
+                let c = slide(world.time());
+                let before = allocations();
+                world.step(&c).expect("step");
+                let a = allocations() - before;
+                max = max.max(a);
+                total += a;
+            }
+            assert!(
+                world.state().in_contact,
+                "{robot:?} curved={curved}: no contact"
+            );
+            assert_eq!(
+                max, 0,
+                "{robot:?} curved={curved}: {total} allocations in 4000 sliding steps"
+            );
+        }
+    }
+}
+
 /// The floor under `World::step`: a world holding nothing but one free
 /// dynamic rigid body. Unpatched rapier3d 0.36.1 allocated on every step of
 /// it (`StageSync::new`; a dev build added `debug_validate_*`); the patched
