@@ -41,6 +41,16 @@ def test_maturin_sdist_packs_everything_the_build_reads(tmp_path: Path) -> None:
         for f in (REPO / src).rglob("*.rs"):
             assert str(f.relative_to(REPO)) in names, f
     assert "Cargo.lock" in names
+    # The patched crates that [patch.crates-io] points to (outside the
+    # members): without them cargo cannot even resolve the workspace.
+    patch = re.search(r"^\[patch\.crates-io\](.*?)(?:^\[|\Z)", root, flags=re.S | re.M)
+    assert patch
+    paths = re.findall(r'path\s*=\s*"([^"]+)"', patch.group(1))
+    assert paths, "no [patch.crates-io] path found"
+    for path in paths:
+        assert f"{path}/Cargo.toml" in names, path
+        for f in (REPO / path / "src").rglob("*.rs"):
+            assert str(f.relative_to(REPO)) in names, f
     # Files cargo reads to build: the root package's benches, and the URDFs
     # the extension embeds with include_str!.
     for bench in re.findall(r'path\s*=\s*"(benches/[^"]+)"', root):
