@@ -530,8 +530,9 @@ impl ForceAdaptation {
                         // control: a harmonic of the error whose response lags
                         // by more than a quarter of its period is learned with
                         // the wrong sign and grows. Applied at the current
-                        // phase, (22) let the 8th harmonic grow 4 % a period
-                        // on the LWR-4 (the force limit after 70 periods).
+                        // phase, (22) let the 6th-8th harmonics grow 3-5 % a
+                        // period on the LWR-4 and the CB-i (the LWR-4 hit the
+                        // force limit after 70 periods).
                         // So the error is low-passed (the filter above) and
                         // given to the kernels of the phase whose forcing
                         // term caused it: the filter's delay 2/ω_c plus the
