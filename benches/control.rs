@@ -43,11 +43,15 @@ use std::time::{Duration, Instant};
 
 #[path = "common/alloc.rs"]
 mod alloc;
+#[path = "common/latency.rs"]
+mod samples;
+use samples::{Latency, summarise};
 
 #[global_allocator]
 static GLOBAL: alloc::Counting = alloc::Counting;
 
-use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BatchSize, BenchmarkGroup, Criterion, criterion_group, criterion_main};
 use perimo::controller::{
     CartesianCommand, Controller, ControllerConfig, Feedback, Inputs, JointCommander, Output, Phase,
 };
@@ -306,7 +310,30 @@ struct PointRobot {
     ctl_allocs: u64,
 }
 
-impl PointRobot {
+/// A controller loop that the benchmarks time in the adapt phase.
+trait AdaptingLoop: Sized {
+    /// The loop for `method`, adapting.
+    fn new(method: Method) -> Self;
+    /// Its controller.
+    fn controller(&self) -> &Controller;
+    /// One cycle; returns the time `Controller::step` took.
+    fn cycle(&mut self) -> Duration;
+    /// Heap allocations made inside `Controller::step` so far.
+    fn ctl_allocs(&self) -> u64;
+
+    /// One cycle in the adapt phase: if the controller has left it (a hold
+    /// or a lost contact), the loop is rebuilt first, untimed, and
+    /// `restarts` counts it; a cycle outside the adapt phase is never timed.
+    fn adapting_cycle(&mut self, method: Method, restarts: &mut u32) -> Duration {
+        if !matches!(self.controller().phase(), Phase::Adapt | Phase::Coach) {
+            *self = Self::new(method);
+            *restarts += 1;
+        }
+        self.cycle()
+    }
+}
+
+impl AdaptingLoop for PointRobot {
     fn new(method: Method) -> Self {
         let (ctl, fb, pos) = adapting_controller(method);
         Self {
@@ -318,13 +345,15 @@ impl PointRobot {
         }
     }
 
-    /// One adapt-phase cycle (rebuilt first, untimed, if it left the phase);
-    /// returns the time `Controller::step` took.
-    fn adapting_cycle(&mut self, method: Method, restarts: &mut u32) -> Duration {
-        if !matches!(self.ctl.phase(), Phase::Adapt | Phase::Coach) {
-            *self = Self::new(method);
-            *restarts += 1;
-        }
+    fn controller(&self) -> &Controller {
+        &self.ctl
+    }
+
+    fn ctl_allocs(&self) -> u64 {
+        self.ctl_allocs
+    }
+
+    fn cycle(&mut self) -> Duration {
         close_loop(&mut self.fb, self.pos);
         let a0 = alloc::allocations();
         let t0 = Instant::now();
@@ -409,7 +438,7 @@ struct Lwr4Loop {
     ctl_allocs: u64,
 }
 
-impl Lwr4Loop {
+impl AdaptingLoop for Lwr4Loop {
     fn new(method: Method) -> Self {
         let world = tilted_world(RobotModel::KukaLwr4, 500.0);
         let ctl =
@@ -435,19 +464,14 @@ impl Lwr4Loop {
         lp
     }
 
-    /// One cycle in the adapt phase: if the controller has left it (the
-    /// Direct law on the tilted table ends in a hold on the force limit after
-    /// a minute or two of simulated time), the loop is rebuilt first,
-    /// untimed, and `restarts` counts it; a hold cycle is never timed.
-    fn adapting_cycle(&mut self, method: Method, restarts: &mut u32) -> Duration {
-        if !matches!(self.ctl.phase(), Phase::Adapt | Phase::Coach) {
-            *self = Self::new(method);
-            *restarts += 1;
-        }
-        self.cycle()
+    fn controller(&self) -> &Controller {
+        &self.ctl
     }
 
-    /// One cycle; returns the time `Controller::step` took.
+    fn ctl_allocs(&self) -> u64 {
+        self.ctl_allocs
+    }
+
     fn cycle(&mut self) -> Duration {
         let fb = feedback(&self.world);
         let a0 = alloc::allocations();
@@ -465,41 +489,54 @@ impl Lwr4Loop {
 fn controller(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller");
     for method in Method::ALL {
-        let mut lp = Lwr4Loop::new(method);
-        let mut restarts = 0;
-        g.bench_function(format!("{method}/lwr4_sim"), |b| {
-            b.iter_custom(|iters| {
-                (0..iters)
-                    .map(|_| lp.adapting_cycle(method, &mut restarts))
-                    .sum()
-            })
-        });
-        if restarts > 0 {
-            eprintln!(
-                "controller/{method}/lwr4_sim: rebuilt {restarts} times (left the adapt phase)"
-            );
-        }
+        bench_adapting::<Lwr4Loop>(&mut g, "lwr4_sim", method);
     }
     for method in Method::ALL {
-        // One controller that keeps adapting as it is timed (its state
-        // advances call after call, as in the control loop); rebuilt,
-        // untimed, if it leaves the adapt phase.
-        let mut pr = PointRobot::new(method);
-        let mut restarts = 0;
-        g.bench_function(format!("{method}/point_robot"), |b| {
-            b.iter_custom(|iters| {
-                (0..iters)
-                    .map(|_| pr.adapting_cycle(method, &mut restarts))
-                    .sum()
-            })
-        });
-        if restarts > 0 {
-            eprintln!(
-                "controller/{method}/point_robot: rebuilt {restarts} times (left the adapt phase)"
-            );
-        }
+        bench_adapting::<PointRobot>(&mut g, "point_robot", method);
     }
     g.finish();
+}
+
+/// `controller/{method}/{name}`: one loop that keeps adapting as it is timed
+/// (its state advances call after call, as in the control loop).
+fn bench_adapting<L: AdaptingLoop>(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    method: Method,
+) {
+    let mut lp = L::new(method);
+    let mut restarts = 0;
+    g.bench_function(format!("{method}/{name}"), |b| {
+        b.iter_custom(|iters| {
+            (0..iters)
+                .map(|_| lp.adapting_cycle(method, &mut restarts))
+                .sum()
+        })
+    });
+    if restarts > 0 {
+        eprintln!("controller/{method}/{name}: rebuilt {restarts} times (left the adapt phase)");
+    }
+}
+
+/// Single-call latency of `n` adapt-phase cycles of loop `L` (after `n / 10`
+/// untimed ones), the allocations counted inside `Controller::step`, and
+/// how often the loop was rebuilt.
+fn adapting_latency<L: AdaptingLoop>(method: Method, n: usize) -> (Latency, u32) {
+    let mut lp = L::new(method);
+    let mut restarts = 0;
+    for _ in 0..n / 10 {
+        lp.adapting_cycle(method, &mut restarts);
+    }
+    let mut allocs = 0;
+    let ns = (0..n)
+        .map(|_| {
+            let a0 = lp.ctl_allocs();
+            let d = lp.adapting_cycle(method, &mut restarts);
+            allocs += lp.ctl_allocs() - a0;
+            d.as_nanos() as u64
+        })
+        .collect();
+    (summarise(ns, allocs), restarts)
 }
 
 // ---------------------------------------------------------------------------
@@ -590,28 +627,6 @@ fn sim(c: &mut Criterion) {
 
 // ---------------------------------------------------------------------------
 // Worst case: single calls timed with Instant, and their allocations.
-
-/// Latency distribution of single calls, ns, and heap allocations per call.
-struct Latency {
-    median: u64,
-    p99: u64,
-    p9999: u64,
-    max: u64,
-    allocs_per_call: f64,
-}
-
-fn summarise(mut ns: Vec<u64>, allocs: u64) -> Latency {
-    let calls = ns.len();
-    ns.sort_unstable();
-    let at = |q: f64| ns[((calls as f64 * q) as usize).min(calls - 1)];
-    Latency {
-        median: at(0.5),
-        p99: at(0.99),
-        p9999: at(0.9999),
-        max: ns[calls - 1],
-        allocs_per_call: allocs as f64 / calls as f64,
-    }
-}
 
 /// Times `calls` single calls of `op` (index → duration of the timed part),
 /// after `calls / 10` untimed warm-up calls; the buffer is allocated first.
@@ -713,52 +728,21 @@ fn worst_case(_: &mut Criterion) {
         report(&format!("law/{method}/6dof_50k_{}_hot", sel.name()), n, l);
     }
 
-    for method in Method::ALL {
-        let mut lp = Lwr4Loop::new(method);
-        let n = scale(50_000);
-        let mut restarts = 0;
-        for _ in 0..n / 10 {
-            lp.adapting_cycle(method, &mut restarts);
-        }
-        let mut allocs = 0;
-        let ns = (0..n)
-            .map(|_| {
-                let a0 = lp.ctl_allocs;
-                let d = lp.adapting_cycle(method, &mut restarts);
-                allocs += lp.ctl_allocs - a0;
-                d.as_nanos() as u64
-            })
-            .collect();
-        let l = summarise(ns, allocs);
-        report(&format!("controller/{method}/lwr4_sim"), n, l);
+    let report_adapting = |name: &str, n: usize, (l, restarts): (Latency, u32)| {
+        report(name, n, l);
         if restarts > 0 {
             eprintln!("    (rebuilt {restarts} times: the controller left the adapt phase)");
         }
+    };
+    for method in Method::ALL {
+        let n = scale(50_000);
+        let name = format!("controller/{method}/lwr4_sim");
+        report_adapting(&name, n, adapting_latency::<Lwr4Loop>(method, n));
     }
     for method in Method::ALL {
-        let mut pr = PointRobot::new(method);
         let n = scale(200_000);
-        let mut restarts = 0;
-        for _ in 0..n / 10 {
-            pr.adapting_cycle(method, &mut restarts);
-        }
-        let mut allocs = 0;
-        let ns = (0..n)
-            .map(|_| {
-                let a0 = pr.ctl_allocs;
-                let d = pr.adapting_cycle(method, &mut restarts);
-                allocs += pr.ctl_allocs - a0;
-                d.as_nanos() as u64
-            })
-            .collect();
-        report(
-            &format!("controller/{method}/point_robot"),
-            n,
-            summarise(ns, allocs),
-        );
-        if restarts > 0 {
-            eprintln!("    (rebuilt {restarts} times: the controller left the adapt phase)");
-        }
+        let name = format!("controller/{method}/point_robot");
+        report_adapting(&name, n, adapting_latency::<PointRobot>(method, n));
     }
 
     for robot in RobotModel::ALL {

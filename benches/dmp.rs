@@ -23,6 +23,9 @@ use std::time::Instant;
 
 #[path = "common/alloc.rs"]
 mod alloc;
+#[path = "common/latency.rs"]
+mod samples;
+use samples::{Latency, summarise};
 
 #[global_allocator]
 static GLOBAL: alloc::Counting = alloc::Counting;
@@ -301,16 +304,6 @@ fn bench_kinematics(c: &mut Criterion) {
 // ---------------------------------------------------------------------------
 // Worst case: individual calls timed with Instant.
 
-/// Latency distribution of single calls, ns, and heap allocations per call
-/// (`None` where the loop also ran untimed work between the calls).
-struct Latency {
-    median: u64,
-    p99: u64,
-    p9999: u64,
-    max: u64,
-    allocs_per_call: Option<f64>,
-}
-
 /// Times `calls` individual calls of `op` (after `calls / 10` untimed warm-up
 /// calls). The sample buffer is allocated before timing.
 fn latency(calls: usize, mut op: impl FnMut(usize)) -> Latency {
@@ -324,11 +317,7 @@ fn latency(calls: usize, mut op: impl FnMut(usize)) -> Latency {
         op(i);
         *slot = t0.elapsed().as_nanos() as u64;
     }
-    let allocs = alloc::allocations() - a0;
-    Latency {
-        allocs_per_call: Some(allocs as f64 / calls as f64),
-        ..summarise(ns)
-    }
+    summarise(ns, alloc::allocations() - a0)
 }
 
 /// Prints median, p99, p99.99 and max of single calls of every benchmarked
@@ -358,12 +347,9 @@ fn worst_case(_: &mut Criterion) {
         "operation", "median", "p99", "p99.99", "max", "allocs"
     );
     let report = |name: &str, l: Latency| {
-        let allocs = l
-            .allocs_per_call
-            .map_or_else(|| "-".to_string(), |a| format!("{a:.2}"));
         eprintln!(
-            "{name:<44} {:>8} {:>8} {:>8} {:>8} {allocs:>7}",
-            l.median, l.p99, l.p9999, l.max
+            "{name:<44} {:>8} {:>8} {:>8} {:>8} {:>7.2}",
+            l.median, l.p99, l.p9999, l.max, l.allocs_per_call
         );
     };
 
@@ -401,7 +387,7 @@ fn worst_case(_: &mut Criterion) {
     }
     report(
         "ilwr/update_imitation_6dof_50kernels",
-        with_allocs(summarise(ns), a0, calls),
+        summarise(ns, alloc::allocations() - a0),
     );
     let mut ns = vec![0u64; calls];
     let a0 = alloc::allocations();
@@ -415,7 +401,7 @@ fn worst_case(_: &mut Criterion) {
     }
     report(
         "ilwr/update_with_error_6dof_50kernels",
-        with_allocs(summarise(ns), a0, calls),
+        summarise(ns, alloc::allocations() - a0),
     );
 
     let signal = periodic_signal(1, 6);
@@ -469,28 +455,6 @@ fn worst_case(_: &mut Criterion) {
             );
         }),
     );
-}
-
-/// `l` with the allocations counted since `a0`, per call.
-fn with_allocs(l: Latency, a0: u64, calls: usize) -> Latency {
-    Latency {
-        allocs_per_call: Some((alloc::allocations() - a0) as f64 / calls as f64),
-        ..l
-    }
-}
-
-/// The [`Latency`] of samples timed elsewhere.
-fn summarise(mut ns: Vec<u64>) -> Latency {
-    ns.sort_unstable();
-    let calls = ns.len();
-    let at = |q: f64| ns[((calls as f64 * q) as usize).min(calls - 1)];
-    Latency {
-        median: at(0.5),
-        p99: at(0.99),
-        p9999: at(0.9999),
-        max: ns[calls - 1],
-        allocs_per_call: None,
-    }
 }
 
 criterion_group!(
