@@ -268,6 +268,12 @@ impl DerivativeFilter {
         (self.x, self.xd, self.xdd)
     }
 
+    /// The filter's lag at low frequencies, `2/ω_c` s.
+    #[must_use]
+    pub fn delay_s(&self) -> f64 {
+        2.0 / self.wc
+    }
+
     /// Back to unprimed (the next sample initialises the state).
     pub fn reset(&mut self) {
         self.x = 0.0;
@@ -540,7 +546,7 @@ impl ForceAdaptation {
                         // transformation system is critically damped).
                         let c = dmp.config();
                         let omega = dmp.frequency();
-                        let delay = 2.0 / (std::f64::consts::TAU * self.cfg.derivative_cutoff_hz)
+                        let delay = self.filters[j].delay_s()
                             + 2.0 / (omega * (c.alpha_z * c.beta_z).sqrt());
                         let phase = dmp.phase() - omega * delay;
                         ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
@@ -550,8 +556,7 @@ impl ForceAdaptation {
                         // The derivative filter delays q by about 2/ω_c: give the
                         // correction to the kernels of the phase it was measured at.
                         // (Derived's δf already inverts the DMP's dynamics.)
-                        let delay = 2.0 / (std::f64::consts::TAU * self.cfg.derivative_cutoff_hz);
-                        let phase = dmp.phase() - dmp.frequency() * delay;
+                        let phase = dmp.phase() - dmp.frequency() * self.filters[j].delay_s();
                         ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
                             .map_err(dmp_error)?;
                     }
