@@ -52,12 +52,12 @@ static GLOBAL: alloc::Counting = alloc::Counting;
 
 use criterion::measurement::WallTime;
 use criterion::{BatchSize, BenchmarkGroup, Criterion, criterion_group, criterion_main};
-use perimo::controller::{
-    CartesianCommand, Controller, ControllerConfig, Feedback, Inputs, JointCommander, Output, Phase,
-};
 use perimo_adapt::{
     AdaptationConfig, Chain, ForceAdaptation, ForceSample, GestureCoach, GestureConfig,
     GestureFrame, GestureKind, Method,
+};
+use perimo_controller::{
+    CartesianCommand, Controller, ControllerConfig, Feedback, Inputs, JointCommander, Output, Phase,
 };
 use perimo_dmp::{DmpConfig, Ilwr, IlwrConfig, PeriodicDmp, Skill};
 use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, Surface, World};

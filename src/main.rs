@@ -1,10 +1,14 @@
 //! The `perimo` command line.
 
 use clap::{Parser, Subcommand};
-use perimo::scenario::{
-    CoachSpec, Scenario, SurfaceSpec, parse_robot, run_scenario, summary_table,
-};
 use perimo_adapt::Method;
+use perimo_controller::ConfigError;
+use perimo_runtime::config::DaemonConfig;
+use perimo_runtime::daemon::{RunOptions, run_daemon, summary_text};
+use perimo_runtime::sim_server::{SimServerOptions, run_sim_server};
+use perimo_runtime::wipe::{Scenario, run_scenario, summary_table};
+use perimo_runtime::{CoachSpec, SurfaceSpec};
+use perimo_sim::RobotModel;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -76,8 +80,8 @@ struct RunArgs {
 #[derive(clap::Args, Debug)]
 struct SimServerArgs {
     /// The arm: kuka-lwr4, armar3, cbi.
-    #[arg(long, value_parser = parse_robot)]
-    robot: perimo_sim::RobotModel,
+    #[arg(long)]
+    robot: RobotModel,
     /// The surface: flat, tilted:DEG, curved:RADIUS_M, step:HEIGHT_M.
     #[arg(long, default_value = "tilted:10")]
     surface: SurfaceSpec,
@@ -109,26 +113,27 @@ struct SimServerArgs {
 #[derive(clap::Args, Debug)]
 struct WipeArgs {
     /// The arm: kuka-lwr4, armar3, cbi.
-    #[arg(long, default_value = "kuka-lwr4", value_parser = parse_robot)]
-    robot: perimo_sim::RobotModel,
+    #[arg(long, default_value = "kuka-lwr4")]
+    robot: RobotModel,
     /// The surface: flat, tilted:DEG, curved:RADIUS_M, step:HEIGHT_M.
     #[arg(long, default_value = "tilted:10")]
     surface: SurfaceSpec,
-    /// The adaptation law: change-reference, direct, derived.
-    #[arg(long, default_value = "change-reference")]
-    method: Method,
-    /// Desired contact force, N.
-    #[arg(long, default_value_t = 6.0)]
-    force: f64,
-    /// Periods of adaptation after contact.
+    /// The adaptation law: change-reference, direct, derived
+    /// [default: change-reference, or the --config file's].
+    #[arg(long)]
+    method: Option<Method>,
+    /// Desired contact force, N, in (0, 50] [default: 6, or the --config file's].
+    #[arg(long)]
+    force: Option<f64>,
+    /// Periods of adaptation after contact, 1..=1000.
     #[arg(long, default_value_t = 15)]
     periods: usize,
     /// The coach: none, force, gesture, markers.
     #[arg(long, default_value = "force")]
     coach: CoachSpec,
-    /// Control rate, Hz.
-    #[arg(long, default_value_t = 500.0)]
-    rate: f64,
+    /// Control rate, Hz, in [100, 2000] [default: 500, or the --config file's].
+    #[arg(long)]
+    rate: Option<f64>,
     /// Seed of the simulated noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -143,10 +148,14 @@ struct WipeArgs {
     quiet: bool,
     /// Take the controller's settings from FILE (the `[controller]` table of
     /// a `perimo run` configuration, see `perimo config --default`);
-    /// --method, --force and --rate override its method, force and rate.
+    /// --method, --force and --rate override its method, force and rate
+    /// when they are given.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
 }
+
+/// Exit code of input refused before anything ran.
+const REFUSED: u8 = 2;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -159,13 +168,18 @@ fn main() -> ExitCode {
     }
 }
 
+/// Prints `error: {e}` and returns the exit code of refused input.
+fn refuse(e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(REFUSED)
+}
+
 fn gesture_probe(a: ProbeArgs) -> ExitCode {
-    use perimo::msg::{GestureMsg, monotonic_now_ns};
-    use perimo::stats::LatencyHistogram;
-    use perimo::transport::{Transport, TransportConfig};
+    use perimo_ipc::msg::{GestureMsg, RejectReason, monotonic_now_ns};
+    use perimo_ipc::transport::{Transport, TransportConfig};
+    use perimo_runtime::stats::LatencyHistogram;
     if !(a.duration.is_finite() && a.duration > 0.0 && a.duration <= 3600.0) {
-        eprintln!("error: --duration must be in (0, 3600] s");
-        return ExitCode::from(2);
+        return refuse("--duration must be in (0, 3600] s");
     }
     let node = format!("perimo-gesture-probe-{}", std::process::id());
     let t = match Transport::new(&node, TransportConfig::with_prefix(a.prefix.clone())) {
@@ -197,7 +211,7 @@ fn gesture_probe(a: ProbeArgs) -> ExitCode {
         }
     }
     let c = sub.counters();
-    let reasons: serde_json::Map<String, serde_json::Value> = perimo::msg::RejectReason::ALL
+    let reasons: serde_json::Map<String, serde_json::Value> = RejectReason::ALL
         .iter()
         .filter(|r| c.by_reason[r.index()] > 0)
         .map(|r| (format!("{r:?}"), c.by_reason[r.index()].into()))
@@ -212,19 +226,66 @@ fn gesture_probe(a: ProbeArgs) -> ExitCode {
     ExitCode::SUCCESS
 }
 
+/// The scenario of `perimo wipe`'s arguments: the `--config` file's
+/// controller, then each of --method, --force and --rate that is given.
+fn scenario_of(a: &WipeArgs) -> Result<Scenario, String> {
+    // Without a file, the method's own default gains (`ControllerConfig::new`).
+    let method = a.method.unwrap_or(Method::ChangeReference);
+    let mut sc = Scenario::new(a.robot, a.surface, method);
+    if let Some(p) = &a.config {
+        let c = DaemonConfig::load(p).map_err(|e| e.to_string())?;
+        if c.controller.space != perimo_controller::MotionSpace::Task {
+            return Err(format!(
+                "{}: controller.space = \"joint\": `perimo wipe` runs the task-space \
+                 wiping pipeline; a joint-space controller runs with `perimo run`",
+                p.display()
+            ));
+        }
+        sc.controller = c.controller;
+    }
+    // Over a file, the given method with the file's gains.
+    if let Some(m) = a.method {
+        sc.controller.adaptation.method = m;
+    }
+    if let Some(f) = a.force {
+        sc.controller.force_target_n = f;
+    }
+    if let Some(r) = a.rate {
+        sc.controller.rate_hz = r;
+    }
+    sc.periods = a.periods;
+    sc.coach = a.coach;
+    sc.seed = a.seed;
+    sc.progress = !a.quiet;
+    if let Some(p) = &a.skill {
+        sc.skill = Some(perimo_dmp::Skill::load(p).map_err(|e| e.to_string())?);
+    }
+    sc.validate()
+        .map_err(|e| flag_error(&e, a.config.is_some()))?;
+    Ok(sc)
+}
+
+/// A refused value, named as the user gave it: the flag, or the key of the
+/// `--config` file.
+fn flag_error(e: &ConfigError, from_file: bool) -> String {
+    let flag = match e.key.as_str() {
+        "rate_hz" => Some("--rate"),
+        "force_target_n" => Some("--force"),
+        "periods" => Some("--periods"),
+        _ => None,
+    };
+    match (flag, from_file) {
+        (Some(f), false) => format!("{f}: {}", e.reason),
+        (Some(f), true) => format!("{f} (or controller.{} of --config): {}", e.key, e.reason),
+        (None, _) => format!("controller.{}: {}", e.key, e.reason),
+    }
+}
+
 fn wipe(a: WipeArgs) -> ExitCode {
-    if !(a.force.is_finite() && a.force > 0.0 && a.force <= 50.0) {
-        eprintln!("error: --force must be in (0, 50] N, got {}", a.force);
-        return ExitCode::from(2);
-    }
-    if !(a.rate.is_finite() && (100.0..=2000.0).contains(&a.rate)) {
-        eprintln!("error: --rate must be in [100, 2000] Hz, got {}", a.rate);
-        return ExitCode::from(2);
-    }
-    if a.periods == 0 || a.periods > 1000 {
-        eprintln!("error: --periods must be in 1..=1000, got {}", a.periods);
-        return ExitCode::from(2);
-    }
+    let mut sc = match scenario_of(&a) {
+        Ok(sc) => sc,
+        Err(e) => return refuse(e),
+    };
     let out = a.out.unwrap_or_else(|| {
         let secs = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -232,40 +293,7 @@ fn wipe(a: WipeArgs) -> ExitCode {
             .unwrap_or(0);
         PathBuf::from("runs").join(format!("{secs}"))
     });
-    let mut sc = Scenario::new(a.robot, a.surface, a.method);
-    sc.force_n = a.force;
-    sc.periods = a.periods;
-    sc.coach = a.coach;
-    sc.rate_hz = a.rate;
-    sc.seed = a.seed;
     sc.out_dir = Some(out.clone());
-    sc.progress = !a.quiet;
-    if let Some(p) = &a.config {
-        match perimo::config::DaemonConfig::load(p) {
-            Ok(c) if c.controller.space != perimo::controller::MotionSpace::Task => {
-                eprintln!(
-                    "error: {}: controller.space = \"joint\": `perimo wipe` runs the task-space \
-                     wiping pipeline; a joint-space controller runs with `perimo run`",
-                    p.display()
-                );
-                return ExitCode::from(2);
-            }
-            Ok(c) => sc.controller = c.controller,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        }
-    }
-    if let Some(p) = &a.skill {
-        match perimo_dmp::Skill::load(p) {
-            Ok(s) => sc.skill = Some(s),
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        }
-    }
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handler(stop.clone());
     match run_scenario(&sc, Some(stop.clone())) {
@@ -292,21 +320,18 @@ fn install_signal_handler(stop: Arc<AtomicBool>) {
 
 fn config_cmd(a: ConfigArgs) -> ExitCode {
     if a.default {
-        print!("{}", perimo::config::default_toml());
+        print!("{}", perimo_runtime::config::default_toml());
         return ExitCode::SUCCESS;
     }
     let Some(path) = a.check else {
-        return ExitCode::from(2);
+        return ExitCode::from(REFUSED);
     };
-    match perimo::config::DaemonConfig::load(&path) {
+    match DaemonConfig::load(&path) {
         Ok(_) => {
             println!("ok");
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("error: {}: {e}", path.display());
-            ExitCode::from(2)
-        }
+        Err(e) => refuse(format_args!("{}: {e}", path.display())),
     }
 }
 
@@ -316,20 +341,16 @@ fn duration_arg(d: Option<f64>) -> Result<Option<std::time::Duration>, ExitCode>
         Some(s) if s.is_finite() && s > 0.0 && s < 1e9 => {
             Ok(Some(std::time::Duration::from_secs_f64(s)))
         }
-        Some(s) => {
-            eprintln!("error: --duration must be a positive number of seconds, got {s}");
-            Err(ExitCode::from(2))
-        }
+        Some(s) => Err(refuse(format_args!(
+            "--duration must be a positive number of seconds, got {s}"
+        ))),
     }
 }
 
 fn run_cmd(a: RunArgs) -> ExitCode {
-    let cfg = match perimo::config::DaemonConfig::load(&a.config) {
+    let cfg = match DaemonConfig::load(&a.config) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {}: {e}", a.config.display());
-            return ExitCode::from(2);
-        }
+        Err(e) => return refuse(format_args!("{}: {e}", a.config.display())),
     };
     let duration = match duration_arg(a.duration) {
         Ok(d) => d,
@@ -337,15 +358,15 @@ fn run_cmd(a: RunArgs) -> ExitCode {
     };
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handler(stop.clone());
-    let opts = perimo::daemon::RunOptions {
+    let opts = RunOptions {
         duration,
         stop: stop.clone(),
         progress: !a.quiet,
         free_run: a.free_run,
     };
-    match perimo::daemon::run_daemon(&cfg, &opts) {
+    match run_daemon(&cfg, &opts) {
         Ok(s) => {
-            println!("{}", perimo::daemon::summary_text(&s));
+            println!("{}", summary_text(&s));
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -356,38 +377,12 @@ fn run_cmd(a: RunArgs) -> ExitCode {
 }
 
 fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
-    if !(a.rate.is_finite() && (50.0..=2000.0).contains(&a.rate)) {
-        eprintln!("error: --rate must be in [50, 2000] Hz, got {}", a.rate);
-        return ExitCode::from(2);
-    }
-    if !(a.damping_ratio.is_finite() && a.damping_ratio > 0.0 && a.damping_ratio <= 10.0) {
-        eprintln!(
-            "error: --damping-ratio must be in (0, 10], got {}",
-            a.damping_ratio
-        );
-        return ExitCode::from(2);
-    }
-    if !(a.command_max_age_ms.is_finite() && (1.0..=10_000.0).contains(&a.command_max_age_ms)) {
-        eprintln!(
-            "error: --command-max-age-ms must be in [1, 10000], got {}",
-            a.command_max_age_ms
-        );
-        return ExitCode::from(2);
-    }
-    if !(a.watchdog_ms.is_finite() && (1.0..=10_000.0).contains(&a.watchdog_ms)) {
-        eprintln!(
-            "error: --watchdog-ms must be in [1, 10000], got {}",
-            a.watchdog_ms
-        );
-        return ExitCode::from(2);
-    }
     let duration = match duration_arg(a.duration) {
         Ok(d) => d,
         Err(code) => return code,
     };
     let stop = Arc::new(AtomicBool::new(false));
-    install_signal_handler(stop.clone());
-    let opts = perimo::daemon::SimServerOptions {
+    let opts = SimServerOptions {
         robot: a.robot,
         surface: a.surface,
         rate_hz: a.rate,
@@ -397,15 +392,17 @@ fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
         command_max_age_ms: a.command_max_age_ms,
         watchdog_ms: a.watchdog_ms,
         duration,
-        stop,
+        stop: stop.clone(),
     };
+    if let Err(e) = opts.validate() {
+        return refuse(e);
+    }
+    install_signal_handler(stop);
     eprintln!(
         "perimo sim-server: {} at {} Hz on {}/robot/{{state,command}}",
-        perimo::scenario::robot_name(opts.robot),
-        opts.rate_hz,
-        opts.prefix
+        opts.robot, opts.rate_hz, opts.prefix
     );
-    match perimo::daemon::run_sim_server(&opts) {
+    match run_sim_server(&opts) {
         Ok(s) => {
             println!(
                 "{}",

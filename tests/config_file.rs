@@ -3,7 +3,7 @@
 //! inf, out of range) is rejected with the dotted key and its line, through
 //! the library and through `perimo config --check` (exit 2).
 
-use perimo::config::{ConfigFileError, DaemonConfig, Driver, default_toml};
+use perimo_runtime::config::{ConfigFileError, DaemonConfig, Driver, default_toml};
 use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_perimo");
@@ -111,7 +111,7 @@ fn a_changed_value_is_read() {
     assert_eq!(cfg.robot.driver, Driver::External);
     assert_eq!(
         cfg.robot.surface,
-        perimo::scenario::SurfaceSpec::Curved { radius_m: 0.5 }
+        perimo_runtime::SurfaceSpec::Curved { radius_m: 0.5 }
     );
     let text = edit("controller.adaptation", "method", "method = \"derived\"");
     let cfg = DaemonConfig::from_toml_str(&text).unwrap();

@@ -2,8 +2,8 @@
 //! allocator watches the demonstration, the reproduction, seeking, adapting
 //! and coaching (gestures, pushes, markers) against a simple elastic table.
 
-use perimo::controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
 use perimo_adapt::{GestureFrame, GestureKind, Method};
+use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::f64::consts::TAU;
@@ -130,8 +130,8 @@ fn every_phase_of_the_control_step_allocates_nothing() {
 /// The arm is a perfect position-controlled LWR-4: it is where it is told.
 #[test]
 fn the_joint_space_step_allocates_nothing() {
-    use perimo::controller::MotionSpace;
     use perimo_adapt::Chain;
+    use perimo_controller::MotionSpace;
     let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/kuka_lwr4.urdf");
     let chain = Chain::from_urdf_file(urdf, "base_link", "tool_tip").unwrap();
     let mut ws = chain.workspace();

@@ -2,8 +2,8 @@
 //! readings keep the last safe command and lead to hold after the timeout,
 //! a force above the limit holds, a lost contact sends it back to seeking.
 
-use perimo::controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
 use perimo_adapt::Method;
+use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
 use std::f64::consts::TAU;
 
 const DT: f64 = 0.002;

@@ -6,8 +6,9 @@
 //! Every test uses its own service prefix and output directory.
 
 mod support;
-use perimo::msg::{ControllerPhase, StateMsg, monotonic_now_ns};
-use perimo::transport::Subscriber;
+use perimo_controller::Phase;
+use perimo_ipc::msg::{StateMsg, codes, monotonic_now_ns};
+use perimo_ipc::transport::Subscriber;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -85,10 +86,7 @@ fn the_daemon_drives_a_sim_server_over_shared_memory() {
     let mut run = spawn_run(&dir, &cfg, Some(4.0));
     // The daemon steps its controller only once it has a robot state.
     let s = wait_state(&mut sub, Duration::from_secs(20), |m| m.time_s > 0.5);
-    assert_eq!(
-        ControllerPhase::from_u32(s.phase),
-        Some(ControllerPhase::Demonstrate)
-    );
+    assert_eq!(codes::phase_of(s.phase), Some(Phase::Demonstrate));
     // The tool position the daemon publishes is the server's: the LWR-4's
     // home pose above its wiping centre (0.55, 0, 0.15).
     let x = s.tool_position;
@@ -156,14 +154,14 @@ fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
     let (_t, mut sub) = state_subscriber("kill", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     wait_state(&mut sub, Duration::from_secs(20), |m| {
-        m.time_s > 1.0 && m.phase == ControllerPhase::Demonstrate as u32
+        m.time_s > 1.0 && m.phase == codes::phase(Phase::Demonstrate)
     });
     // SIGKILL: the server cannot say goodbye.
     server.0.kill().unwrap();
     let killed = monotonic_now_ns();
     server.0.wait().unwrap();
     let hold = wait_state(&mut sub, Duration::from_secs(5), |m| {
-        m.phase == ControllerPhase::Hold as u32
+        m.phase == codes::phase(Phase::Hold)
     });
     let after_ms = hold.timestamp_ns.saturating_sub(killed) as f64 / 1e6;
     // The last state arrived at most a few cycles before the kill; the hold
@@ -304,7 +302,8 @@ fn load_and_save(skill: &Path, dir: &Path) -> (&'static str, String) {
 /// A skill learned and adapted in-process (faster than real time) for the
 /// LWR-4 on the 10° table, saved in `dir`.
 fn learned_skill(dir: &Path) -> std::path::PathBuf {
-    use perimo::scenario::{Scenario, SurfaceSpec, run_scenario};
+    use perimo_runtime::SurfaceSpec;
+    use perimo_runtime::wipe::{Scenario, run_scenario};
     let mut sc = Scenario::new(
         perimo_sim::RobotModel::KukaLwr4,
         SurfaceSpec::Tilted { degrees: 10.0 },
@@ -323,8 +322,8 @@ fn learned_skill(dir: &Path) -> std::path::PathBuf {
 #[test]
 fn the_sim_server_lifts_the_arm_off_when_the_daemon_dies() {
     let _one = exclusive();
-    use perimo::msg::RobotStateMsg;
-    use perimo::transport::{Transport, TransportConfig};
+    use perimo_ipc::msg::RobotStateMsg;
+    use perimo_ipc::transport::{Transport, TransportConfig};
     let dir = scratch("watchdog");
     let p = prefix("watchdog");
     let skill = learned_skill(&dir);
@@ -348,7 +347,7 @@ fn the_sim_server_lifts_the_arm_off_when_the_daemon_dies() {
     let mut run = spawn_run(&dir, &cfg, None);
     // Pressing: two seconds into adaptation.
     let s = wait_state(&mut sub, Duration::from_secs(40), |m| {
-        m.phase == ControllerPhase::Adapt as u32 && m.force[2] > 4.0
+        m.phase == codes::phase(Phase::Adapt) && m.force[2] > 4.0
     });
     let t_adapt = s.time_s;
     wait_state(&mut sub, Duration::from_secs(20), |m| {

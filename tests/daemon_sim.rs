@@ -7,8 +7,9 @@
 //! Every test uses its own service prefix and output directory.
 
 mod support;
-use perimo::msg::{ControllerPhase, StateMsg, monotonic_now_ns};
-use perimo::transport::{Subscriber, Transport, TransportConfig};
+use perimo_controller::Phase;
+use perimo_ipc::msg::{StateMsg, codes, monotonic_now_ns};
+use perimo_ipc::transport::{Subscriber, Transport, TransportConfig};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
@@ -38,10 +39,7 @@ fn a_run_shorter_than_learning_stops_cleanly_with_a_log_and_a_skill() {
     let mut run = spawn_run(&dir, &cfg, Some(3.0));
     // The daemon publishes its state every cycle while it learns.
     let s = first_state(&mut sub, Duration::from_secs(20));
-    assert_eq!(
-        ControllerPhase::from_u32(s.phase),
-        Some(ControllerPhase::Demonstrate)
-    );
+    assert_eq!(codes::phase_of(s.phase), Some(Phase::Demonstrate));
     std::thread::sleep(Duration::from_millis(200));
     let s2 = first_state(&mut sub, Duration::from_secs(5));
     assert!(
@@ -149,10 +147,7 @@ fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
     let (_t2, mut sub2) = state_subscriber("sigint-load", &p2);
     let mut run2 = spawn_run(&dir2, &cfg2, Some(1.5));
     let s = first_state(&mut sub2, Duration::from_secs(20));
-    assert_eq!(
-        ControllerPhase::from_u32(s.phase),
-        Some(ControllerPhase::Reproduce)
-    );
+    assert_eq!(codes::phase_of(s.phase), Some(Phase::Reproduce));
     // The frequency is the skill's.
     assert!(
         (s.omega - saved.frequency).abs() < 1e-9 * saved.frequency.abs().max(1.0),
@@ -181,7 +176,8 @@ fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
 
 #[test]
 fn demonstration_and_coach_inputs_arrive_over_shared_memory() {
-    use perimo::msg::{DemoPoseMsg, GestureKind, GestureMsg, MarkersMsg};
+    use perimo_adapt::GestureKind;
+    use perimo_ipc::msg::{DemoPoseMsg, GestureMsg, MarkersMsg, codes};
     let dir = scratch("inputs");
     let p = prefix("inputs");
     let cfg = write_config(&dir, &p, &[("source", "source = \"external\"".into())]);
@@ -214,7 +210,7 @@ fn demonstration_and_coach_inputs_arrive_over_shared_memory() {
         sent += 1;
         if k.is_multiple_of(4) {
             let g = GestureMsg {
-                gesture: GestureKind::OpenHand as u32,
+                gesture: codes::gesture(GestureKind::OpenHand),
                 timestamp_ns: now,
                 left_wrist: [0.8, 0.0, 0.2],
                 ..GestureMsg::default()

@@ -17,9 +17,11 @@
 //! `--exact <child> --ignored` and an environment variable.
 
 mod support;
-use perimo::msg::{ControllerPhase, GestureKind, GestureMsg, StateMsg, monotonic_now_ns};
-use perimo::transport::{Subscriber, Transport, TransportConfig};
+use perimo_adapt::GestureKind;
+use perimo_controller::Phase;
 use perimo_dmp::Skill;
+use perimo_ipc::msg::{GestureMsg, StateMsg, codes, monotonic_now_ns};
+use perimo_ipc::transport::{Subscriber, Transport, TransportConfig};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -49,7 +51,7 @@ fn child_gesture_publisher() {
     let mut announced = false;
     loop {
         let g = GestureMsg {
-            gesture: GestureKind::OpenHand as u32,
+            gesture: codes::gesture(GestureKind::OpenHand),
             timestamp_ns: monotonic_now_ns(),
             left_wrist: [0.8, 0.0, 0.2],
             ..GestureMsg::default()
@@ -130,8 +132,8 @@ fn wait_word(out: &mut BufReader<std::process::ChildStdout>, word: &str) {
     }
 }
 
-fn phase_of(m: &StateMsg) -> Option<ControllerPhase> {
-    ControllerPhase::from_u32(m.phase)
+fn phase_of(m: &StateMsg) -> Option<Phase> {
+    codes::phase_of(m.phase)
 }
 
 /// Polls `sub` until `pred` holds; returns the message and when it was seen.
@@ -188,35 +190,35 @@ fn gesture_publisher_killed_mid_session() {
     let p = prefix("gesture-kill");
     let load = format!("load = {:?}", skill.display().to_string());
     let cfg = write_config(&dir, &p, &[("save", load)]);
-    let daemon_cfg = perimo::config::DaemonConfig::load(&cfg).unwrap();
+    let daemon_cfg = perimo_runtime::config::DaemonConfig::load(&cfg).unwrap();
     let max_age = Duration::from_secs_f64(daemon_cfg.transport.gesture_max_age_ms / 1e3);
     let release = Duration::from_secs_f64(daemon_cfg.controller.coach_release_s);
     let (_t, mut sub) = state_subscriber("gesture-kill", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     wait_state(&mut sub, Duration::from_secs(30), "adapt", |m| {
-        phase_of(m) == Some(ControllerPhase::Adapt)
+        phase_of(m) == Some(Phase::Adapt)
     });
 
     // 1. A coach gestures: the daemon coaches.
     let (mut coach, mut out) = spawn_child("child_gesture_publisher", (GESTURE_PREFIX, &p));
     wait_word(&mut out, "PUBLISHING");
     wait_state(&mut sub, Duration::from_secs(5), "coach", |m| {
-        phase_of(m) == Some(ControllerPhase::Coach)
+        phase_of(m) == Some(Phase::Coach)
     });
     std::thread::sleep(Duration::from_millis(500));
     let (m, _) = wait_state(&mut sub, Duration::from_secs(1), "state", |_| true);
-    assert_eq!(phase_of(&m), Some(ControllerPhase::Coach));
+    assert_eq!(phase_of(&m), Some(Phase::Coach));
 
     // 2. The coach's process dies mid-gesture.
     coach.0.kill().unwrap();
     coach.0.wait().unwrap();
     let killed = Instant::now();
     let (m, back) = wait_state(&mut sub, Duration::from_secs(5), "adapt again", |m| {
-        phase_of(m) != Some(ControllerPhase::Coach)
+        phase_of(m) != Some(Phase::Coach)
     });
     assert_eq!(
         phase_of(&m),
-        Some(ControllerPhase::Adapt),
+        Some(Phase::Adapt),
         "after the coach died the daemon wipes on"
     );
     // The last gesture goes stale after gesture_max_age_ms, coaching ends
@@ -232,7 +234,7 @@ fn gesture_publisher_killed_mid_session() {
     let period = std::f64::consts::TAU / m.omega;
     std::thread::sleep(Duration::from_secs_f64(2.5 * period));
     let (m, _) = wait_state(&mut sub, Duration::from_secs(1), "state", |_| true);
-    assert_eq!(phase_of(&m), Some(ControllerPhase::Adapt));
+    assert_eq!(phase_of(&m), Some(Phase::Adapt));
     assert!(m.time_s > t0 + 2.0 * period);
     assert!(m.period_index >= p0 + 2, "{} -> {}", p0, m.period_index);
 
@@ -240,12 +242,12 @@ fn gesture_publisher_killed_mid_session() {
     let (mut coach2, mut out2) = spawn_child("child_gesture_publisher", (GESTURE_PREFIX, &p));
     wait_word(&mut out2, "PUBLISHING");
     wait_state(&mut sub, Duration::from_secs(5), "coach again", |m| {
-        phase_of(m) == Some(ControllerPhase::Coach)
+        phase_of(m) == Some(Phase::Coach)
     });
     coach2.0.kill().unwrap();
     coach2.0.wait().unwrap();
     wait_state(&mut sub, Duration::from_secs(5), "adapt at last", |m| {
-        phase_of(m) == Some(ControllerPhase::Adapt)
+        phase_of(m) == Some(Phase::Adapt)
     });
 
     run.signal(libc::SIGTERM);
@@ -285,7 +287,7 @@ fn a_killed_daemon_leaves_the_saved_skill_intact_and_a_readable_log() {
     let (_t, mut sub) = state_subscriber("daemon-kill", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     wait_state(&mut sub, Duration::from_secs(30), "adapt", |m| {
-        phase_of(m) == Some(ControllerPhase::Adapt) && m.time_s > 4.0
+        phase_of(m) == Some(Phase::Adapt) && m.time_s > 4.0
     });
     let (last, _) = wait_state(&mut sub, Duration::from_secs(1), "state", |_| true);
     run.0.kill().unwrap(); // SIGKILL: no shutdown, no finish, no save

@@ -16,9 +16,10 @@
 //!   force limit: the controller holds and backs off, and the force the
 //!   sponge feels stays under the limit plus [`STEP_MARGIN_N`].
 
-use perimo::controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
-use perimo::scenario::{SurfaceSpec, sim_config};
 use perimo_adapt::Method;
+use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
+use perimo_runtime::SurfaceSpec;
+use perimo_runtime::bridge::sim_config;
 use perimo_sim::{
     Command, Demonstrator, ImpedanceCommand, RobotModel, RobotState, Surface, WipingPattern, World,
 };

@@ -15,10 +15,10 @@
 //!   controller takes never yields a non-finite command or one outside the
 //!   workspace box.
 
-use perimo::config::{ConfigFileError, DaemonConfig, default_toml};
-use perimo::controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
 use perimo_adapt::Method;
+use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
 use perimo_dmp::{DmpConfig, PeriodicDmp, Skill};
+use perimo_runtime::config::{ConfigFileError, DaemonConfig, default_toml};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 use std::path::Path;
@@ -279,7 +279,7 @@ proptest! {
 
     #[test]
     fn mutated_configurations_are_rejected_by_key_or_safe(e in prop::collection::vec(edit(), 1..4)) {
-        let mut text = default_toml();
+        let mut text = default_toml().to_string();
         for x in &e {
             text = apply(&text, x);
         }

@@ -17,8 +17,10 @@
 //!   robot state).
 
 mod support;
-use perimo::msg::*;
-use perimo::transport::{Publisher, Subscriber, Transport, TransportConfig};
+use perimo_adapt::{GestureKind, Hand};
+use perimo_controller::Phase;
+use perimo_ipc::msg::*;
+use perimo_ipc::transport::{Publisher, Subscriber, Transport, TransportConfig};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 use rand::{Rng, SeedableRng};
@@ -61,8 +63,8 @@ fn to_bytes<T: Message>(m: &T) -> Vec<u8> {
 /// Valid messages of each type at `now`.
 fn gesture(now: u64) -> GestureMsg {
     GestureMsg {
-        gesture: GestureKind::TwoFingerPull as u32,
-        hand: Hand::Right as u32,
+        gesture: codes::gesture(GestureKind::TwoFingerPull),
+        hand: codes::hand(Hand::Right),
         timestamp_ns: now,
         left_wrist: [0.7, 0.1, 0.3],
         left_elbow: [0.9, 0.2, 0.2],
@@ -95,7 +97,7 @@ fn demo(now: u64) -> DemoPoseMsg {
 
 fn state(now: u64) -> StateMsg {
     StateMsg {
-        phase: ControllerPhase::Adapt as u32,
+        phase: codes::phase(Phase::Adapt),
         timestamp_ns: now,
         time_s: 12.0,
         phi: 1.0,
@@ -196,7 +198,7 @@ impl Accepted for DemoPoseMsg {
 
 impl Accepted for StateMsg {
     fn usable(&self) -> bool {
-        ControllerPhase::from_u32(self.phase).is_some()
+        codes::phase_of(self.phase).is_some()
             && [self.time_s, self.phi, self.omega, self.desired_force]
                 .iter()
                 .all(|v| v.is_finite())
@@ -580,16 +582,13 @@ fn a_daemon_fed_invalid_inputs_counts_them_and_never_uses_them() {
             .unwrap();
         // The daemon's state: only ever the valid robot's, never NaN.
         while let Some(s) = states.latest(monotonic_now_ns()) {
-            if s.phase != ControllerPhase::Idle as u32 {
+            if s.phase != codes::PHASE_IDLE {
                 seen_states += 1;
                 assert_eq!(
                     s.tool_position, good,
                     "an invalid robot state reached the controller"
                 );
-                assert_eq!(
-                    ControllerPhase::from_u32(s.phase),
-                    Some(ControllerPhase::Demonstrate)
-                );
+                assert_eq!(codes::phase_of(s.phase), Some(Phase::Demonstrate));
                 assert!(s.desired_position.iter().all(|v| v.is_finite()));
             }
         }

@@ -6,11 +6,12 @@
 //! moves towards the hand and the rest stays; the joint trajectories change;
 //! pointing moves the centre, the open hand slows the motion down.
 
-use perimo::controller::{
+use perimo_adapt::{Chain, GestureFrame, GestureKind, Method};
+use perimo_controller::{
     Controller, ControllerConfig, Feedback, Inputs, MotionSpace, Output, Phase,
 };
-use perimo::scenario::{SurfaceSpec, sim_config};
-use perimo_adapt::{Chain, GestureFrame, GestureKind, Method};
+use perimo_runtime::SurfaceSpec;
+use perimo_runtime::bridge::sim_config;
 use perimo_sim::{Command, Demonstrator, ImpedanceCommand, RobotModel, WipingPattern, World};
 use std::f64::consts::TAU;
 
@@ -26,7 +27,7 @@ struct Rig {
 }
 
 fn feedback(world: &World) -> Feedback {
-    Feedback::from_sim(world.time(), world.state())
+    perimo_runtime::bridge::feedback_from_sim(world.time(), world.state())
 }
 
 fn command(out: &Output) -> Command {

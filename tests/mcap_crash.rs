@@ -8,7 +8,7 @@
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
-use perimo::mcaplog::*;
+use perimo_log::*;
 
 const CHILD_PATH: &str = "PERIMO_TEST_MCAP_CHILD_PATH";
 const RECORDS: u64 = 1000;

@@ -4,9 +4,10 @@
 use std::collections::BTreeMap;
 
 use mcap::read::Summary;
-use perimo::mcaplog::*;
-use perimo::msg::{ControllerPhase, GestureKind, Hand};
-use perimo::rtqueue;
+use perimo_adapt::{GestureKind, Hand};
+use perimo_controller::Phase;
+use perimo_controller::rtqueue;
+use perimo_log::*;
 use serde_json::Value;
 
 fn temp_path(name: &str) -> std::path::PathBuf {
@@ -24,8 +25,8 @@ fn records() -> Vec<LogRecord> {
     let mut out = Vec::new();
     out.push(LogRecord::Transition(TransitionRecord {
         timestamp_ns: 0,
-        from: ControllerPhase::Idle,
-        to: ControllerPhase::Demonstrate,
+        from: Phase::Demonstrate,
+        to: Phase::Reproduce,
         reason: "start requested",
         level: LogLevel::Info,
     }));
@@ -55,7 +56,7 @@ fn records() -> Vec<LogRecord> {
         }));
         out.push(LogRecord::Phase(PhaseRecord {
             timestamp_ns: t,
-            controller_phase: ControllerPhase::Adapt,
+            controller_phase: Phase::Adapt,
             phi: (i as f64 * 0.0126) % std::f64::consts::TAU,
             omega: 6.3,
             period_index: i / 500,
@@ -115,8 +116,8 @@ fn records() -> Vec<LogRecord> {
             }
             out.push(LogRecord::Transition(TransitionRecord {
                 timestamp_ns: t,
-                from: ControllerPhase::Adapt,
-                to: ControllerPhase::Coach,
+                from: Phase::Adapt,
+                to: Phase::Coach,
                 reason: "coach touched the robot",
                 level: LogLevel::Info,
             }));
@@ -276,13 +277,13 @@ fn finished_log_has_channels_schemas_counts_and_matching_payloads() {
                 assert_eq!(v["level"], 2);
                 let m = v["message"].as_str().unwrap();
                 assert!(
-                    m == "phase idle -> demonstrate: start requested"
+                    m == "phase demonstrate -> reproduce: start requested"
                         || m == "phase adapt -> coach: coach touched the robot",
                     "{m}"
                 );
             }
             "/coach" => {
-                assert_eq!(v["gesture"], "fist_push");
+                assert_eq!(v["gesture"], "fist-push");
                 assert_eq!(v["hand"], "right");
             }
             "/phase" => assert_eq!(v["controller_phase"], "adapt"),

@@ -11,8 +11,10 @@ use std::path::PathBuf;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use perimo::msg::*;
-use perimo::transport::{Transport, TransportConfig};
+use perimo_adapt::{GestureKind, Hand};
+use perimo_controller::Phase;
+use perimo_ipc::msg::*;
+use perimo_ipc::transport::{Transport, TransportConfig};
 
 fn python() -> String {
     std::env::var("PERIMO_PYTHON").unwrap_or_else(|_| "python3".to_owned())
@@ -188,7 +190,7 @@ fn rust_publisher_reaches_a_python_iceoryx2_subscriber() {
     while !reader.is_finished() && Instant::now() < end {
         publisher
             .publish(&StateMsg {
-                phase: ControllerPhase::Coach as u32,
+                phase: codes::phase(Phase::Coach),
                 timestamp_ns: monotonic_now_ns(),
                 phi: 1.5,
                 force: [0.5, -0.25, -6.0],
@@ -203,7 +205,7 @@ fn rust_publisher_reaches_a_python_iceoryx2_subscriber() {
     assert!(status.success());
     let v: serde_json::Value = serde_json::from_str(&line).expect("python printed no sample");
     assert_eq!(v["version"], MSG_VERSION);
-    assert_eq!(v["phase"], ControllerPhase::Coach as u32);
+    assert_eq!(v["phase"], codes::phase(Phase::Coach));
     assert_eq!(v["phi"], 1.5);
     assert_eq!(v["force"], serde_json::json!([0.5, -0.25, -6.0]));
     assert_eq!(v["period_index"], 33);

@@ -6,8 +6,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use perimo::mcaplog::{ForceRecord, LogRecord};
-use perimo::rtqueue::channel;
+use perimo_controller::rtqueue::channel;
+use perimo_log::{ForceRecord, LogRecord};
 
 struct Counting;
 

@@ -1,7 +1,7 @@
 //! Semantics of the real-time SPSC queue: order, drop counting when full,
 //! and a two-thread stress test.
 
-use perimo::rtqueue::channel;
+use perimo_controller::rtqueue::channel;
 
 /// A fixed-size record like the controller's log records.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -22,8 +22,9 @@
 //! `cargo test --release --test soak -- --ignored`.
 
 mod support;
-use perimo::msg::{GestureKind, GestureMsg, monotonic_now_ns};
-use perimo::transport::{Transport, TransportConfig};
+use perimo_adapt::GestureKind;
+use perimo_ipc::msg::{GestureMsg, codes, monotonic_now_ns};
+use perimo_ipc::transport::{Transport, TransportConfig};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -97,7 +98,7 @@ fn soak(test: &str, controller_s: f64) {
                 // do not coach (a `none` gesture with a forearm pulls or
                 // pushes, eqs. (33)-(36), and an hour of that is no wipe).
                 let g = GestureMsg {
-                    gesture: GestureKind::None as u32,
+                    gesture: codes::gesture(GestureKind::None),
                     timestamp_ns: monotonic_now_ns(),
                     left_wrist: [0.8, 0.2, 0.3],
                     left_elbow: [0.8, 0.2, 0.3],
@@ -184,7 +185,7 @@ fn soak(test: &str, controller_s: f64) {
     );
     assert_eq!(published.dropped, 0);
     assert_eq!(sm["states_dropped"], 0, "{sm}");
-    let max_age_us = perimo::config::DaemonConfig::load(&cfg)
+    let max_age_us = perimo_runtime::config::DaemonConfig::load(&cfg)
         .unwrap()
         .transport
         .gesture_max_age_ms

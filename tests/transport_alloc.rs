@@ -12,8 +12,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use perimo::msg::*;
-use perimo::transport::{Transport, TransportConfig};
+use perimo_ipc::msg::*;
+use perimo_ipc::transport::{Transport, TransportConfig};
 
 struct Counting;
 

@@ -4,7 +4,7 @@
 //! accepts exactly the messages an independent statement of the rules
 //! accepts.
 
-use perimo::msg::*;
+use perimo_ipc::msg::*;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 

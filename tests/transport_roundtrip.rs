@@ -9,8 +9,10 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use perimo::msg::*;
-use perimo::transport::*;
+use perimo_adapt::{GestureKind, Hand};
+use perimo_controller::Phase;
+use perimo_ipc::msg::*;
+use perimo_ipc::transport::*;
 
 const MAX_AGE_NS: u64 = 1_000_000_000;
 
@@ -66,9 +68,9 @@ fn roundtrip_thread<T: Message + PartialEq>(test: &str, make: fn(u64) -> T) {
 
 fn gesture(now: u64) -> GestureMsg {
     GestureMsg {
-        gesture: GestureKind::TwoFingerPull as u32,
+        gesture: codes::gesture(GestureKind::TwoFingerPull),
         timestamp_ns: now,
-        hand: Hand::Right as u32,
+        hand: codes::hand(Hand::Right),
         left_wrist: [0.1, 0.2, 0.3],
         left_elbow: [0.4, 0.5, 0.6],
         right_wrist: [-0.1, -0.2, 1.3],
@@ -103,7 +105,7 @@ fn demo_pose(now: u64) -> DemoPoseMsg {
 
 fn state(now: u64) -> StateMsg {
     StateMsg {
-        phase: ControllerPhase::Adapt as u32,
+        phase: codes::phase(Phase::Adapt),
         timestamp_ns: now,
         time_s: 12.5,
         phi: 1.25,

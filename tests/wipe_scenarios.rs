@@ -2,8 +2,9 @@
 //! demonstration → learning → seeking contact → adaptation → coaching, with
 //! the thresholds of the controller issue.
 
-use perimo::scenario::{CoachSpec, RunResult, Scenario, SurfaceSpec, run_scenario};
 use perimo_adapt::Method;
+use perimo_runtime::wipe::{RunResult, Scenario, run_scenario};
+use perimo_runtime::{CoachSpec, SurfaceSpec};
 use perimo_sim::RobotModel;
 
 fn run(robot: RobotModel, surface: SurfaceSpec, method: Method, coach: CoachSpec) -> RunResult {
@@ -318,4 +319,64 @@ fn a_run_writes_metrics_skill_and_a_readable_mcap() {
         .collect();
     assert!(log.iter().any(|l| l.contains("contact found")), "{log:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `metrics.json` of two runs against the files checked in when the root
+/// crate was split into crates (tests/data/): everything but the timing
+/// fields (wall clock, step times, deadline misses, and the log records the
+/// logger thread did not drain in time) must stay as it was. A change that
+/// means to change these numbers regenerates the files and says why.
+#[test]
+fn metrics_match_the_checked_in_reference() {
+    let timing = [
+        "wall_s",
+        "control_step_us",
+        "deadline_misses",
+        "log_records_dropped",
+    ];
+    let strip = |mut v: serde_json::Value| {
+        for k in timing {
+            v.as_object_mut().expect("an object").remove(k);
+        }
+        v
+    };
+    let default = {
+        // `perimo wipe` with no options.
+        let mut sc = Scenario::new(
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            Method::ChangeReference,
+        );
+        sc.coach = CoachSpec::Force;
+        sc
+    };
+    let gesture = {
+        // --robot armar3 --surface curved:0.5 --method derived --coach gesture
+        let mut sc = Scenario::new(
+            RobotModel::Armar3,
+            SurfaceSpec::Curved { radius_m: 0.5 },
+            Method::Derived,
+        );
+        sc.coach = CoachSpec::Gesture;
+        sc
+    };
+    for (sc, file) in [
+        (default, "wipe_default.metrics.json"),
+        (gesture, "wipe_armar3_curved_derived_gesture.metrics.json"),
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(file);
+        let reference: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let got = serde_json::to_value(run_scenario(&sc, None).unwrap().metrics).unwrap();
+        let (reference, got) = (strip(reference), strip(got));
+        if got != reference {
+            let keys = reference.as_object().unwrap().keys();
+            let differ: Vec<_> = keys
+                .filter(|k| got[k.as_str()] != reference[k.as_str()])
+                .collect();
+            panic!("{file}: metrics differ in {differ:?}");
+        }
+    }
 }

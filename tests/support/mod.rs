@@ -3,8 +3,8 @@
 //! with `crate::TAG`), reading summaries and MCAP logs.
 #![allow(dead_code)]
 
-use perimo::msg::StateMsg;
-use perimo::transport::{Subscriber, Transport, TransportConfig};
+use perimo_ipc::msg::StateMsg;
+use perimo_ipc::transport::{Subscriber, Transport, TransportConfig};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -85,7 +85,7 @@ pub fn write_config(dir: &Path, prefix: &str, extra: &[(&str, String)]) -> PathB
     }
     let mut text = String::new();
     let mut done = vec![false; edits.len()];
-    for line in perimo::config::default_toml().lines() {
+    for line in perimo_runtime::config::default_toml().lines() {
         let key = line.split('=').next().unwrap_or("").trim();
         match edits.iter().position(|(k, _)| *k == key) {
             Some(i) if !done[i] && !line.starts_with('#') => {

@@ -296,8 +296,53 @@ pub enum GestureKind {
     OpenHand,
 }
 
+impl GestureKind {
+    /// Every gesture, in the order of their wire codes.
+    pub const ALL: [GestureKind; 5] = [
+        GestureKind::None,
+        GestureKind::OneFingerPoint,
+        GestureKind::TwoFingerPull,
+        GestureKind::FistPush,
+        GestureKind::OpenHand,
+    ];
+
+    /// The name used everywhere: configuration, logs, the CLI and Python.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            GestureKind::None => "none",
+            GestureKind::OneFingerPoint => "one-finger-point",
+            GestureKind::TwoFingerPull => "two-finger-pull",
+            GestureKind::FistPush => "fist-push",
+            GestureKind::OpenHand => "open-hand",
+        }
+    }
+}
+
+impl std::fmt::Display for GestureKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for GestureKind {
+    type Err = String;
+    /// A gesture's name; `_` may stand for `-` (`two_finger_pull`).
+    fn from_str(s: &str) -> Result<Self, String> {
+        let s = s.replace('_', "-");
+        GestureKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                format!(
+                    "`{s}` is not one of none, one-finger-point, two-finger-pull, fist-push, open-hand"
+                )
+            })
+    }
+}
+
 /// What the body tracker sees, in the robot's base frame, m.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct GestureFrame {
     /// Left wrist `x_w,L`.
     pub left_wrist: [f64; 3],
@@ -319,12 +364,41 @@ pub struct GestureFrame {
 }
 
 /// Which hand.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Hand {
     /// Left hand.
     Left,
     /// Right hand.
     Right,
+}
+
+impl Hand {
+    /// The name used everywhere: `left` or `right`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Hand::Left => "left",
+            Hand::Right => "right",
+        }
+    }
+}
+
+impl std::fmt::Display for Hand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Hand {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "left" => Ok(Hand::Left),
+            "right" => Ok(Hand::Right),
+            _ => Err(format!("`{s}` is not one of left, right")),
+        }
+    }
 }
 
 /// Parameters of the gesture coupling (28)–(31), (33)–(36) and the gesture

@@ -3,19 +3,19 @@
 //! experiment (`run_fig2`), and the reader of the MCAP logs a run writes
 //! (`read_log`).
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::Duration;
 
-use mcap::read::Options as McapOptions;
 use numpy::PyArray1;
-use perimo::scenario::{
-    CoachSpec, RunResult, Scenario, SurfaceSpec, parse_robot, robot_name, run_scenario,
-};
 use perimo_adapt::Method;
 use perimo_adapt::fig2::{Fig2Config, run_fig2 as fig2_run};
+use perimo_controller::Phase;
+use perimo_ipc::msg::codes;
+use perimo_log::reader::{Column, read_columns};
+use perimo_runtime::wipe::{RunResult, Scenario, run_scenario};
+use perimo_runtime::{CoachSpec, SurfaceSpec};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use serde_json::Value;
@@ -25,16 +25,15 @@ use crate::dmp::PySkill;
 use crate::error::{Error, Result, detached, guard};
 
 /// Names of the phase codes of `WipeResult.phase` (index = code; the
-/// numbering of the shared-memory state message and the `/phase` log topic).
-pub const PHASE_NAMES: [&str; 7] = [
-    "idle",
-    "demonstrate",
-    "reproduce",
-    "seek_contact",
-    "adapt",
-    "coach",
-    "hold",
-];
+/// numbering of the shared-memory state message): `idle`, then each
+/// [`Phase`]'s name.
+pub fn phase_names() -> Vec<&'static str> {
+    let mut names = vec!["idle"; codes::PHASE_MAX as usize + 1];
+    for p in Phase::ALL {
+        names[codes::phase(p) as usize] = p.name();
+    }
+    names
+}
 
 /// A run of the `perimo wipe` scenario: its metrics, the learned skill and
 /// the per-control-step traces.
@@ -86,7 +85,12 @@ impl PyWipeResult {
     /// `PHASE_NAMES[code]`.
     #[getter]
     fn phase<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
-        let codes: Vec<u8> = self.run.phase.iter().map(|p| p.to_msg() as u8).collect();
+        let codes: Vec<u8> = self
+            .run
+            .phase
+            .iter()
+            .map(|p| codes::phase(*p) as u8)
+            .collect();
         PyArray1::from_vec(py, codes)
     }
     /// Phase φ of the oscillator/DMP at each step, rad, shape (N,).
@@ -175,30 +179,14 @@ pub fn run_wipe(
     out_dir: Option<PathBuf>,
     skill: Option<&Bound<'_, PyAny>>,
 ) -> Result<PyWipeResult> {
-    let robot = parsed(parse_robot(robot), "robot")?;
+    let robot = parsed(robot.parse::<perimo_sim::RobotModel>(), "robot")?;
     let surface = parsed(surface.parse::<SurfaceSpec>(), "surface")?;
     let method = method
         .replace('_', "-")
         .parse::<Method>()
         .map_err(|e| Error::Param(format!("invalid `method`: {e}")))?;
     let coach = parsed(coach.parse::<CoachSpec>(), "coach")?;
-    // The checks of `perimo wipe` (src/main.rs), with the same ranges.
-    if !(force.is_finite() && force > 0.0 && force <= 50.0) {
-        return Err(Error::Param(format!(
-            "`force` must be in (0, 50] N, got {force}"
-        )));
-    }
-    if !(rate.is_finite() && (100.0..=2000.0).contains(&rate)) {
-        return Err(Error::Param(format!(
-            "`rate` must be in [100, 2000] Hz, got {rate}"
-        )));
-    }
     let periods = count::<u64>(periods, "periods")?;
-    if periods == 0 || periods > 1000 {
-        return Err(Error::Param(format!(
-            "`periods` must be in 1..=1000, got {periods}"
-        )));
-    }
     let seed = count::<u64>(seed, "seed")?;
     let start_skill = match skill {
         None => None,
@@ -218,13 +206,22 @@ pub fn run_wipe(
     if !robot.urdf_path().is_file() {
         sc.urdf_path = Some(crate::sim::robot_urdf(robot)?);
     }
-    sc.force_n = force;
+    sc.controller.force_target_n = force;
+    sc.controller.rate_hz = rate;
     sc.periods = periods as usize;
     sc.coach = coach;
-    sc.rate_hz = rate;
     sc.seed = seed;
     sc.out_dir = out_dir.clone();
     sc.skill = start_skill;
+    // The checks of `perimo wipe`: the scenario's own, with the argument's name.
+    sc.validate().map_err(|e| {
+        let arg = match e.key.as_str() {
+            "force_target_n" => "force",
+            "rate_hz" => "rate",
+            other => other,
+        };
+        Error::Param(format!("`{arg}` {}", e.reason))
+    })?;
     let run = run_interruptible(py, sc)?;
     let metrics = serde_json::to_value(&run.metrics)
         .map_err(|e| Error::Param(format!("cannot convert the metrics: {e}")))?;
@@ -282,14 +279,10 @@ fn run_interruptible(py: Python<'_>, sc: Scenario) -> Result<RunResult> {
 /// The robot names `run_wipe` accepts (canonical spelling).
 #[pyfunction]
 pub fn robot_names() -> Vec<&'static str> {
-    [
-        perimo_sim::RobotModel::KukaLwr4,
-        perimo_sim::RobotModel::Armar3,
-        perimo_sim::RobotModel::Cbi,
-    ]
-    .into_iter()
-    .map(robot_name)
-    .collect()
+    perimo_sim::RobotModel::ALL
+        .into_iter()
+        .map(perimo_sim::RobotModel::name)
+        .collect()
 }
 
 /// The paper's §5.1 experiment (Fig. 2), GIL released: a 1-DOF robot on an
@@ -397,201 +390,6 @@ pub fn run_fig2<'py>(
     Ok(out)
 }
 
-// ---------------------------------------------------------------------------
-// MCAP logs
-// ---------------------------------------------------------------------------
-
-/// One field of one message, flattened.
-#[derive(Debug, Clone)]
-enum Leaf {
-    Scalar(f64),
-    Vector(Vec<f64>),
-    Text(String),
-    Other(Value),
-}
-
-/// `{"sec", "nsec"}` (a Foxglove time) as seconds.
-fn as_time(m: &serde_json::Map<String, Value>) -> Option<f64> {
-    if m.len() != 2 {
-        return None;
-    }
-    let sec = m.get("sec")?.as_f64()?;
-    let nsec = m.get("nsec")?.as_f64()?;
-    Some(sec + 1e-9 * nsec)
-}
-
-/// `{"x", "y", "z"}` or `{"x", "y", "z", "w"}` (a Foxglove vector or
-/// quaternion) as `[x, y, z(, w)]`.
-fn as_xyzw(m: &serde_json::Map<String, Value>) -> Option<Vec<f64>> {
-    let keys: &[&str] = match m.len() {
-        3 => &["x", "y", "z"],
-        4 => &["x", "y", "z", "w"],
-        _ => return None,
-    };
-    keys.iter().map(|k| m.get(*k)?.as_f64()).collect()
-}
-
-fn flatten(prefix: &str, v: &Value, out: &mut Fields) {
-    let leaf = match v {
-        Value::Number(n) => Leaf::Scalar(n.as_f64().unwrap_or(f64::NAN)),
-        Value::Bool(b) => Leaf::Scalar(f64::from(u8::from(*b))),
-        Value::String(s) => Leaf::Text(s.clone()),
-        Value::Array(items) if items.iter().all(Value::is_number) => Leaf::Vector(
-            items
-                .iter()
-                .map(|x| x.as_f64().unwrap_or(f64::NAN))
-                .collect(),
-        ),
-        Value::Object(m) => {
-            if let Some(t) = as_time(m) {
-                Leaf::Scalar(t)
-            } else if let Some(v) = as_xyzw(m) {
-                Leaf::Vector(v)
-            } else {
-                for (k, item) in m {
-                    let key = if prefix.is_empty() {
-                        k.clone()
-                    } else {
-                        format!("{prefix}.{k}")
-                    };
-                    flatten(&key, item, out);
-                }
-                return;
-            }
-        }
-        other => Leaf::Other(other.clone()),
-    };
-    out.push((prefix.to_owned(), leaf));
-}
-
-/// One message, flattened: `(key, value)` in the message's order.
-type Fields = Vec<(String, Leaf)>;
-
-/// A column of one topic: every message's value of one key.
-enum Column {
-    Scalars(Vec<f64>),
-    Vectors(Vec<f64>, usize),
-    Texts(Vec<String>),
-    Objects(Vec<Value>),
-}
-
-fn leaf_value(l: Option<&Leaf>) -> Value {
-    match l {
-        None => Value::Null,
-        Some(Leaf::Scalar(x)) => {
-            serde_json::Number::from_f64(*x).map_or(Value::Null, Value::Number)
-        }
-        Some(Leaf::Vector(v)) => Value::Array(
-            v.iter()
-                .map(|x| serde_json::Number::from_f64(*x).map_or(Value::Null, Value::Number))
-                .collect(),
-        ),
-        Some(Leaf::Text(s)) => Value::String(s.clone()),
-        Some(Leaf::Other(v)) => v.clone(),
-    }
-}
-
-fn column(cells: &[Option<Leaf>]) -> Column {
-    if cells.iter().all(|c| matches!(c, Some(Leaf::Scalar(_)))) {
-        return Column::Scalars(
-            cells
-                .iter()
-                .map(|c| match c {
-                    Some(Leaf::Scalar(x)) => *x,
-                    _ => unreachable!("checked above"),
-                })
-                .collect(),
-        );
-    }
-    if let Some(Some(Leaf::Vector(first))) = cells.first() {
-        let w = first.len();
-        if w > 0
-            && cells
-                .iter()
-                .all(|c| matches!(c, Some(Leaf::Vector(v)) if v.len() == w))
-        {
-            let mut data = Vec::with_capacity(cells.len() * w);
-            for c in cells {
-                if let Some(Leaf::Vector(v)) = c {
-                    data.extend_from_slice(v);
-                }
-            }
-            return Column::Vectors(data, w);
-        }
-    }
-    if cells.iter().all(|c| matches!(c, Some(Leaf::Text(_)))) {
-        return Column::Texts(
-            cells
-                .iter()
-                .map(|c| match c {
-                    Some(Leaf::Text(s)) => s.clone(),
-                    _ => unreachable!("checked above"),
-                })
-                .collect(),
-        );
-    }
-    Column::Objects(cells.iter().map(|c| leaf_value(c.as_ref())).collect())
-}
-
-/// Every topic of an MCAP log as columns.
-fn read_columns(path: &std::path::Path) -> Result<BTreeMap<String, Vec<(String, Column)>>> {
-    let file_err = |reason: String| Error::File {
-        path: path.to_owned(),
-        reason,
-    };
-    let buf = std::fs::read(path).map_err(|e| file_err(e.to_string()))?;
-    // IgnoreEndMagic: a log whose writer was killed is readable up to its
-    // last closed chunk (see src/mcaplog.rs).
-    let stream = mcap::MessageStream::new_with_options(&buf, McapOptions::IgnoreEndMagic.into())
-        .map_err(|e| file_err(format!("not an MCAP file: {e}")))?;
-    // Per topic: the message log times and the flattened messages.
-    let mut topics: BTreeMap<String, (Vec<f64>, Vec<Fields>)> = BTreeMap::new();
-    for msg in stream {
-        let msg = match msg {
-            Ok(m) => m,
-            // A truncated tail (a killed writer): keep what was read.
-            Err(mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc) => break,
-            Err(e) => return Err(file_err(format!("malformed MCAP: {e}"))),
-        };
-        if msg.channel.message_encoding != "json" {
-            continue;
-        }
-        let v: Value = serde_json::from_slice(&msg.data).map_err(|e| {
-            file_err(format!(
-                "a message on {} is not JSON: {e}",
-                msg.channel.topic
-            ))
-        })?;
-        let mut fields = Vec::new();
-        flatten("", &v, &mut fields);
-        let entry = topics.entry(msg.channel.topic.clone()).or_default();
-        entry.0.push(msg.log_time as f64 * 1e-9);
-        entry.1.push(fields);
-    }
-    let mut out = BTreeMap::new();
-    for (topic, (times, messages)) in topics {
-        let mut keys: Vec<String> = Vec::new();
-        for m in &messages {
-            for (k, _) in m {
-                if !keys.contains(k) {
-                    keys.push(k.clone());
-                }
-            }
-        }
-        let mut cols = vec![("log_time".to_owned(), Column::Scalars(times))];
-        for k in keys {
-            let cells: Vec<Option<Leaf>> = messages
-                .iter()
-                .map(|m| m.iter().find(|(key, _)| *key == k).map(|(_, l)| l.clone()))
-                .collect();
-            let name = if k.is_empty() { "value".to_owned() } else { k };
-            cols.push((name, column(&cells)));
-        }
-        out.insert(topic, cols);
-    }
-    Ok(out)
-}
-
 /// Reads a run's MCAP log (`run.mcap`, or the directory holding it), GIL
 /// released while reading. Returns `{topic: {field: array}}`: `log_time`
 /// (s) and every JSON field of the messages, nested names joined with
@@ -606,7 +404,9 @@ pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> Result<Bound<'py, PyDict
     } else {
         path
     };
-    let topics = detached(py, move || read_columns(&path))?;
+    let topics = detached(py, move || {
+        Ok(read_columns(&path).map_err(perimo_runtime::Error::Log)?)
+    })?;
     let np = py.import("numpy")?;
     let out = PyDict::new(py);
     for (topic, cols) in topics {

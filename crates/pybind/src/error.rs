@@ -22,10 +22,10 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
-use perimo::mcaplog::McapLogError;
-use perimo::scenario::ScenarioError;
 use perimo_adapt::AdaptError;
 use perimo_dmp::DmpError;
+use perimo_log::McapLogError;
+use perimo_runtime::Error as ScenarioError;
 use perimo_sim::SimError;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
@@ -41,7 +41,7 @@ pub enum Error {
     Adapt(AdaptError),
     /// From `perimo-sim`.
     Sim(SimError),
-    /// From a `perimo wipe` scenario (the root package).
+    /// From a `perimo wipe` scenario (`perimo-runtime`).
     Scenario(ScenarioError),
     /// An argument of the wrong shape.
     Shape {
@@ -277,7 +277,9 @@ fn kind_of_scenario(e: &ScenarioError) -> Kind {
         ScenarioError::Sim(inner) => kind_of_sim(inner),
         ScenarioError::Kinematics(inner) => kind_of_adapt(inner),
         ScenarioError::Skill(inner) => kind_of_dmp(inner),
-        ScenarioError::Log(McapLogError::Io { .. } | McapLogError::Mcap { .. })
+        ScenarioError::Log(
+            McapLogError::Io { .. } | McapLogError::Mcap { .. } | McapLogError::Read { .. },
+        )
         | ScenarioError::Io { .. } => Kind::File,
         ScenarioError::NoConvergence(_) => Kind::Convergence,
         _ => Kind::Perimo,
@@ -297,6 +299,7 @@ fn path_of(e: &Error) -> Option<&Path> {
         | Error::Scenario(ScenarioError::Io { path, .. })
         | Error::Scenario(ScenarioError::Log(McapLogError::Io { path, .. }))
         | Error::Scenario(ScenarioError::Log(McapLogError::Mcap { path, .. }))
+        | Error::Scenario(ScenarioError::Log(McapLogError::Read { path, .. }))
         | Error::Scenario(ScenarioError::Skill(DmpError::Io { path, .. }))
         | Error::Scenario(ScenarioError::Skill(DmpError::SkillFile { path, .. }))
         | Error::File { path, .. } => Some(path),

@@ -97,7 +97,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller::robot_names, m)?)?;
     m.add(
         "PHASE_NAMES",
-        pyo3::types::PyTuple::new(m.py(), controller::PHASE_NAMES)?,
+        pyo3::types::PyTuple::new(m.py(), controller::phase_names())?,
     )?;
     Ok(())
 }

@@ -18,23 +18,10 @@ use crate::convert::{
 };
 use crate::error::{Error, Result, detached, guard};
 
+/// A robot id (`kuka-lwr4`, `armar3`, `cbi`, or an alias: see `RobotModel`'s `FromStr`).
 fn robot_from_name(name: &str) -> Result<RobotModel> {
-    match name {
-        "kuka_lwr4" => Ok(RobotModel::KukaLwr4),
-        "armar3" => Ok(RobotModel::Armar3),
-        "cbi" => Ok(RobotModel::Cbi),
-        other => Err(Error::Param(format!(
-            "unknown robot `{other}`, expected one of kuka_lwr4, armar3, cbi"
-        ))),
-    }
-}
-
-fn robot_name(r: RobotModel) -> &'static str {
-    match r {
-        RobotModel::KukaLwr4 => "kuka_lwr4",
-        RobotModel::Armar3 => "armar3",
-        RobotModel::Cbi => "cbi",
-    }
+    name.parse()
+        .map_err(|e| Error::Param(format!("invalid `robot`: {e}")))
 }
 
 /// The robots' URDF files, compiled in: perimo-sim finds `robots/` through
@@ -101,7 +88,7 @@ fn with_urdf(mut cfg: SimConfig) -> Result<SimConfig> {
     Ok(cfg)
 }
 
-/// Path of a readable URDF file of `robot` ("kuka_lwr4", "armar3", "cbi"),
+/// Path of a readable URDF file of `robot` ("kuka-lwr4", "armar3", "cbi"),
 /// e.g. for `Kinematics`.
 #[pyfunction]
 pub fn robot_urdf_path(robot: &str) -> Result<String> {
@@ -481,14 +468,14 @@ impl PyWorld {
 
 #[pymethods]
 impl PyWorld {
-    /// The simulated `robot` ("kuka_lwr4", "armar3", "cbi") at `rate_hz`
+    /// The simulated `robot` ("kuka-lwr4", "armar3", "cbi") at `rate_hz`
     /// over `surface` (None: a flat table at the robot's wiping centre).
     /// `control`: None (the robot's paper mode), "joint_position",
     /// "torque_impedance", or a dict as in `config`. `sponge`, `sensor`:
     /// dicts overriding SpongeParams / SensorParams fields.
     #[new]
     #[pyo3(signature = (
-        robot="kuka_lwr4", surface=None, rate_hz=500.0, *, control=None, substeps=1,
+        robot="kuka-lwr4", surface=None, rate_hz=500.0, *, control=None, substeps=1,
         solver_iterations=2, initial_q=None, urdf_path=None, sponge=None, sensor=None, seed=0
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -700,7 +687,7 @@ impl PyWorld {
     /// The robot's name.
     #[getter]
     fn robot(&self) -> &'static str {
-        robot_name(self.inner.config().robot)
+        self.inner.config().robot.name()
     }
     /// The current surface.
     #[getter]
@@ -735,7 +722,7 @@ impl PyWorld {
         let c = self.inner.config();
         format!(
             "World(robot={:?}, surface={}, rate_hz={}, control={}, substeps={}; time={})",
-            robot_name(c.robot),
+            c.robot.name(),
             PySurface {
                 inner: c.surface.clone()
             }

@@ -5,6 +5,7 @@ use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 
 use crate::error::SimError;
+use perimo_adapt::{GestureFrame, GestureKind, Hand};
 
 /// The wiping pattern a demonstrator draws with the sponge.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -265,30 +266,6 @@ impl PushCoach {
     }
 }
 
-/// Which hand of the coach.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum Hand {
-    /// Left hand (pulls the trajectory towards the coach, eq. 34).
-    Left,
-    /// Right hand (pushes the trajectory away, eq. 33).
-    Right,
-}
-
-/// The hand gesture (paper Fig. 11).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum GestureKind {
-    /// No gesture.
-    None,
-    /// 1-finger pointing: a new goal (centre of wiping).
-    OneFingerPoint,
-    /// 2-finger pointing: pull the motion towards the hand.
-    TwoFingerPull,
-    /// Fist: push the motion away from the hand.
-    FistPush,
-    /// Open hand: slow the motion down.
-    OpenHand,
-}
-
 /// One timed segment of a [`GestureCoach`] script.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GestureSegment {
@@ -305,27 +282,6 @@ pub struct GestureSegment {
     /// Elbow position of that hand (m, base frame).
     pub elbow: [f64; 3],
     /// The pointed-at target (for [`GestureKind::OneFingerPoint`]).
-    pub target: Option<[f64; 3]>,
-}
-
-/// What a body tracker reports at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct GestureFrame {
-    /// Time (s).
-    pub time: f64,
-    /// The hand making the gesture, if any.
-    pub active_hand: Option<Hand>,
-    /// The gesture.
-    pub gesture: GestureKind,
-    /// Left wrist (m, base frame).
-    pub left_wrist: [f64; 3],
-    /// Left elbow (m, base frame).
-    pub left_elbow: [f64; 3],
-    /// Right wrist (m, base frame).
-    pub right_wrist: [f64; 3],
-    /// Right elbow (m, base frame).
-    pub right_elbow: [f64; 3],
-    /// Pointed-at target, if any.
     pub target: Option<[f64; 3]>,
 }
 
@@ -372,23 +328,23 @@ impl GestureCoach {
         })
     }
 
-    /// The tracker frame at time `t`.
+    /// The tracker frame at time `t`: the active segment's hand, gesture
+    /// and target (the left wrist when it names none), or both hands
+    /// resting and no gesture.
     #[must_use]
     pub fn sample(&self, t: f64) -> GestureFrame {
         let mut frame = GestureFrame {
-            time: t,
-            active_hand: None,
-            gesture: GestureKind::None,
             left_wrist: self.rest_left.0,
             left_elbow: self.rest_left.1,
             right_wrist: self.rest_right.0,
             right_elbow: self.rest_right.1,
-            target: None,
+            kind: GestureKind::None,
+            target: self.rest_left.0,
+            hand: None,
         };
         if let Some(s) = self.segments.iter().find(|s| s.start_s <= t && t < s.end_s) {
-            frame.active_hand = Some(s.hand);
-            frame.gesture = s.gesture;
-            frame.target = s.target;
+            frame.hand = Some(s.hand);
+            frame.kind = s.gesture;
             match s.hand {
                 Hand::Left => {
                     frame.left_wrist = s.wrist;
@@ -399,6 +355,7 @@ impl GestureCoach {
                     frame.right_elbow = s.elbow;
                 }
             }
+            frame.target = s.target.unwrap_or(frame.left_wrist);
         }
         frame
     }

@@ -56,8 +56,7 @@ mod world;
 pub use config::{ControlMode, SensorParams, SimConfig, SpongeParams};
 pub use error::SimError;
 pub use human::{
-    Demonstrator, GestureCoach, GestureFrame, GestureKind, GestureSegment, Hand, PushCoach,
-    PushPulse, Recording, WipingPattern,
+    Demonstrator, GestureCoach, GestureSegment, PushCoach, PushPulse, Recording, WipingPattern,
 };
 pub use robot::{
     ArmKinematics, DOF, JOINT_NAMES, LINK_NAMES, RobotModel, TOOL_JOINT_NAMES, ToolFrames,

@@ -40,8 +40,11 @@ pub const TOOL_JOINT_NAMES: [&str; 4] = [
     "tool_tip_joint",
 ];
 
-/// One of the robots of the paper.
+/// One of the robots of the paper. Its id ([`RobotModel::name`]) is
+/// `kuka-lwr4`, `armar3` or `cbi` everywhere: the CLI, configuration files,
+/// metrics, logs and Python.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum RobotModel {
     /// KUKA LWR-4, torque controlled (paper §5.2–5.3, force coaching).
     KukaLwr4,
@@ -51,9 +54,39 @@ pub enum RobotModel {
     Cbi,
 }
 
+impl std::fmt::Display for RobotModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for RobotModel {
+    type Err = String;
+    /// A robot's id, or an alias of it (`lwr4`, `kuka`, `armar-iii`, `cb-i`);
+    /// `_` may stand for `-` (`kuka_lwr4`).
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.replace('_', "-").as_str() {
+            "kuka-lwr4" | "lwr4" | "kuka" => Ok(RobotModel::KukaLwr4),
+            "armar3" | "armar-iii" => Ok(RobotModel::Armar3),
+            "cbi" | "cb-i" => Ok(RobotModel::Cbi),
+            _ => Err(format!("`{s}` is not one of kuka-lwr4, armar3, cbi")),
+        }
+    }
+}
+
 impl RobotModel {
     /// All models, for loops in tests and benchmarks.
     pub const ALL: [RobotModel; 3] = [RobotModel::KukaLwr4, RobotModel::Armar3, RobotModel::Cbi];
+
+    /// The robot's id: `kuka-lwr4`, `armar3`, `cbi`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            RobotModel::KukaLwr4 => "kuka-lwr4",
+            RobotModel::Armar3 => "armar3",
+            RobotModel::Cbi => "cbi",
+        }
+    }
 
     /// The workspace `robots/` directory (found at compile time from this crate's manifest).
     #[must_use]

@@ -1,10 +1,8 @@
 //! The simulated demonstrator and coaches.
 #![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
 
-use perimo_sim::{
-    Demonstrator, GestureCoach, GestureKind, GestureSegment, Hand, PushCoach, PushPulse,
-    WipingPattern,
-};
+use perimo_adapt::{GestureKind, Hand};
+use perimo_sim::{Demonstrator, GestureCoach, GestureSegment, PushCoach, PushPulse, WipingPattern};
 
 #[test]
 fn demonstrator_frequency_drift_and_noise() {
@@ -146,16 +144,16 @@ fn gesture_coach_script() {
     };
     let coach = GestureCoach::new(vec![seg, point]).expect("valid");
     let f = coach.sample(1.0);
-    assert_eq!(f.gesture, GestureKind::None);
-    assert_eq!(f.active_hand, None);
+    assert_eq!(f.kind, GestureKind::None);
+    assert_eq!(f.hand, None);
     let f = coach.sample(7.0);
-    assert_eq!(f.active_hand, Some(Hand::Left));
-    assert_eq!(f.gesture, GestureKind::TwoFingerPull);
+    assert_eq!(f.hand, Some(Hand::Left));
+    assert_eq!(f.kind, GestureKind::TwoFingerPull);
     assert_eq!(f.left_wrist, seg.wrist);
     assert_eq!(f.right_wrist, coach.rest_right.0);
     let f = coach.sample(13.0);
-    assert_eq!(f.target, Some([0.6, 0.05, 0.15]));
-    assert_eq!(coach.sample(10.0).gesture, GestureKind::None); // end exclusive
+    assert_eq!(f.target, [0.6, 0.05, 0.15]);
+    assert_eq!(coach.sample(10.0).kind, GestureKind::None); // end exclusive
     let mut bad = seg;
     bad.wrist[0] = f64::NAN;
     assert!(GestureCoach::new(vec![bad]).is_err());

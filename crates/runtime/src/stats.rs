@@ -2,7 +2,7 @@
 //! period ([`ForcePeriods`], the figures of `metrics.json`'s `periods`) and
 //! latency quantiles ([`LatencyHistogram`]).
 
-use crate::scenario::PeriodMetrics;
+use crate::wipe::PeriodMetrics;
 use serde::Serialize;
 
 /// Force error per period of contact (Adapt and Coach), from the measured

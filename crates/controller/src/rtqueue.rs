@@ -16,7 +16,7 @@
 //! # Example
 //!
 //! ```
-//! let (mut tx, mut rx) = perimo::rtqueue::channel::<u64>(2);
+//! let (mut tx, mut rx) = perimo_controller::rtqueue::channel::<u64>(2);
 //! assert!(tx.push(1));
 //! assert!(tx.push(2));
 //! assert!(!tx.push(3)); // full: dropped and counted

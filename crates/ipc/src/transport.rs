@@ -18,7 +18,7 @@
 //! a new `Arc` (`ChunkMutSharedState::new`), whatever the service variant.
 //! `tests/transport_alloc.rs` pins both facts. A control loop that must not
 //! allocate at all hands outgoing messages through an
-//! [`rtqueue`](crate::rtqueue) to a non-real-time thread that owns the
+//! `perimo_controller::rtqueue` to a non-real-time thread that owns the
 //! [`Publisher`] (ports are `Send`); the robot command, whose latency
 //! matters, may accept the one allocation (a thread-cache hit in glibc).
 //!

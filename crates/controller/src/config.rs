@@ -1,0 +1,284 @@
+//! The controller's configuration ([`ControllerConfig`]): every parameter,
+//! its unit, and its range, checked once in [`ControllerConfig::validate`].
+
+use perimo_adapt::{
+    AdaptationConfig, ForceCoaching, GestureConfig, MarkerField, Method, PositionErrorCoaching,
+};
+use perimo_dmp::LearnerConfig;
+use serde::{Deserialize, Serialize};
+use std::ops::RangeInclusive;
+
+/// The control rates the controller accepts, Hz: the one range of a control
+/// rate, for the CLI, the configuration file and Python alike.
+pub const RATE_RANGE_HZ: RangeInclusive<f64> = 100.0..=2000.0;
+
+/// The largest desired contact force the controller accepts, N.
+pub const MAX_FORCE_TARGET_N: f64 = 50.0;
+
+/// How the coach's physical push is turned into a coaching error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PushCoaching {
+    /// The measured force, eq. (26).
+    Force,
+    /// The displacement of the compliant robot, eq. (32).
+    PositionError,
+}
+
+/// What the DMP encodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MotionSpace {
+    /// The tool position x, y, z (3 DOFs), with force adaptation (§3).
+    #[default]
+    Task,
+    /// The 7 joint angles, coached through `C_q = J† C_y` (eq. (37)), in free
+    /// space. Needs the arm's kinematics: [`Controller::with_kinematics`].
+    Joint,
+}
+
+impl MotionSpace {
+    /// DOFs of the DMP.
+    #[must_use]
+    pub fn dof(self) -> usize {
+        match self {
+            Self::Task => 3,
+            Self::Joint => 7,
+        }
+    }
+}
+
+/// Damping λ of the pseudo-inverse `Jᵀ(JJᵀ + λ²I)⁻¹` of eq. (37), m.
+pub const JOINT_SPACE_DAMPING: f64 = 0.01;
+
+/// Everything the controller needs to know, validated by [`ControllerConfig::validate`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// What the DMP encodes: the tool position (default) or the joint angles.
+    #[serde(default)]
+    pub space: MotionSpace,
+    /// Kernels of the DMP.
+    pub n_kernels: usize,
+    /// Learning from the demonstration (oscillator, regression, filters).
+    pub learner: LearnerConfig,
+    /// Forgetting factor of the regression while adapting and coaching.
+    pub adaptation_forgetting_factor: f64,
+    /// Desired contact force along −z, N (F_0).
+    pub force_target_n: f64,
+    /// Optional variation of F_0 along the period: F_0 (1 + a sin φ) (Fig. 7); 0 for none.
+    pub force_modulation: f64,
+    /// The force adaptation law and its gains (3 DOF: x, y, z).
+    pub adaptation: AdaptationConfig,
+    /// Above this measured force the controller holds, N.
+    pub force_limit_n: f64,
+    /// Contact lost for this long sends the controller back to seeking, s.
+    pub contact_loss_s: f64,
+    /// Invalid or frozen force readings for this long make the controller hold, s.
+    pub sensor_timeout_s: f64,
+    /// Periods replayed in free space before seeking contact.
+    pub reproduce_periods: f64,
+    /// Lower corner of the box the commanded tool position is kept in, m.
+    pub workspace_min: [f64; 3],
+    /// Upper corner of that box, m.
+    pub workspace_max: [f64; 3],
+    /// Cartesian stiffness of the commanded impedance: x, y, z (N/m), rotations (N m/rad).
+    pub stiffness: [f64; 6],
+    /// Stiffness of the coached axis x while position-error coaching, N/m (§5.3).
+    pub compliant_stiffness: f64,
+    /// Damping ratio of the commanded impedance.
+    pub damping_ratio: f64,
+    /// Physical coaching mode.
+    pub push_coaching: PushCoaching,
+    /// Force coaching (26).
+    pub force_coaching: ForceCoaching,
+    /// Position-error coaching (32).
+    pub position_coaching: PositionErrorCoaching,
+    /// Gesture coaching (28)–(36).
+    pub gesture: GestureConfig,
+    /// Marker field (27).
+    pub markers: MarkerField,
+    /// The DOF the marker field coaches (its error is a scalar, §4).
+    pub marker_dof: usize,
+    /// Coaching ends this long after the last coaching input, s.
+    pub coach_release_s: f64,
+}
+
+impl ControllerConfig {
+    /// The defaults for a method at a control rate: 40 kernels, F_0 = 6 N,
+    /// force limit 30 N, and the adaptation gains of `AdaptationConfig::new`
+    /// (tuned for a 2 kN/m contact) scaled for the contact the arm feels here:
+    /// the 2 kN/m sponge in series with the 2 kN/m commanded impedance, about
+    /// 1 kN/m, so the gains are doubled.
+    #[must_use]
+    pub fn new(method: Method, rate_hz: f64) -> Self {
+        let contact_stiffness = 1000.0;
+        let scale = 2000.0 / contact_stiffness;
+        let mut adaptation = AdaptationConfig::new(3, method);
+        adaptation.k_i.iter_mut().for_each(|k| *k *= scale);
+        adaptation.k_p.iter_mut().for_each(|k| *k *= scale);
+        adaptation.k_l *= scale;
+        let mut learner = LearnerConfig::new(3, 40);
+        learner.drive = perimo_dmp::DriveSignal::LargestAmplitude;
+        learner.ilwr.forgetting_factor = 0.995;
+        Self {
+            rate_hz,
+            space: MotionSpace::Task,
+            n_kernels: 40,
+            learner,
+            adaptation_forgetting_factor: 0.999,
+            force_target_n: 6.0,
+            force_modulation: 0.0,
+            adaptation,
+            force_limit_n: 30.0,
+            contact_loss_s: 0.5,
+            sensor_timeout_s: 0.1,
+            reproduce_periods: 2.0,
+            workspace_min: [-1.5, -1.5, -1.5],
+            workspace_max: [1.5, 1.5, 1.5],
+            stiffness: [2000.0, 2000.0, 2000.0, 150.0, 150.0, 150.0],
+            compliant_stiffness: 200.0,
+            damping_ratio: 0.9,
+            push_coaching: PushCoaching::Force,
+            force_coaching: ForceCoaching::new(3),
+            position_coaching: PositionErrorCoaching::new(3),
+            gesture: GestureConfig::new(3),
+            markers: MarkerField::default(),
+            marker_dof: 0,
+            coach_release_s: 0.5,
+        }
+    }
+
+    /// Checks everything; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |key: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::new(
+                    key,
+                    format!("must be finite and > 0, got {v}"),
+                ))
+            }
+        };
+        pos("rate_hz", self.rate_hz)?;
+        if !RATE_RANGE_HZ.contains(&self.rate_hz) {
+            return Err(ConfigError::new(
+                "rate_hz",
+                format!(
+                    "must be in [{}, {}] Hz, got {}",
+                    RATE_RANGE_HZ.start(),
+                    RATE_RANGE_HZ.end(),
+                    self.rate_hz
+                ),
+            ));
+        }
+        if self.n_kernels == 0 || self.n_kernels > 200 {
+            return Err(ConfigError::new(
+                "n_kernels",
+                format!("must be in 1..=200, got {}", self.n_kernels),
+            ));
+        }
+        // `space` sets the DOFs and `n_kernels` the kernels of the learner's DMP.
+        let mut learner = self.learner.clone();
+        learner.dmp.dof = self.space.dof();
+        learner.dmp.n_kernels = self.n_kernels;
+        learner
+            .validate()
+            .map_err(|e| ConfigError::new("learner", e.to_string()))?;
+        let lam = self.adaptation_forgetting_factor;
+        if !(lam > 0.0 && lam <= 1.0) {
+            return Err(ConfigError::new(
+                "adaptation_forgetting_factor",
+                format!("must be in (0, 1], got {lam}"),
+            ));
+        }
+        pos("force_target_n", self.force_target_n)?;
+        if self.force_target_n > MAX_FORCE_TARGET_N {
+            return Err(ConfigError::new(
+                "force_target_n",
+                format!(
+                    "must be in (0, {MAX_FORCE_TARGET_N}] N, got {}",
+                    self.force_target_n
+                ),
+            ));
+        }
+        if !(self.force_modulation.is_finite() && (0.0..1.0).contains(&self.force_modulation)) {
+            return Err(ConfigError::new(
+                "force_modulation",
+                format!("must be in [0, 1), got {}", self.force_modulation),
+            ));
+        }
+        self.adaptation
+            .validate(3)
+            .map_err(|e| ConfigError::new("adaptation", e.to_string()))?;
+        pos("force_limit_n", self.force_limit_n)?;
+        if self.force_limit_n <= self.force_target_n * (1.0 + self.force_modulation) {
+            return Err(ConfigError::new(
+                "force_limit_n",
+                "must exceed the desired force".into(),
+            ));
+        }
+        pos("contact_loss_s", self.contact_loss_s)?;
+        pos("sensor_timeout_s", self.sensor_timeout_s)?;
+        pos("reproduce_periods", self.reproduce_periods)?;
+        for k in 0..3 {
+            if !(self.workspace_min[k].is_finite() && self.workspace_max[k].is_finite())
+                || self.workspace_min[k] >= self.workspace_max[k]
+            {
+                return Err(ConfigError::new(
+                    "workspace_min",
+                    "each lower corner must be finite and below the upper".into(),
+                ));
+            }
+        }
+        for &s in &self.stiffness {
+            pos("stiffness", s)?;
+        }
+        pos("compliant_stiffness", self.compliant_stiffness)?;
+        pos("damping_ratio", self.damping_ratio)?;
+        self.force_coaching
+            .validate(3)
+            .map_err(|e| ConfigError::new("force_coaching", e.to_string()))?;
+        self.position_coaching
+            .validate(3)
+            .map_err(|e| ConfigError::new("position_coaching", e.to_string()))?;
+        self.gesture
+            .validate(3)
+            .map_err(|e| ConfigError::new("gesture", e.to_string()))?;
+        self.markers
+            .validate()
+            .map_err(|e| ConfigError::new("markers", e.to_string()))?;
+        if self.marker_dof >= 3 {
+            return Err(ConfigError::new(
+                "marker_dof",
+                format!("must be 0, 1 or 2, got {}", self.marker_dof),
+            ));
+        }
+        pos("coach_release_s", self.coach_release_s)?;
+        Ok(())
+    }
+}
+
+/// A configuration value is wrong; `key` names it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("configuration key `{key}`: {reason}")]
+pub struct ConfigError {
+    /// The key, dotted for nested tables.
+    pub key: String,
+    /// What is wrong.
+    pub reason: String,
+}
+
+impl ConfigError {
+    /// A new error for `key`.
+    #[must_use]
+    pub fn new(key: &str, reason: String) -> Self {
+        Self {
+            key: key.into(),
+            reason,
+        }
+    }
+}

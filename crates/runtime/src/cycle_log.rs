@@ -1,0 +1,107 @@
+//! The log records of a control cycle, as the `wipe` scenario and the daemon
+//! both write them: pushed into the logger's queue, never blocking.
+
+use perimo_controller::rtqueue::Producer;
+use perimo_controller::{Controller, Feedback, Output, Phase, Transition};
+use perimo_dmp::PeriodicDmp;
+use perimo_ipc::msg::xyzw_from_wxyz;
+use perimo_log::{
+    AdaptationRecord, ForceRecord, JointStateRecord, LogLevel, LogRecord, MAX_LOG_WEIGHTS,
+    PhaseRecord, PoseRecord, TransitionRecord, WeightsRecord,
+};
+
+use crate::bridge::phase_estimate;
+
+/// Log time of controller time `t` (s), ns.
+#[must_use]
+pub(crate) fn ns_of(t: f64) -> u64 {
+    (t.max(0.0) * 1e9) as u64
+}
+
+/// A phase transition → `/log` (a hold as a warning).
+pub(crate) fn push_transition(tx: &mut Producer<LogRecord>, tr: &Transition) {
+    tx.push(LogRecord::Transition(TransitionRecord {
+        timestamp_ns: ns_of(tr.time),
+        from: tr.from,
+        to: tr.to,
+        reason: tr.reason,
+        level: if tr.to == Phase::Hold {
+            LogLevel::Warning
+        } else {
+            LogLevel::Info
+        },
+    }));
+}
+
+/// The dense topics of one cycle at log time `t_ns`: the measured and the
+/// desired tool pose, the force, the phase, the joints and the adaptation.
+pub(crate) fn push_dense(
+    tx: &mut Producer<LogRecord>,
+    t_ns: u64,
+    fb: &Feedback,
+    qd: &[f64; 7],
+    out: &Output,
+    controller: &Controller,
+) {
+    let q4 = xyzw_from_wxyz(fb.tool_orientation);
+    tx.push(LogRecord::ToolPose(PoseRecord {
+        timestamp_ns: t_ns,
+        position: fb.tool_position,
+        orientation: q4,
+    }));
+    tx.push(LogRecord::DesiredPose(PoseRecord {
+        timestamp_ns: t_ns,
+        position: out.command.position,
+        orientation: q4,
+    }));
+    tx.push(LogRecord::Force(ForceRecord {
+        timestamp_ns: t_ns,
+        measured: [fb.wrench[0], fb.wrench[1], fb.wrench[2]],
+        desired: [0.0, 0.0, out.desired_force],
+    }));
+    let (phi, omega) = phase_estimate(controller);
+    tx.push(LogRecord::Phase(PhaseRecord {
+        timestamp_ns: t_ns,
+        controller_phase: controller.phase(),
+        phi,
+        omega,
+        period_index: controller.dmp().periods(),
+    }));
+    tx.push(LogRecord::JointState(JointStateRecord {
+        timestamp_ns: t_ns,
+        dof: 7,
+        position: fb.q,
+        velocity: *qd,
+    }));
+    let fbk = controller.law().feedback();
+    let feedback = (out.command.position[2] - out.feedforward[2]).abs();
+    let total = feedback + out.feedforward[2].abs().max(1e-9);
+    tx.push(LogRecord::Adaptation(AdaptationRecord {
+        timestamp_ns: t_ns,
+        force_error: out.force_error,
+        offset: [fbk[0], fbk[1], fbk[2]],
+        feedback_share: (feedback / total).min(1.0),
+    }));
+}
+
+/// The DMP's weights of the task-space DOFs (x, y, z) → `/dmp/weights`.
+pub(crate) fn push_weights(
+    tx: &mut Producer<LogRecord>,
+    dmp: &PeriodicDmp,
+    period: u64,
+    t_ns: u64,
+) {
+    for d in 0..3 {
+        let w = dmp.weights_of(d);
+        let n = w.len().min(MAX_LOG_WEIGHTS);
+        let mut weights = [0.0; MAX_LOG_WEIGHTS];
+        weights[..n].copy_from_slice(&w[..n]);
+        tx.push(LogRecord::DmpWeights(WeightsRecord {
+            timestamp_ns: t_ns,
+            period_index: period,
+            dof: d as u8,
+            count: n as u8,
+            weights,
+        }));
+    }
+}

@@ -1,0 +1,28 @@
+//! What joins perimo's parts along the data path: the controller
+//! (`perimo-controller`), a robot (the built-in simulator of `perimo-sim`, or
+//! a driver over `perimo-ipc`) and the log (`perimo-log`).
+//!
+//! - [`bridge`]: the simulator's or a driver's state as the controller's
+//!   feedback, and the controller's output as their command,
+//! - [`wipe`]: the `perimo wipe` scenario on the built-in simulator, and its metrics,
+//! - [`daemon`]: `perimo run`, the fixed-rate daemon,
+//! - [`sim_server`]: `perimo sim-server`, the simulator as a robot driver,
+//! - [`config`]: the daemon's TOML configuration file,
+//! - [`spec`]: the surfaces and coaches a scenario names,
+//! - [`stats`]: allocation-free force-error and latency statistics of the loop,
+//! - [`Error`]: what can stop any of them.
+#![warn(missing_docs)]
+
+pub mod bridge;
+mod clock;
+pub mod config;
+mod cycle_log;
+pub mod daemon;
+mod error;
+pub mod sim_server;
+pub mod spec;
+pub mod stats;
+pub mod wipe;
+
+pub use error::Error;
+pub use spec::{CoachSpec, SurfaceSpec};

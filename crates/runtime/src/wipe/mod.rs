@@ -1,0 +1,688 @@
+//! The main job: a whole wiping scenario on the built-in simulator — a
+//! simulated person demonstrates, the arm learns, finds the surface, holds
+//! the contact force, is coached, and the run is measured and logged.
+//!
+//! [`run_scenario`] sets up a [`Scenario`] (simulator, controller, the
+//! person, the log), then runs one control cycle after another (inputs →
+//! controller step → simulator step → log → the schedule of §5 once per
+//! period), and at the end writes `metrics.json`, `skill.json` and
+//! `run.mcap`.
+
+mod coach;
+mod metrics;
+mod scene;
+
+pub use metrics::{
+    CoachingMetrics, FinalMetrics, Metrics, PeriodMetrics, StepTiming, summary_table,
+};
+
+use std::f64::consts::TAU;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use perimo_adapt::{Chain, GestureFrame, Method};
+use perimo_controller::rtqueue::{self, Producer};
+use perimo_controller::{
+    Controller, ControllerConfig, Inputs, JointCommander, Output, Phase, Transition,
+};
+use perimo_log::{LogRecord, LoggerThread, McapLogger, McapLoggerOptions};
+use perimo_sim::{
+    ControlMode, Demonstrator, GestureCoach, PushCoach, RobotModel, RobotState, WipingPattern,
+    World,
+};
+
+use crate::bridge::{feedback_from_sim, sim_command, sim_config};
+use crate::cycle_log::{ns_of, push_dense, push_transition, push_weights};
+use crate::{CoachSpec, Error, SurfaceSpec};
+use metrics::Trace;
+use scene::SceneLog;
+
+/// Periods of adaptation a scenario accepts.
+pub const PERIODS_RANGE: std::ops::RangeInclusive<usize> = 1..=1000;
+
+/// A whole scenario. The controller's configuration is the one source of
+/// the method, the desired force and the control rate.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The arm.
+    pub robot: RobotModel,
+    /// The surface.
+    pub surface: SurfaceSpec,
+    /// Periods of adaptation after contact (before coaching and the feed-forward check).
+    pub periods: usize,
+    /// The coach.
+    pub coach: CoachSpec,
+    /// Seed of the demonstrator's and the sensor's noise.
+    pub seed: u64,
+    /// Output directory (run.mcap, metrics.json, skill.json); `None` writes nothing.
+    pub out_dir: Option<PathBuf>,
+    /// The controller's configuration: the method (`adaptation.method`),
+    /// the desired force (`force_target_n`) and the rate (`rate_hz`) too.
+    pub controller: ControllerConfig,
+    /// Frequency of the demonstration, Hz.
+    pub demo_frequency_hz: f64,
+    /// Print progress to stderr.
+    pub progress: bool,
+    /// Start from this skill instead of a demonstration.
+    pub skill: Option<perimo_dmp::Skill>,
+    /// The robot's URDF, if not the one in the source tree's `robots/`
+    /// (e.g. a copy installed with the Python package); same frame names.
+    pub urdf_path: Option<PathBuf>,
+}
+
+impl Scenario {
+    /// A scenario for `robot` on `surface` with `method`: 6 N, 15 periods of
+    /// adaptation, no coach, 500 Hz, seed 1, nothing written. (`perimo wipe`
+    /// defaults to the LWR-4 on a 10° tilted table with a force coach.)
+    #[must_use]
+    pub fn new(robot: RobotModel, surface: SurfaceSpec, method: Method) -> Self {
+        Self {
+            robot,
+            surface,
+            periods: 15,
+            coach: CoachSpec::None,
+            seed: 1,
+            out_dir: None,
+            controller: ControllerConfig::new(method, 500.0),
+            demo_frequency_hz: 0.8,
+            progress: false,
+            skill: None,
+            urdf_path: None,
+        }
+    }
+
+    /// The adaptation law.
+    #[must_use]
+    pub fn method(&self) -> Method {
+        self.controller.adaptation.method
+    }
+
+    /// The desired force, N.
+    #[must_use]
+    pub fn force_n(&self) -> f64 {
+        self.controller.force_target_n
+    }
+
+    /// The control rate, Hz.
+    #[must_use]
+    pub fn rate_hz(&self) -> f64 {
+        self.controller.rate_hz
+    }
+
+    /// Checks the scenario's own values and the controller's configuration;
+    /// the error names the key.
+    pub fn validate(&self) -> Result<(), perimo_controller::ConfigError> {
+        if !PERIODS_RANGE.contains(&self.periods) {
+            return Err(perimo_controller::ConfigError::new(
+                "periods",
+                format!(
+                    "must be in {}..={}, got {}",
+                    PERIODS_RANGE.start(),
+                    PERIODS_RANGE.end(),
+                    self.periods
+                ),
+            ));
+        }
+        self.controller.validate()
+    }
+}
+
+/// The result of a run: metrics plus per-step traces for plots and tests.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The metrics (as in `metrics.json`).
+    pub metrics: Metrics,
+    /// The skill at the end.
+    pub skill: perimo_dmp::Skill,
+    /// Per control step: time, s.
+    pub time: Vec<f64>,
+    /// Per step: measured (true) force z, N.
+    pub force: Vec<f64>,
+    /// Per step: desired force, N.
+    pub desired_force: Vec<f64>,
+    /// Per step: tool position, m.
+    pub position: Vec<[f64; 3]>,
+    /// Per step: phase.
+    pub phase: Vec<Phase>,
+    /// Per step: oscillator/DMP phase φ, rad.
+    pub phi: Vec<f64>,
+    /// Per step: DMP frequency, Hz.
+    pub frequency_hz: Vec<f64>,
+}
+
+/// The full-scale duration of the demonstration before giving up, s.
+const MAX_DEMO_S: f64 = 60.0;
+/// Periods the coach acts, and periods the motion runs on after it before
+/// the change is measured.
+const COACH_PERIODS: u64 = 4;
+const SETTLE_AFTER_COACH: u64 = 3;
+/// The dense topics are logged every 4th cycle, the scene every 25th.
+const LOG_EVERY: usize = 4;
+const SCENE_EVERY: usize = 25;
+
+/// Runs a scenario to the end (or until `stop` is set, e.g. by SIGINT: the
+/// log is then finished and the skill saved all the same).
+pub fn run_scenario(sc: &Scenario, stop: Option<Arc<AtomicBool>>) -> Result<RunResult, Error> {
+    let wall = Instant::now();
+    sc.validate()?;
+    let mut run = WipeRun::new(sc)?;
+    loop {
+        if stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+            run.aborted = Some("stopped by signal".into());
+            break;
+        }
+        if run.cycle()? == Flow::Stop {
+            break;
+        }
+    }
+    run.finish(wall)
+}
+
+/// Whether the run goes on after a cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Flow {
+    Continue,
+    Stop,
+}
+
+/// Where a scenario is in its schedule (counted in DMP periods after contact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stage {
+    /// Adapting to the surface for `Scenario::periods` periods.
+    Adapting,
+    /// One period with the force feedback off.
+    FeedForward { start: u64, time: f64 },
+    /// The coach acts.
+    Coaching { start: u64 },
+    /// The coach has left; the motion runs on before it is measured.
+    Settling { start: u64 },
+}
+
+/// The simulated person's demonstration, sampled at 120 Hz.
+struct DemoFeed {
+    demonstrator: Demonstrator,
+    next: f64,
+    last: f64,
+}
+
+/// The coaches of the scenario.
+struct Coaches {
+    push: PushCoach,
+    gestures: GestureCoach,
+    markers: [[f64; 3]; 2],
+}
+
+/// What the schedule measures: the feed-forward check, and the motion
+/// before and after coaching.
+struct Schedule {
+    stage: Stage,
+    ff_rms: f64,
+    before_coach: Vec<f64>,
+    goal_before: [f64; 3],
+    coaching: CoachingMetrics,
+    min_freq_ratio: f64,
+    last_period_seen: u64,
+}
+
+/// A running scenario.
+struct WipeRun<'a> {
+    sc: &'a Scenario,
+    world: World,
+    controller: Controller,
+    joints: Option<JointCommander>,
+    demo: DemoFeed,
+    coaches: Coaches,
+    log_tx: Producer<LogRecord>,
+    logger: Option<LoggerThread>,
+    scene: SceneLog,
+    out: Output,
+    step_us: Vec<f64>,
+    deadline_misses: u64,
+    transitions: Vec<(f64, String, String, String)>,
+    trace: Trace,
+    aborted: Option<String>,
+    contact_time: Option<f64>,
+    first_contact_peak: f64,
+    learned_omega: f64,
+    schedule: Schedule,
+}
+
+impl<'a> WipeRun<'a> {
+    /// The simulator, the controller, the person and the log of `sc`.
+    fn new(sc: &'a Scenario) -> Result<Self, Error> {
+        let mut ccfg = sc.controller.clone();
+        ccfg.force_limit_n = ccfg.force_limit_n.max(3.0 * sc.force_n());
+        let mut sim_cfg = sim_config(sc.robot, sc.surface, sc.rate_hz(), sc.seed);
+        if let Some(p) = &sc.urdf_path {
+            sim_cfg.urdf_path = Some(p.clone());
+        }
+        let position_mode = matches!(sim_cfg.control, ControlMode::JointPosition { .. });
+        let world = World::new(sim_cfg.clone())?;
+        let chain = Chain::from_urdf_file(sim_cfg.urdf(), "base_link", "tool_tip")?;
+        let joints = if position_mode {
+            Some(JointCommander::new(chain.clone())?)
+        } else {
+            None
+        };
+        let controller = match &sc.skill {
+            Some(s) => Controller::from_skill(ccfg, s)?,
+            None => Controller::new(ccfg)?,
+        }
+        .with_kinematics(chain.clone())?;
+        // The person: a left–right wipe (along y) 3 cm above the surface's centre.
+        let c = sc.robot.nominal_wiping_center();
+        let demonstrator = Demonstrator::new(
+            WipingPattern::LeftRight,
+            [c[0], c[1], c[2] + 0.03],
+            [0.0, 0.08],
+            sc.demo_frequency_hz,
+        )?
+        .with_imperfections(0.03, 20.0, 0.001, 120.0, sc.seed)?;
+        let (log_tx, logger) = start_log(sc.out_dir.as_deref())?;
+        let scene = SceneLog::new(&sim_cfg.urdf(), &chain, &sim_cfg.surface, c)?;
+        // From a skill the controller starts in Reproduce: the skill's frequency.
+        let learned_omega = if sc.skill.is_some() {
+            controller.dmp().frequency()
+        } else {
+            0.0
+        };
+        Ok(Self {
+            sc,
+            world,
+            controller,
+            joints,
+            demo: DemoFeed {
+                demonstrator,
+                next: 0.0,
+                last: 0.0,
+            },
+            coaches: Coaches {
+                push: coach::push_coach(),
+                gestures: coach::gesture_script(sc.robot),
+                markers: [[-0.02, 0.0, 0.03], [-0.02, 0.0, 0.0]],
+            },
+            log_tx,
+            logger,
+            scene,
+            out: Output::default(),
+            step_us: Vec::with_capacity(200_000),
+            deadline_misses: 0,
+            transitions: Vec::new(),
+            trace: Trace::default(),
+            aborted: None,
+            contact_time: None,
+            first_contact_peak: 0.0,
+            learned_omega,
+            schedule: Schedule {
+                stage: Stage::Adapting,
+                ff_rms: f64::NAN,
+                before_coach: Vec::new(),
+                goal_before: [0.0; 3],
+                coaching: CoachingMetrics {
+                    kind: sc.coach.name().into(),
+                    ..CoachingMetrics::default()
+                },
+                min_freq_ratio: 1.0,
+                last_period_seen: 0,
+            },
+        })
+    }
+
+    /// One control cycle: inputs, the controller's step, the simulator's
+    /// step, the log and the schedule.
+    fn cycle(&mut self) -> Result<Flow, Error> {
+        let t = self.world.time();
+        let st = *self.world.state();
+        let demo_in = self.demo_input(t)?;
+        let coaching_now = matches!(self.controller.phase(), Phase::Adapt | Phase::Coach)
+            && matches!(self.schedule.stage, Stage::Coaching { .. });
+        let mut markers = [[0.0; 3]; 2];
+        let (ext, gesture, with_markers) = if coaching_now {
+            self.coach_input(&st, &mut markers)
+        } else {
+            ([0.0; 3], None, false)
+        };
+        self.world.set_external_force(ext)?;
+        let inputs = Inputs {
+            demo: demo_in,
+            gesture: gesture.as_ref(),
+            markers: with_markers.then_some(&markers[..]),
+        };
+        self.control(&feedback_from_sim(t, &st), &inputs);
+        let cmd = sim_command(&self.out, self.joints.as_mut(), &st.q);
+        self.world.step(&cmd)?;
+        let st2 = *self.world.state();
+        self.observe(&st2);
+        let flow = self.end_of_period(&st2);
+        if self.sc.coach == CoachSpec::Gesture && coaching_now && self.learned_omega > 0.0 {
+            let ratio = self.controller.dmp().frequency() / self.learned_omega;
+            self.schedule.min_freq_ratio = self.schedule.min_freq_ratio.min(ratio);
+        }
+        if flow == Flow::Stop || self.controller.phase() == Phase::Hold {
+            return Ok(Flow::Stop);
+        }
+        if st2.time > MAX_DEMO_S + 200.0 {
+            self.aborted = Some("time limit".into());
+            return Ok(Flow::Stop);
+        }
+        Ok(Flow::Continue)
+    }
+
+    /// A new demonstration sample (at 120 Hz) while the controller learns.
+    fn demo_input(&mut self, t: f64) -> Result<Option<([f64; 3], f64)>, Error> {
+        if self.controller.phase() != Phase::Demonstrate {
+            return Ok(None);
+        }
+        let mut sample = None;
+        let d = &mut self.demo;
+        if t >= d.next {
+            let s = d.demonstrator.sample(t);
+            let gap = if d.last == 0.0 {
+                1.0 / 120.0
+            } else {
+                t - d.last
+            };
+            sample = Some((s, gap));
+            d.last = t;
+            d.next += 1.0 / 120.0;
+        }
+        if t > MAX_DEMO_S {
+            return Err(Error::NoConvergence(MAX_DEMO_S));
+        }
+        Ok(sample)
+    }
+
+    /// The coach's input of this cycle: an external force on the wrist, a
+    /// gesture, or the markers (written into `markers`; true when seen).
+    fn coach_input(
+        &self,
+        st: &RobotState,
+        markers: &mut [[f64; 3]; 2],
+    ) -> ([f64; 3], Option<GestureFrame>, bool) {
+        let k = match self.schedule.stage {
+            Stage::Coaching { start } => self.controller.adapted_periods().saturating_sub(start),
+            _ => 0,
+        };
+        let frac = self.controller.dmp().phase() / TAU;
+        match self.sc.coach {
+            CoachSpec::Force => (
+                self.coaches.push.force_at(st.time, (k as f64 + frac) * TAU),
+                None,
+                false,
+            ),
+            CoachSpec::Gesture => {
+                // 0..1 over the coaching, on the script's 12 s clock.
+                let local_t = (k as f64 + frac) / COACH_PERIODS as f64;
+                let f = self.coaches.gestures.sample(local_t * 12.0);
+                ([0.0; 3], f.hand.is_some().then_some(f), false)
+            }
+            CoachSpec::Markers if (0.2..0.35).contains(&frac) => {
+                for (m, o) in markers.iter_mut().zip(&self.coaches.markers) {
+                    *m = [
+                        st.tool_position[0] + o[0],
+                        st.tool_position[1] + o[1],
+                        st.tool_position[2] + o[2],
+                    ];
+                }
+                ([0.0; 3], None, true)
+            }
+            CoachSpec::Markers | CoachSpec::None => ([0.0; 3], None, false),
+        }
+    }
+
+    /// One timed controller step, and what its transition changes.
+    fn control(&mut self, fb: &perimo_controller::Feedback, inputs: &Inputs<'_>) {
+        let t0 = Instant::now();
+        self.controller.step(fb, inputs, &mut self.out);
+        let us = t0.elapsed().as_secs_f64() * 1e6;
+        self.step_us.push(us);
+        if us > 1e6 / self.sc.rate_hz() {
+            self.deadline_misses += 1;
+        }
+        if let Some(tr) = self.out.transition {
+            self.on_transition(&tr);
+        }
+    }
+
+    fn on_transition(&mut self, tr: &Transition) {
+        self.transitions.push((
+            tr.time,
+            tr.from.name().to_string(),
+            tr.to.name().to_string(),
+            tr.reason.to_string(),
+        ));
+        push_transition(&mut self.log_tx, tr);
+        if self.sc.progress {
+            eprintln!(
+                "[{:7.2} s] {} -> {}: {}",
+                tr.time, tr.from, tr.to, tr.reason
+            );
+        }
+        if tr.to == Phase::Reproduce {
+            self.learned_omega = self.controller.dmp().frequency();
+        }
+        if tr.to == Phase::Adapt && self.contact_time.is_none() {
+            self.contact_time = Some(tr.time);
+        }
+        if tr.to == Phase::Hold {
+            self.aborted = Some(format!("hold: {}", tr.reason));
+        }
+    }
+
+    /// The state after the simulator's step: the trace, the first contact's
+    /// peak, and the log.
+    fn observe(&mut self, st: &RobotState) {
+        let f_true = st.wrench_true_base[2];
+        if let Some(tc) = self.contact_time
+            && st.time - tc <= 1.0
+        {
+            self.first_contact_peak = self.first_contact_peak.max(f_true);
+        }
+        let dmp = self.controller.dmp();
+        self.trace.push(
+            st.time,
+            f_true,
+            self.out.desired_force,
+            st.tool_position,
+            self.controller.phase(),
+            dmp.phase(),
+            dmp.frequency() / TAU,
+            st.in_contact,
+        );
+        // It is a queue: logging never blocks.
+        let k = self.step_us.len();
+        let t_ns = ns_of(st.time);
+        if k.is_multiple_of(LOG_EVERY) {
+            let fb = feedback_from_sim(st.time, st);
+            push_dense(
+                &mut self.log_tx,
+                t_ns,
+                &fb,
+                &st.qd,
+                &self.out,
+                &self.controller,
+            );
+        }
+        if k.is_multiple_of(SCENE_EVERY) {
+            self.scene.push_scene(&mut self.log_tx, &st.q, t_ns);
+        }
+    }
+
+    /// Once per DMP period: the weights, the learned path, progress, and
+    /// the schedule of the run (adapt, the feed-forward check, coaching,
+    /// settling).
+    fn end_of_period(&mut self, st: &RobotState) -> Flow {
+        let period = self.controller.dmp().periods();
+        if period == self.schedule.last_period_seen || self.controller.phase() == Phase::Demonstrate
+        {
+            return Flow::Continue;
+        }
+        self.schedule.last_period_seen = period;
+        let t_ns = ns_of(st.time);
+        push_weights(&mut self.log_tx, self.controller.dmp(), period, t_ns);
+        self.scene
+            .push_path(&mut self.log_tx, self.controller.dmp(), t_ns);
+        if self.contact_time.is_none() {
+            return Flow::Continue;
+        }
+        if self.sc.progress {
+            self.print_progress();
+        }
+        self.advance_schedule(st.time)
+    }
+
+    fn print_progress(&self) {
+        let adapted = self.controller.adapted_periods();
+        let pm = self
+            .trace
+            .last_period_metrics(self.sc.rate_hz(), self.controller.dmp().frequency());
+        // A bar over the adaptation periods (then the feed-forward check and
+        // the coaching follow).
+        let total = self.sc.periods.max(1) as u64;
+        let width = 20;
+        let k = (adapted.min(total) * width / total) as usize;
+        eprintln!(
+            "[{}{}] period {:3}  {:>12}  |F-F0| mean {:5.2} N  rms {:5.2} N  contact {:5.1} %",
+            "#".repeat(k),
+            ".".repeat(width as usize - k),
+            adapted,
+            self.controller.phase().name(),
+            pm.0,
+            pm.1,
+            100.0 * pm.2
+        );
+    }
+
+    fn advance_schedule(&mut self, time: f64) -> Flow {
+        let adapted = self.controller.adapted_periods();
+        let omega = self.controller.dmp().frequency();
+        let s = &mut self.schedule;
+        match s.stage {
+            Stage::Adapting if adapted >= self.sc.periods as u64 => {
+                // The adaptation's result, then one period of the learned
+                // feed-forward alone (force feedback and learning off, §6).
+                self.trace.mark_final(self.sc.rate_hz(), omega);
+                self.controller.set_feedback(false);
+                s.stage = Stage::FeedForward {
+                    start: adapted,
+                    time,
+                };
+            }
+            Stage::FeedForward { start, time } if adapted > start => {
+                s.ff_rms = self.trace.rms_after(time);
+                self.controller.set_feedback(true);
+                if self.sc.coach == CoachSpec::None {
+                    return Flow::Stop;
+                }
+                let dmp = self.controller.dmp();
+                s.before_coach = coach::limit_cycle(dmp);
+                s.goal_before = [dmp.goal()[0], dmp.goal()[1], dmp.goal()[2]];
+                s.stage = Stage::Coaching { start: adapted };
+            }
+            Stage::Coaching { start } if adapted >= start + COACH_PERIODS => {
+                s.stage = Stage::Settling { start: adapted };
+            }
+            Stage::Settling { start } if adapted >= start + SETTLE_AFTER_COACH => {
+                let dmp = self.controller.dmp();
+                let after = coach::limit_cycle(dmp);
+                coach::fill_coaching(
+                    &mut s.coaching,
+                    self.sc.coach,
+                    &s.before_coach,
+                    &after,
+                    &s.goal_before,
+                    dmp.goal(),
+                );
+                return Flow::Stop;
+            }
+            _ => {}
+        }
+        Flow::Continue
+    }
+
+    /// The metrics, the skill, and the files of the run.
+    fn finish(mut self, wall: Instant) -> Result<RunResult, Error> {
+        let sc = self.sc;
+        if sc.coach == CoachSpec::Gesture {
+            self.schedule.coaching.slow_down_ratio = self.schedule.min_freq_ratio;
+        }
+        let periods = self.trace.period_metrics();
+        let (fm, fr, fc) = self
+            .trace
+            .final_metrics
+            .unwrap_or((f64::NAN, f64::NAN, 0.0));
+        let metrics = Metrics {
+            robot: sc.robot.name().into(),
+            surface: sc.surface.to_string(),
+            method: sc.method().name().into(),
+            rate_hz: sc.rate_hz(),
+            force_target_n: sc.force_n(),
+            demo_frequency_hz: sc.demo_frequency_hz,
+            learned_frequency_hz: self.learned_omega / TAU,
+            demo_converged_s: self.controller.learner().converged_at().unwrap_or(f64::NAN),
+            periods,
+            final_: FinalMetrics {
+                force_mean_error_n: fm,
+                force_rms_error_n: fr,
+                contact_fraction: fc,
+                feedforward_only_force_rms_error_n: self.schedule.ff_rms,
+                first_contact_peak_force_n: self.first_contact_peak,
+            },
+            coaching: self.schedule.coaching,
+            deadline_misses: self.deadline_misses,
+            control_step_us: StepTiming::of(&mut self.step_us),
+            transitions: self.transitions,
+            log_records_dropped: self.log_tx.dropped(),
+            simulated_s: self.world.time(),
+            wall_s: wall.elapsed().as_secs_f64(),
+            aborted: self.aborted,
+        };
+        let skill = self.controller.skill();
+        drop(self.log_tx);
+        if let Some(lt) = self.logger {
+            lt.finish()?;
+        }
+        if let Some(dir) = &sc.out_dir {
+            skill.save(dir.join("skill.json"))?;
+            let json = serde_json::to_string_pretty(&metrics).expect("metrics are plain data");
+            let path = dir.join("metrics.json");
+            std::fs::write(&path, json + "\n").map_err(Error::io(&path))?;
+        }
+        let t = self.trace;
+        Ok(RunResult {
+            metrics,
+            skill,
+            time: t.time,
+            force: t.force,
+            desired_force: t.desired,
+            position: t.position,
+            phase: t.phase,
+            phi: t.phi,
+            frequency_hz: t.freq,
+        })
+    }
+}
+
+/// The log queue, and its logger thread writing `dir/run.mcap` (none
+/// without a directory: the queue then only counts what it drops).
+fn start_log(dir: Option<&Path>) -> Result<(Producer<LogRecord>, Option<LoggerThread>), Error> {
+    let (tx, rx) = rtqueue::channel::<LogRecord>(1 << 14);
+    let Some(dir) = dir else {
+        // Nobody reads: the queue fills and counts what it drops.
+        drop(rx);
+        return Ok((tx, None));
+    };
+    std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
+    let opts = McapLoggerOptions {
+        joint_names: perimo_sim::JOINT_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        ..McapLoggerOptions::default()
+    };
+    let l = McapLogger::create_with_options(dir.join("run.mcap"), opts)?;
+    let thread = LoggerThread::spawn(l, rx, std::time::Duration::from_millis(20))?;
+    Ok((tx, Some(thread)))
+}

@@ -1,0 +1,104 @@
+//! The `/scene` and `/scene/learned_path` records of a `wipe` run: the arm's
+//! link points, the table, and the DMP's learned path once per period.
+
+use perimo_adapt::{Chain, ChainWorkspace};
+use perimo_controller::rtqueue::Producer;
+use perimo_dmp::PeriodicDmp;
+use perimo_log::{LogRecord, PathPointRecord, SceneRecord, SurfaceRecord};
+use perimo_sim::Surface;
+
+use crate::Error;
+
+/// Points of the learned path logged once per period.
+const PATH_POINTS: usize = 100;
+
+/// The arm's chains to its links and tool, with their workspaces, and the
+/// table as a record.
+pub(crate) struct SceneLog {
+    links: Vec<Chain>,
+    link_ws: Vec<ChainWorkspace>,
+    tool: Chain,
+    tool_ws: ChainWorkspace,
+    surface: SurfaceRecord,
+    path: Vec<f64>,
+}
+
+impl SceneLog {
+    /// The scene of the arm in `urdf` (links `link_1`…`link_7`, the tool
+    /// `tool`) over `surface`, centred at `c`.
+    pub(crate) fn new(
+        urdf: &std::path::Path,
+        tool: &Chain,
+        surface: &Surface,
+        c: [f64; 3],
+    ) -> Result<Self, Error> {
+        let links: Vec<Chain> = (1..=7)
+            .map(|i| Chain::from_urdf_file(urdf, "base_link", &format!("link_{i}")))
+            .collect::<Result<_, _>>()?;
+        let link_ws = links.iter().map(Chain::workspace).collect();
+        Ok(Self {
+            links,
+            link_ws,
+            tool_ws: tool.workspace(),
+            tool: tool.clone(),
+            surface: surface_record(surface, c),
+            path: vec![0.0; PATH_POINTS * 3],
+        })
+    }
+
+    /// The arm at joint angles `q` and the table, at log time `t_ns`.
+    pub(crate) fn push_scene(&mut self, tx: &mut Producer<LogRecord>, q: &[f64; 7], t_ns: u64) {
+        let mut links = [[0.0; 3]; 10];
+        for (i, (ch, ws)) in self.links.iter().zip(self.link_ws.iter_mut()).enumerate() {
+            if let Ok(p) = ch.forward_kinematics(q, ws) {
+                links[i + 1] = [p.translation.x, p.translation.y, p.translation.z];
+            }
+        }
+        if let Ok(p) = self.tool.forward_kinematics(q, &mut self.tool_ws) {
+            links[8] = [p.translation.x, p.translation.y, p.translation.z];
+        }
+        tx.push(LogRecord::Scene(SceneRecord {
+            timestamp_ns: t_ns,
+            link_count: 9,
+            links,
+            surface: Some(self.surface),
+        }));
+    }
+
+    /// One period of the DMP's limit cycle (x, y, z), at log time `t_ns`.
+    pub(crate) fn push_path(&mut self, tx: &mut Producer<LogRecord>, dmp: &PeriodicDmp, t_ns: u64) {
+        if dmp.limit_cycle(1, &mut self.path).is_ok() {
+            for (i, p) in self.path.chunks(3).enumerate() {
+                tx.push(LogRecord::PathPoint(PathPointRecord {
+                    timestamp_ns: t_ns,
+                    index: i as u16,
+                    count: PATH_POINTS as u16,
+                    point: [p[0], p[1], p[2]],
+                }));
+            }
+        }
+    }
+}
+
+/// The table as a thin box under the surface's height at the wiping centre.
+fn surface_record(s: &Surface, c: [f64; 3]) -> SurfaceRecord {
+    let (angle_x, height) = match *s {
+        Surface::Tilted {
+            angle_x_rad,
+            height,
+            ..
+        } => (angle_x_rad, height),
+        Surface::Flat { height } => (0.0, height),
+        Surface::Cylinder { top_height, .. } | Surface::Sphere { top_height, .. } => {
+            (0.0, top_height)
+        }
+        Surface::Step { height, .. } => (0.0, height),
+        _ => (0.0, c[2]),
+    };
+    let half = angle_x / 2.0;
+    SurfaceRecord {
+        center: [c[0], c[1], height - 0.005],
+        orientation: [half.sin(), 0.0, 0.0, half.cos()],
+        size: [0.7, 0.7, 0.01],
+    }
+}
