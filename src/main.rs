@@ -416,3 +416,72 @@ fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wipe_args(args: &[&str]) -> WipeArgs {
+        let mut argv = vec!["perimo", "wipe"];
+        argv.extend_from_slice(args);
+        match Cli::try_parse_from(argv).unwrap().command {
+            Cmd::Wipe(a) => a,
+            other => panic!("not wipe: {other:?}"),
+        }
+    }
+
+    /// The --config defect: the CLI's defaults overwrote the file's force,
+    /// rate and method, so a file with 9 N and 1000 Hz ran at 6 N and 500 Hz.
+    /// A flag overrides the file only when it is given.
+    #[test]
+    fn wipe_flags_override_the_config_file_only_when_given() {
+        let dir = std::env::temp_dir().join(format!("perimo-cli-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("perimo.toml");
+        let text = perimo_runtime::config::default_toml()
+            .replace("rate_hz = 500.0", "rate_hz = 1000.0")
+            .replace("force_target_n = 6.0", "force_target_n = 9.0")
+            .replacen("method = \"change-reference\"", "method = \"derived\"", 1);
+        std::fs::write(&path, text).unwrap();
+        let file = path.to_str().unwrap();
+
+        let sc = scenario_of(&wipe_args(&["--config", file])).unwrap();
+        assert_eq!(sc.force_n(), 9.0);
+        assert_eq!(sc.rate_hz(), 1000.0);
+        assert_eq!(sc.method(), Method::Derived);
+
+        let sc = scenario_of(&wipe_args(&[
+            "--config", file, "--force", "7", "--rate", "250", "--method", "direct",
+        ]))
+        .unwrap();
+        assert_eq!(sc.force_n(), 7.0);
+        assert_eq!(sc.rate_hz(), 250.0);
+        assert_eq!(sc.method(), Method::Direct);
+        // Over the file the given method keeps the file's gains.
+        let file_cfg = DaemonConfig::load(&path).unwrap().controller;
+        assert_eq!(sc.controller.adaptation.k_p, file_cfg.adaptation.k_p);
+
+        // Without a file: the defaults, and each method with its own gains.
+        let sc = scenario_of(&wipe_args(&["--method", "derived"])).unwrap();
+        assert_eq!((sc.force_n(), sc.rate_hz()), (6.0, 500.0));
+        let derived = perimo_controller::ControllerConfig::new(Method::Derived, 500.0);
+        assert_eq!(sc.controller, derived);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Out-of-range flags are refused before anything runs, naming the flag.
+    #[test]
+    fn out_of_range_flags_are_refused_naming_the_flag() {
+        for (args, flag) in [
+            (&["--rate", "50"][..], "--rate"),
+            (&["--rate", "3000"][..], "--rate"),
+            (&["--force", "0"][..], "--force"),
+            (&["--force", "60"][..], "--force"),
+            (&["--periods", "0"][..], "--periods"),
+            (&["--periods", "1001"][..], "--periods"),
+        ] {
+            let e = scenario_of(&wipe_args(args)).unwrap_err();
+            assert!(e.starts_with(flag), "{args:?}: {e}");
+        }
+    }
+}

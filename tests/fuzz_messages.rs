@@ -198,7 +198,7 @@ impl Accepted for DemoPoseMsg {
 
 impl Accepted for StateMsg {
     fn usable(&self) -> bool {
-        codes::phase_of(self.phase).is_some()
+        (self.phase == codes::PHASE_IDLE || codes::phase_of(self.phase).is_some())
             && [self.time_s, self.phi, self.omega, self.desired_force]
                 .iter()
                 .all(|v| v.is_finite())

@@ -753,3 +753,22 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 fn norm(a: &[f64; 3]) -> f64 {
     dot(a, a).sqrt()
 }
+
+#[cfg(test)]
+mod name_tests {
+    use super::{GestureKind, Hand};
+
+    #[test]
+    fn gestures_and_hands_are_spelled_one_way() {
+        for k in GestureKind::ALL {
+            assert_eq!(k.to_string().parse::<GestureKind>(), Ok(k));
+        }
+        assert_eq!(
+            "two_finger_pull".parse::<GestureKind>(),
+            Ok(GestureKind::TwoFingerPull)
+        );
+        for h in [Hand::Left, Hand::Right] {
+            assert_eq!(h.to_string().parse::<Hand>(), Ok(h));
+        }
+    }
+}

@@ -77,3 +77,18 @@ impl std::str::FromStr for Phase {
             })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Phase;
+
+    #[test]
+    fn a_phase_is_spelled_one_way() {
+        for p in Phase::ALL {
+            assert_eq!(p.to_string().parse::<Phase>(), Ok(p));
+            assert_eq!(serde_json::to_value(p).unwrap(), p.name());
+        }
+        assert_eq!(Phase::SeekContact.name(), "seek-contact");
+        assert!("seek_contact".parse::<Phase>().is_err());
+    }
+}

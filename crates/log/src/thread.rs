@@ -17,15 +17,15 @@ use crate::{LogRecord, McapLogError, McapLogStats, McapLogger};
 /// # Example
 ///
 /// ```no_run
-/// use perimo::mcaplog::{LogRecord, LoggerThread, McapLogger};
+/// use perimo_log::{LogRecord, LoggerThread, McapLogger};
 /// use std::time::Duration;
 ///
-/// let (mut tx, rx) = perimo::rtqueue::channel::<LogRecord>(4096);
+/// let (mut tx, rx) = perimo_controller::rtqueue::channel::<LogRecord>(4096);
 /// let logger = McapLogger::create("run.mcap")?;
 /// let thread = LoggerThread::spawn(logger, rx, Duration::from_millis(20))?;
 /// // ... the control loop calls tx.push(record) ...
 /// let stats = thread.finish()?;
-/// # Ok::<(), perimo::mcaplog::McapLogError>(())
+/// # Ok::<(), perimo_log::McapLogError>(())
 /// ```
 #[derive(Debug)]
 pub struct LoggerThread {

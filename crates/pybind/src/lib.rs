@@ -31,6 +31,7 @@ mod convert;
 mod dmp;
 mod error;
 mod kinematics;
+mod people;
 mod sim;
 
 use pyo3::prelude::*;
@@ -84,9 +85,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<sim::PySurface>()?;
     m.add_class::<sim::PyRobotState>()?;
     m.add_class::<sim::PyWorld>()?;
-    m.add_class::<sim::PyDemonstrator>()?;
-    m.add_class::<sim::PyPushCoach>()?;
-    m.add_class::<sim::PyGestureCoach>()?;
+    m.add_class::<people::PyDemonstrator>()?;
+    m.add_class::<people::PyPushCoach>()?;
+    m.add_class::<people::PyGestureCoach>()?;
     m.add_function(wrap_pyfunction!(sim::robot_urdf_path, m)?)?;
     m.setattr("_embedded_urdf", wrap_pyfunction!(sim::_embedded_urdf, m)?)?;
 

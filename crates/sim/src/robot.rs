@@ -569,3 +569,23 @@ impl ArmKinematics {
         }
     }
 }
+
+#[cfg(test)]
+mod id_tests {
+    use super::RobotModel;
+
+    #[test]
+    fn a_robot_id_is_spelled_one_way() {
+        for r in RobotModel::ALL {
+            assert_eq!(r.to_string().parse::<RobotModel>(), Ok(r));
+            assert_eq!(
+                serde_json::to_value(r).unwrap(),
+                serde_json::Value::from(r.name())
+            );
+        }
+        // Aliases are accepted; they are printed as the id.
+        assert_eq!("kuka_lwr4".parse::<RobotModel>().unwrap().name(), "kuka-lwr4");
+        assert_eq!("cb-i".parse::<RobotModel>(), Ok(RobotModel::Cbi));
+        assert!("panda".parse::<RobotModel>().is_err());
+    }
+}

@@ -165,3 +165,47 @@ fn monotonic_clock_advances() {
     let b = monotonic_now_ns();
     assert!(a > 0 && b >= a);
 }
+
+#[test]
+fn the_gesturing_hand_reaches_the_coupling() {
+    use perimo_adapt::{GestureFrame, GestureKind, Hand};
+    // A right-hand fist 0.6 m from the tool, the left hand's positions
+    // left at zero (nearer the tool): the right hand is the active one.
+    let m = GestureMsg {
+        gesture: codes::gesture(GestureKind::FistPush),
+        hand: codes::hand(Hand::Right),
+        right_wrist: [0.5, 0.6, 0.1],
+        right_elbow: [0.5, 0.85, 0.1],
+        ..GestureMsg::default()
+    };
+    let f = GestureFrame::from(&m);
+    assert_eq!(f.hand, Some(Hand::Right));
+    assert_eq!(f.kind, GestureKind::FistPush);
+    let cfg = perimo_adapt::GestureConfig::new(3);
+    let c = perimo_adapt::gesture_coupling(&cfg, &f, &[0.5, 0.0, 0.1], &[0.0; 3])
+        .unwrap()
+        .expect("a field of the right hand");
+    assert_eq!(c.hand, Hand::Right);
+    assert!(c.c_y[1] < 0.0, "pushed towards -y: {c:?}");
+}
+
+#[test]
+fn wire_codes_round_trip_the_domain_types() {
+    use perimo_adapt::{GestureKind, Hand};
+    use perimo_controller::Phase;
+    for p in Phase::ALL {
+        assert_eq!(codes::phase_of(codes::phase(p)), Some(p));
+        assert_ne!(codes::phase(p), codes::PHASE_IDLE);
+        assert!(codes::phase(p) <= codes::PHASE_MAX);
+    }
+    assert_eq!(codes::phase_of(codes::PHASE_IDLE), None);
+    for k in GestureKind::ALL {
+        assert_eq!(codes::gesture_of(codes::gesture(k)), Some(k));
+        assert!(codes::gesture(k) <= codes::GESTURE_MAX);
+    }
+    for h in [Hand::Left, Hand::Right] {
+        assert_eq!(codes::hand_of(codes::hand(h)), Some(h));
+    }
+    assert_eq!(codes::gesture_of(codes::GESTURE_MAX + 1), None);
+    assert_eq!(codes::hand_of(codes::HAND_MAX + 1), None);
+}

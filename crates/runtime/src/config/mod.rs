@@ -411,8 +411,9 @@ mod tests {
     use super::*;
 
     /// The keys (dotted) and table headers of a TOML text, each with whether
-    /// a comment line stands right above it. Commented-out keys (`# k = v`)
-    /// count as keys, so that optional keys are documented too.
+    /// a comment line stands right above it. Commented-out keys (`# k = v`
+    /// that parse as TOML) count as keys, so that optional keys are
+    /// documented too.
     fn keys(text: &str) -> Vec<(String, bool)> {
         let mut table = String::new();
         let mut out = Vec::new();
@@ -422,7 +423,13 @@ mod tests {
             if let Some(h) = header(l) {
                 table = h.clone();
                 out.push((h, commented));
-            } else if let Some(k) = line_key(l.trim_start_matches("# ")) {
+            } else if let Some(k) = line_key(l) {
+                out.push((join(&table, &k), commented));
+            } else if let Some(kv) = l.strip_prefix("# ")
+                && kv.parse::<toml::Table>().is_ok()
+                && let Some(k) = line_key(kv)
+            {
+                // A commented-out optional key: `# key = value`.
                 out.push((join(&table, &k), commented));
             }
         }

@@ -1,0 +1,353 @@
+//! Building the world: the URDF's arm as one rapier multibody with a
+//! compliant sponge, the physics parameters, the joint drives, the surface.
+
+use super::*;
+
+/// The arm's handles in the physics world.
+pub(super) struct ArmHandles {
+    pub(super) multibody: MultibodyIndex,
+    pub(super) joint_links: [usize; DOF],
+    pub(super) sponge_link: usize,
+    pub(super) link_bodies: [RigidBodyHandle; DOF + 1],
+    pub(super) sponge_collider: ColliderHandle,
+}
+
+/// The compliant sponge: the URDF's fixed `sponge_joint` becomes a
+/// prismatic joint along the tool axis (+z of `ft_sensor`), `travel` m each way.
+pub(super) fn make_sponge_compliant(robot: &mut urdf_rs::Robot, travel: f64) {
+    if let Some(j) = robot.joints.iter_mut().find(|j| j.name == "sponge_joint") {
+        j.joint_type = urdf_rs::JointType::Prismatic;
+        j.axis = urdf_rs::Axis {
+            xyz: urdf_rs::Vec3([0.0, 0.0, 1.0]),
+        };
+        j.limit = urdf_rs::JointLimit {
+            lower: -travel,
+            upper: travel,
+            effort: 1.0e4,
+            velocity: 10.0,
+        };
+    }
+}
+
+/// The physics world of `config` (no gravity: ideal gravity compensation),
+/// and its step, s.
+pub(super) fn physics_world(config: &SimConfig) -> (PhysicsWorld, f64) {
+    let mut physics = PhysicsWorld {
+        gravity: Vector::ZERO,
+        ..PhysicsWorld::default()
+    };
+    let physics_dt = 1.0 / (config.rate_hz * f64::from(config.substeps));
+    physics.integration_parameters.dt = physics_dt as f32;
+    physics.integration_parameters.num_solver_iterations = config.solver_iterations as usize;
+    // rapier keeps a touching pair's contact points while the pair's
+    // relative pose drifts less than this (5 cm by default), solving on
+    // the old contact geometry. On a curved surface 5 cm of sliding puts
+    // the old point millimetres off the surface, as much as the sponge is
+    // compressed. At 1 mm (a full update every few steps while wiping)
+    // the step time did not measurably change, and the error on a 30 cm
+    // sphere is a few micrometres.
+    physics
+        .integration_parameters
+        .normalized_contact_recycle_distance = 1e-3;
+    (physics, physics_dt)
+}
+
+/// Inserts the arm of `robot` into `physics` as one multibody (fixed base,
+/// self-contacts off) and finds its bodies, links and the sponge.
+pub(super) fn load_arm(
+    robot: &urdf_rs::Robot,
+    physics: &mut PhysicsWorld,
+) -> Result<ArmHandles, SimError> {
+    let options = UrdfLoaderOptions {
+        make_roots_fixed: true,
+        rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+        ..UrdfLoaderOptions::default()
+    };
+    let urdf_robot = UrdfRobot::from_robot(&robot, options, Path::new("."));
+    let link_names: Vec<String> = urdf_robot
+        .links
+        .iter()
+        .map(|l| robot.links[l.urdf_link_index].name.clone())
+        .collect();
+    let joint_names: Vec<String> = urdf_robot
+        .joints
+        .iter()
+        .map(|j| robot.joints[j.urdf_joint_index].name.clone())
+        .collect();
+
+    let handles = urdf_robot.insert_using_multibody_joints(
+        &mut physics.bodies,
+        &mut physics.colliders,
+        &mut physics.multibody_joints,
+        UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+    );
+    let body_of = |name: &str| -> Result<RigidBodyHandle, SimError> {
+        link_names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| handles.links[i].body)
+            .ok_or_else(|| SimError::MalformedChain {
+                reason: format!("link `{name}` has no body after loading"),
+            })
+    };
+    let mut link_bodies = [body_of("base_link")?; DOF + 1];
+    for (i, b) in link_bodies.iter_mut().enumerate().skip(1) {
+        *b = body_of(&format!("link_{i}"))?;
+    }
+    let sponge_body = body_of("sponge")?;
+    let sponge_collider = handles.links
+        [link_names.iter().position(|n| n == "sponge").unwrap_or(0)]
+    .colliders
+    .first()
+    .map(|c| c.handle)
+    .ok_or_else(|| SimError::MalformedChain {
+        reason: "link `sponge` has no collision shape".into(),
+    })?;
+    if !joint_names.iter().any(|n| n == "sponge_joint") {
+        return Err(SimError::MalformedChain {
+            reason: "sponge_joint was not loaded".into(),
+        });
+    }
+    let link_id = |b: RigidBodyHandle| {
+        physics
+            .multibody_joints
+            .rigid_body_link(b)
+            .copied()
+            .ok_or_else(|| SimError::MalformedChain {
+                reason: "arm body is not part of the multibody".into(),
+            })
+    };
+    let multibody = link_id(link_bodies[1])?.multibody;
+    let mut joint_links = [0; DOF];
+    for i in 0..DOF {
+        let l = link_id(link_bodies[i + 1])?;
+        if l.multibody != multibody {
+            return Err(SimError::MalformedChain {
+                reason: "the arm is not one multibody".into(),
+            });
+        }
+        joint_links[i] = l.id;
+    }
+    let sponge_link = link_id(sponge_body)?.id;
+
+    Ok(ArmHandles {
+        multibody,
+        joint_links,
+        sponge_link,
+        link_bodies,
+        sponge_collider,
+    })
+}
+
+/// Friction on the sponge (the surface gets the same coefficient), no
+/// restitution, and rounded edges.
+pub(super) fn soften_sponge(physics: &mut PhysicsWorld, sponge_collider: ColliderHandle, friction: f64) {
+    if let Some(c) = physics.colliders.get_mut(sponge_collider) {
+        c.set_friction(friction as f32);
+        c.set_restitution(0.0);
+        // A sponge's edges are soft: round the box's edges (same outer
+        // size, 7 mm border radius), so that on a curved surface the
+        // contact rolls along the edge instead of jumping between the
+        // corners of a sharp box.
+        if let Some(cub) = c.shape().as_cuboid() {
+            let he = cub.half_extents;
+            let r = 0.007f32.min(he.x).min(he.y).min(he.z) * 0.999;
+            c.set_shape(rapier3d::geometry::SharedShape::round_cuboid(
+                he.x - r,
+                he.y - r,
+                he.z - r,
+                r,
+            ));
+        }
+    }
+
+}
+
+impl World {
+    /// Sets the sponge spring and damper and the control-mode joint drives.
+    pub(super) fn configure_multibody(&mut self) -> Result<(), SimError> {
+        let sponge = self.config.sponge;
+        let control = self.config.control;
+        let mb = self
+            .physics
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .ok_or_else(|| SimError::MalformedChain {
+                reason: "multibody vanished".into(),
+            })?;
+        // Resolve the fixed root first: it removes the root's free DoFs and
+        // shifts every assembly id.
+        mb.forward_kinematics(&self.physics.bodies, false);
+        mb.damping_mut().fill(0.0);
+        let sponge_dof = {
+            let link = mb
+                .link_mut(self.sponge_link)
+                .ok_or_else(|| SimError::MalformedChain {
+                    reason: "sponge link missing".into(),
+                })?;
+            // Implicit spring on the prismatic coordinate (axis 0 = LinX is the
+            // URDF axis in rapier-urdf's joint frame): F = −k_env · s.
+            link.joint
+                .set_spring(0, sponge.stiffness_n_per_m as f32, 0.0);
+            link.assembly_id()
+        };
+        mb.damping_mut()[sponge_dof] = sponge.damping_ns_per_m as f32;
+        for i in 0..DOF {
+            let link =
+                mb.link_mut(self.joint_links[i])
+                    .ok_or_else(|| SimError::MalformedChain {
+                        reason: "arm link missing".into(),
+                    })?;
+            self.joint_dofs[i] = link.assembly_id();
+            if let ControlMode::JointPosition {
+                stiffness_nm_per_rad,
+                damping_nms_per_rad,
+            } = control
+            {
+                link.joint
+                    .data
+                    .set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
+                link.joint.data.set_motor_position(
+                    JointAxis::AngX,
+                    0.0,
+                    stiffness_nm_per_rad as f32,
+                    damping_nms_per_rad as f32,
+                );
+            }
+        }
+        if let ControlMode::TorqueImpedance { joint_damping, .. } = control {
+            for &d in &self.joint_dofs {
+                mb.damping_mut()[d] = joint_damping as f32;
+            }
+        }
+        Ok(())
+    }
+
+
+    pub(super) fn insert_surface(&mut self, surface: &Surface) {
+        let friction = self.config.sponge.friction as f32;
+        let hx = SLAB_HALF_EXTENT as f32;
+        let ht = SLAB_HALF_THICKNESS;
+        let slab = |pose: Isometry3<f64>, hx: f32, hy: f32| {
+            ColliderBuilder::cuboid(hx, hy, ht as f32)
+                .position(rapier_pose(&pose))
+                .friction(friction)
+                .restitution(0.0)
+                .build()
+        };
+        let mut colliders = Vec::new();
+        let mut moving = false;
+        let [cx, cy, _] = self.config.robot.nominal_wiping_center();
+        match *surface {
+            Surface::None => {}
+            Surface::Flat { height } => {
+                colliders.push(slab(Isometry3::translation(cx, cy, height - ht), hx, hx));
+            }
+            Surface::Tilted { height, center, .. } => {
+                let rot = surface.tilted_rotation();
+                let top = Vector3::new(center[0], center[1], height);
+                let c = top - rot * Vector3::new(0.0, 0.0, ht);
+                colliders.push(slab(Isometry3::from_parts(c.into(), rot), hx, hx));
+            }
+            Surface::Cylinder {
+                radius,
+                axis_yaw_rad,
+                center,
+                top_height,
+            } => {
+                // rapier cylinders are along their local y: turn y onto the axis direction.
+                let rot = UnitQuaternion::from_axis_angle(
+                    &Vector3::z_axis(),
+                    axis_yaw_rad - std::f64::consts::FRAC_PI_2,
+                );
+                let c = Vector3::new(center[0], center[1], top_height - radius);
+                colliders.push(
+                    ColliderBuilder::cylinder(hx, radius as f32)
+                        .position(rapier_pose(&Isometry3::from_parts(c.into(), rot)))
+                        .friction(friction)
+                        .build(),
+                );
+            }
+            Surface::Sphere {
+                radius,
+                center,
+                top_height,
+            } => {
+                let c = Isometry3::translation(center[0], center[1], top_height - radius);
+                colliders.push(
+                    ColliderBuilder::ball(radius as f32)
+                        .position(rapier_pose(&c))
+                        .friction(friction)
+                        .build(),
+                );
+            }
+            Surface::Step {
+                height,
+                step_height,
+                edge_x,
+            } => {
+                let h = SLAB_HALF_EXTENT;
+                colliders.push(slab(
+                    Isometry3::translation(edge_x - h, cy, height - ht),
+                    hx,
+                    hx,
+                ));
+                colliders.push(slab(
+                    Isometry3::translation(edge_x + h, cy, height + step_height - ht),
+                    hx,
+                    hx,
+                ));
+            }
+            Surface::Moving { .. } => {
+                moving = true;
+                colliders.push(slab(Isometry3::translation(cx, cy, 0.0), hx, hx));
+            }
+        }
+        if colliders.is_empty() {
+            return;
+        }
+        let body = if moving {
+            let z = surface.moving_height(self.time) - ht;
+            RigidBodyBuilder::kinematic_position_based()
+                .translation(Vector::new(0.0, 0.0, z as f32))
+                .build()
+        } else {
+            RigidBodyBuilder::fixed().build()
+        };
+        let h = self.physics.bodies.insert(body);
+        for c in colliders {
+            self.physics
+                .colliders
+                .insert_with_parent(c, h, &mut self.physics.bodies);
+        }
+        self.surface_bodies.push(h);
+        if moving {
+            self.moving_surface = Some(h);
+        }
+    }
+}
+
+pub(super) fn pose_of_joint(robot: &urdf_rs::Robot, name: &str) -> Isometry3<f64> {
+    robot
+        .joints
+        .iter()
+        .find(|j| j.name == name)
+        .map(|j| crate::robot::pose_of(&j.origin))
+        .unwrap_or_else(Isometry3::identity)
+}
+
+pub(super) fn check_limits(kin: &ArmKinematics, q: &[f64; DOF], what: &'static str) -> Result<(), SimError> {
+    for (i, (&qi, lim)) in q.iter().zip(kin.limits()).enumerate() {
+        if qi < lim[0] - 1e-9 || qi > lim[1] + 1e-9 {
+            return Err(SimError::JointLimit {
+                what,
+                joint: JOINT_NAMES[i],
+                value: qi,
+                min: lim[0],
+                max: lim[1],
+            });
+        }
+    }
+    Ok(())
+}
+
