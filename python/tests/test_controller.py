@@ -145,7 +145,7 @@ def test_traces(short_run: perimo.WipeResult) -> None:
     # The frequency at the end is the learned one (0.8 Hz demonstrated).
     assert math.isclose(r.frequency_hz[-1], m["learned_frequency_hz"], rel_tol=1e-9)
     assert abs(m["learned_frequency_hz"] - 0.8) < 0.02
-    assert math.isclose(r.skill.frequency / (2 * math.pi), m["learned_frequency_hz"], rel_tol=1e-9)
+    assert math.isclose(r.skill.frequency_hz, m["learned_frequency_hz"], rel_tol=1e-9)
     # The phase stays in [0, 2 pi).
     assert r.phi.min() >= 0.0 and r.phi.max() < 2 * math.pi
     # The traces are new arrays each time (the result stays unchanged).
@@ -167,7 +167,7 @@ def test_run_wipe_releases_the_gil() -> None:
 def test_starting_from_a_skill_skips_the_demonstration(short_run: perimo.WipeResult) -> None:
     r = perimo.run_wipe(periods=1, coach="none", skill=short_run.skill)
     assert 1 not in r.phase  # no "demonstrate"
-    assert math.isclose(r.frequency_hz[0], short_run.skill.frequency / (2 * math.pi))
+    assert math.isclose(r.frequency_hz[0], short_run.skill.frequency_hz)
 
 
 @pytest.mark.parametrize(

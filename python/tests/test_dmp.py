@@ -29,7 +29,7 @@ def test_oscillator_locks_to_the_frequency_of_a_sine() -> None:
         assert a.dtype == np.float64 and a.shape == (10_000,)
     # The doctest of perimo-dmp: within 1 % after 20 s.
     assert abs(osc.frequency_hz - 0.8) / 0.8 < 0.01
-    assert freq[-1] == osc.frequency
+    assert freq[-1] == osc.frequency_rad_s
     assert np.all((phase >= 0.0) & (phase < TAU))
     assert osc.converged
     assert osc.alpha.shape == (11,) and osc.beta.shape == (11,)
@@ -42,8 +42,8 @@ def test_oscillator_per_step_and_batch_agree_exactly() -> None:
     for k, v in enumerate(y):
         b.step(float(v), DT)
         if k % 500 == 0:
-            assert b.phase == phase[k] and b.frequency == freq[k] and b.estimate == est[k]
-    assert (a.phase, a.frequency, a.periods) == (b.phase, b.frequency, b.periods)
+            assert b.phase == phase[k] and b.frequency_rad_s == freq[k] and b.estimate == est[k]
+    assert (a.phase, a.frequency_rad_s, a.periods) == (b.phase, b.frequency_rad_s, b.periods)
 
 
 def test_oscillator_config_round_trips_and_reset() -> None:
@@ -60,7 +60,7 @@ def test_oscillator_errors() -> None:
     with pytest.raises(perimo.InvalidParameterError, match="unknown field `coupling`"):
         perimo.AdaptiveOscillator(coupling=1.0)
     with pytest.raises(perimo.InvalidParameterError, match="min_frequency"):
-        perimo.AdaptiveOscillator(min_frequency=10.0, max_frequency=5.0)
+        perimo.AdaptiveOscillator(min_frequency_rad_s=10.0, max_frequency_rad_s=5.0)
     with pytest.raises(perimo.InvalidParameterError, match="order"):
         perimo.AdaptiveOscillator(order="ten")
     osc = perimo.AdaptiveOscillator()
@@ -121,7 +121,7 @@ def test_dmp_goal_frequency_amplitude_and_phase_setters() -> None:
     dmp.set_goal([1.0, 2.0, 3.0], immediate=True)
     assert np.array_equal(dmp.goal, [1.0, 2.0, 3.0])
     dmp.set_frequency(7.0, immediate=True)
-    assert dmp.frequency == 7.0
+    assert dmp.frequency_rad_s == 7.0
     dmp.set_amplitude(np.full(3, 2.0), immediate=True)
     assert np.array_equal(dmp.amplitude, [2.0, 2.0, 2.0])
     dmp.phase = 3 * TAU + 1.0
@@ -158,7 +158,7 @@ def test_dmp_input_conversion_and_shape_errors() -> None:
         dmp.rollout(-1.0, 10)
     with pytest.raises(perimo.InvalidParameterError, match="n_kernels"):
         perimo.PeriodicDmp(2, 0, TAU)
-    with pytest.raises(perimo.InvalidParameterError, match="omega"):
+    with pytest.raises(perimo.InvalidParameterError, match="frequency_rad_s"):
         perimo.PeriodicDmp(2, 10, 0.0)
     with pytest.raises(perimo.InvalidParameterError, match="unknown field `alpha`"):
         perimo.PeriodicDmp(2, 10, TAU, alpha=1.0)

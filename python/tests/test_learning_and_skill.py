@@ -37,7 +37,7 @@ def test_learn_offline_finds_the_frequency_and_reconstructs(recording) -> None:
     assert np.all(rep.reconstruction_rms < 0.005), rep.reconstruction_rms
     skill = rep.skill
     assert skill.dof == 3 and skill.n_kernels == 25
-    assert skill.frequency == pytest.approx(TAU * rep.frequency_hz)
+    assert skill.frequency_rad_s == pytest.approx(TAU * rep.frequency_hz)
 
 
 def test_streaming_learner_equals_batch_learn(recording) -> None:
@@ -69,7 +69,9 @@ def test_learner_options_and_errors(recording) -> None:
         perimo.Learner(3, 20, oscilator={})
     with pytest.raises(perimo.ShapeError, match="positions"):
         perimo.learn_offline(times, positions[:-1], 20)
-    with pytest.raises(perimo.InvalidParameterError, match="did not converge"):
+    # Too short to find the frequency: the arguments are fine, the learning
+    # did not converge.
+    with pytest.raises(perimo.ConvergenceError, match="did not converge"):
         perimo.learn_offline(times[:100], positions[:100], 20)
     with pytest.raises(perimo.InvalidParameterError, match="increas"):
         perimo.learn_offline(times[::-1].copy(), positions, 20)
@@ -134,7 +136,7 @@ def test_skill_replays_the_dmp_it_came_from() -> None:
         dmp.step(0.002)
     replay = perimo.Skill.from_dmp(dmp).to_dmp()
     assert np.array_equal(replay.rollout(0.002, 500), dmp.rollout(0.002, 500))
-    assert replay.frequency == dmp.frequency and replay.phase == dmp.phase
+    assert replay.frequency_rad_s == dmp.frequency_rad_s and replay.phase == dmp.phase
 
 
 def test_bad_skill_files_raise_file_error_with_the_path(tmp_path: Path) -> None:

@@ -50,7 +50,11 @@ impl PyForceAdaptation {
     /// `AdaptationConfig` (see `config`), over its defaults for `method`.
     #[new]
     #[pyo3(signature = (dof, method="direct", **config))]
-    fn new(dof: i128, method: &str, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        method: &str,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> Result<Self> {
         let dof: usize = crate::convert::count(dof, "dof")?;
         let m = method_from(method)?;
         let cfg: AdaptationConfig =
@@ -73,7 +77,7 @@ impl PyForceAdaptation {
         mut ilwr: PyRefMut<'py, PyIlwr>,
         measured: &Bound<'py, PyAny>,
         desired: &Bound<'py, PyAny>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
         coupling: Option<&Bound<'py, PyAny>>,
     ) -> Result<Bound<'py, PyDict>> {
         let d = self.dof;
@@ -105,7 +109,7 @@ impl PyForceAdaptation {
         mut ilwr: PyRefMut<'py, PyIlwr>,
         measured: &Bound<'py, PyAny>,
         desired: &Bound<'py, PyAny>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
     ) -> Result<Bound<'py, PyTuple>> {
         let d = self.dof;
         check_dmp(&dmp, d)?;
@@ -135,7 +139,11 @@ impl PyForceAdaptation {
     }
 
     /// Switches the force feedback and the learning on or off.
-    fn set_enabled(&mut self, feedback: bool, learning: bool) {
+    fn set_enabled(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::arg::flag::feedback)] feedback: bool,
+        #[pyo3(from_py_with = crate::convert::arg::flag::learning)] learning: bool,
+    ) {
         self.inner.set_enabled(feedback, learning);
     }
 

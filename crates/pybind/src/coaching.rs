@@ -70,7 +70,10 @@ pub struct PyForceCoaching {
 impl PyForceCoaching {
     #[new]
     #[pyo3(signature = (dof=3, **config))]
-    fn new(dof: i128, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> Result<Self> {
         let dof = dof_arg(dof)?;
         let inner: ForceCoaching =
             config_from_kwargs(&ForceCoaching::new(dof), config, "force coaching config")?;
@@ -132,7 +135,10 @@ pub struct PyPositionErrorCoaching {
 impl PyPositionErrorCoaching {
     #[new]
     #[pyo3(signature = (dof=3, **config))]
-    fn new(dof: i128, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> Result<Self> {
         let dof = dof_arg(dof)?;
         let inner: PositionErrorCoaching = config_from_kwargs(
             &PositionErrorCoaching::new(dof),
@@ -513,7 +519,10 @@ pub struct PyGestureConfig {
 impl PyGestureConfig {
     #[new]
     #[pyo3(signature = (dof=3, **config))]
-    fn new(dof: i128, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> Result<Self> {
         let dof = dof_arg(dof)?;
         let inner: GestureConfig =
             config_from_kwargs(&GestureConfig::new(dof), config, "gesture config")?;
@@ -629,7 +638,10 @@ pub struct PyJointSpaceMap {
 impl PyJointSpaceMap {
     #[new]
     #[pyo3(signature = (kinematics, damping=0.0))]
-    fn new(kinematics: PyRef<'_, PyKinematics>, damping: f64) -> Result<Self> {
+    fn new(
+        kinematics: PyRef<'_, PyKinematics>,
+        #[pyo3(from_py_with = crate::convert::arg::float::damping)] damping: f64,
+    ) -> Result<Self> {
         let chain = kinematics.chain.clone();
         let inner = guard(|| Ok(JointSpaceMap::new(chain, damping)?))?;
         Ok(Self { inner, damping })

@@ -2,7 +2,8 @@
 //!
 //! Inputs: anything `numpy.asarray` makes a real array of (ndarray of any real
 //! dtype, list, tuple, scalar) is converted to a C-contiguous float64 array
-//! and copied, so a batch call can release the GIL without another thread
+//! and copied, in logical (row-major) order whatever the memory layout
+//! (C- or F-contiguous, strided, a transposed or fancy-indexed view), so a batch call can release the GIL without another thread
 //! changing the data under it. Complex, object and string arrays are
 //! rejected. Shapes are checked here, with the argument's name in the error.
 //! Outputs: new, writeable float64 arrays.
@@ -33,9 +34,16 @@ pub fn array(obj: &Bound<'_, PyAny>, what: &str) -> Result<Array> {
             .try_readonly()
             .map_err(|e| Error::Param(format!("`{what}`: {e}")))?;
         let shape = ro.shape().to_vec();
-        let data = match ro.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => ro.as_array().iter().copied().collect(),
+        // `as_slice` is memory order: right only for a C-contiguous array
+        // (an F-contiguous one is contiguous too, and its memory order is
+        // column-major). Anything else is read element by element in
+        // logical (C) order.
+        let data = if ro.is_c_contiguous() {
+            ro.as_slice()
+                .map_err(|e| Error::Param(format!("`{what}`: {e}")))?
+                .to_vec()
+        } else {
+            ro.as_array().iter().copied().collect()
         };
         return Ok(Array { data, shape });
     }
@@ -390,4 +398,114 @@ pub fn config_from_kwargs<T: Serialize + DeserializeOwned>(
             None => Error::Param(format!("invalid {what}: {e}")),
         }
     })
+}
+
+// ---------------------------------------------------------------------------
+// Scalar arguments: `#[pyo3(from_py_with = ...)]` converters
+// ---------------------------------------------------------------------------
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map_or_else(|_| "?".to_owned(), |n| n.to_string())
+}
+
+/// A Python int (or anything with `__index__`: numpy integers), as `i128`;
+/// a float (even `25.0`), a string or None is an `InvalidParameterError`
+/// naming `what`. The range is checked by [`count`].
+pub fn int_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<i128> {
+    if obj.cast::<PyFloat>().is_ok() {
+        return Err(Error::Param(format!(
+            "`{what}` must be an integer, got float {}",
+            obj.repr()
+                .map_or_else(|_| "?".to_owned(), |r| r.to_string())
+        )));
+    }
+    obj.extract::<i128>().map_err(|_| {
+        Error::Param(format!(
+            "`{what}` must be an integer, got {}",
+            type_name(obj)
+        ))
+    })
+}
+
+/// A real number (a Python int or float, a numpy scalar); anything else is
+/// an `InvalidParameterError` naming `what`. Finiteness is checked by the
+/// callee.
+pub fn float_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<f64> {
+    if obj.cast::<PyString>().is_ok() || obj.is_none() {
+        return Err(Error::Param(format!(
+            "`{what}` must be a real number, got {}",
+            type_name(obj)
+        )));
+    }
+    obj.extract::<f64>().map_err(|_| {
+        Error::Param(format!(
+            "`{what}` must be a real number, got {}",
+            type_name(obj)
+        ))
+    })
+}
+
+/// A bool (Python or numpy); anything else is an `InvalidParameterError`.
+pub fn bool_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<bool> {
+    obj.extract::<bool>()
+        .map_err(|_| Error::Param(format!("`{what}` must be a bool, got {}", type_name(obj))))
+}
+
+/// A string; anything else is an `InvalidParameterError`.
+pub fn str_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<String> {
+    obj.extract::<String>()
+        .map_err(|_| Error::Param(format!("`{what}` must be a str, got {}", type_name(obj))))
+}
+
+/// A file path (str or `os.PathLike`); anything else is an
+/// `InvalidParameterError`.
+pub fn path_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<std::path::PathBuf> {
+    obj.extract::<std::path::PathBuf>().map_err(|_| {
+        Error::Param(format!(
+            "`{what}` must be a path (str or os.PathLike), got {}",
+            type_name(obj)
+        ))
+    })
+}
+
+/// One converter per argument name, so the error names the argument:
+/// `#[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64`.
+macro_rules! converters {
+    ($conv:ident -> $t:ty: $($name:ident),* $(,)?) => {
+        $(
+            #[allow(dead_code)]
+            pub fn $name(obj: &pyo3::Bound<'_, pyo3::PyAny>) -> pyo3::PyResult<$t> {
+                Ok(super::super::$conv(obj, stringify!($name))?)
+            }
+        )*
+    };
+}
+
+/// The converters, by kind and argument name.
+pub mod arg {
+    /// Real numbers.
+    pub mod float {
+        converters!(float_arg -> f64:
+            dt, y_demo, y, yd, ydd, e, phase, damping, frequency_hz, frequency_rad_s,
+            dt_s, run_t, max_step_s);
+    }
+    /// Integers (sizes, counts, indices: checked by `count`).
+    pub mod int {
+        converters!(int_arg -> i128:
+            dof, n_kernels, n_dims, steps, periods, samples, settle_periods);
+    }
+    /// Bools.
+    pub mod flag {
+        converters!(bool_arg -> bool: immediate, feedback, learning);
+    }
+    /// Strings.
+    pub mod text {
+        converters!(str_arg -> String: method, base_link, tip_link, xml, text);
+    }
+    /// Paths.
+    pub mod path {
+        converters!(path_arg -> std::path::PathBuf: path, urdf_path);
+    }
 }

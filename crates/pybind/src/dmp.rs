@@ -32,6 +32,17 @@ fn check_steps(steps: usize) -> Result<()> {
 
 use crate::convert::{f as fmt_f, fl};
 
+/// A frequency argument, rad/s: finite and > 0 (named as in Python).
+fn check_frequency(frequency_rad_s: f64) -> Result<()> {
+    if frequency_rad_s.is_finite() && frequency_rad_s > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Param(format!(
+            "`frequency_rad_s` must be finite and > 0, got {frequency_rad_s}"
+        )))
+    }
+}
+
 // ---------------------------------------------------------------------------
 // AdaptiveOscillator
 // ---------------------------------------------------------------------------
@@ -48,14 +59,17 @@ impl PyOscillator {
     #[new]
     #[pyo3(signature = (**config))]
     fn new(config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
-        let cfg: OscillatorConfig =
-            config_from_kwargs(&OscillatorConfig::default(), config, "oscillator config")?;
+        let cfg: OscillatorConfig = oscillator_config(config)?;
         let inner = guard(|| Ok(AdaptiveOscillator::new(cfg)?))?;
         Ok(Self { inner })
     }
 
     /// Advances by `dt` seconds with input `y_demo`.
-    fn step(&mut self, y_demo: f64, dt: f64) -> Result<()> {
+    fn step(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::arg::float::y_demo)] y_demo: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
+    ) -> Result<()> {
         guard(|| Ok(self.inner.step(y_demo, dt)?))
     }
 
@@ -65,7 +79,7 @@ impl PyOscillator {
         &mut self,
         py: Python<'py>,
         signal: &Bound<'py, PyAny>,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
     ) -> Result<Bound<'py, PyTuple>> {
         let signal = any_vector(signal, "signal")?;
         check_steps(signal.len())?;
@@ -104,10 +118,10 @@ impl PyOscillator {
     }
     /// Frequency estimate Ω, rad/s.
     #[getter]
-    fn frequency(&self) -> f64 {
+    fn frequency_rad_s(&self) -> f64 {
         self.inner.frequency()
     }
-    /// Frequency estimate in Hz.
+    /// Frequency estimate Ω / 2π, Hz.
     #[getter]
     fn frequency_hz(&self) -> f64 {
         self.inner.frequency_hz()
@@ -150,15 +164,18 @@ impl PyOscillator {
     /// The parameters, as keyword arguments of the constructor.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        to_py(py, self.inner.config())
+        let mut v = serde_json::to_value(self.inner.config())
+            .map_err(|e| Error::Param(format!("cannot convert oscillator config: {e}")))?;
+        oscillator_keys_out(&mut v);
+        Ok(crate::convert::from_value(py, &v)?)
     }
 
     fn __repr__(&self) -> String {
         let c = self.inner.config();
         format!(
             "AdaptiveOscillator(coupling_strength={}, learning_rate={}, order={}, \
-             initial_frequency={}, min_frequency={}, max_frequency={}, normalise={}, \
-             bootstrap={}; frequency={}, phase={})",
+             initial_frequency_rad_s={}, min_frequency_rad_s={}, max_frequency_rad_s={}, \
+             normalise={}, bootstrap={}; frequency_rad_s={}, phase={})",
             fmt_f(c.coupling_strength),
             fmt_f(c.learning_rate),
             c.order,
@@ -175,6 +192,54 @@ impl PyOscillator {
 
 fn py_bool(b: bool) -> &'static str {
     if b { "True" } else { "False" }
+}
+
+/// The oscillator's frequency parameters, rad/s: their Python names carry the
+/// unit (`initial_frequency_rad_s`), the crate's serde names do not.
+const OSCILLATOR_FREQUENCY_KEYS: [&str; 3] =
+    ["initial_frequency", "min_frequency", "max_frequency"];
+
+/// Python keyword names (`*_rad_s`) to the crate's field names, in place;
+/// a unit-less name is rejected (it would be ambiguous).
+fn oscillator_keys_in(v: &mut serde_json::Value, what: &str) -> Result<()> {
+    let Some(o) = v.as_object_mut() else {
+        return Ok(());
+    };
+    for key in OSCILLATOR_FREQUENCY_KEYS {
+        if o.contains_key(key) {
+            return Err(Error::Param(format!(
+                "invalid {what}: `{key}` is named `{key}_rad_s` (rad/s)"
+            )));
+        }
+        if let Some(val) = o.remove(&format!("{key}_rad_s")) {
+            o.insert(key.to_owned(), val);
+        }
+    }
+    Ok(())
+}
+
+/// The crate's field names to the Python names (`*_rad_s`), in place.
+fn oscillator_keys_out(v: &mut serde_json::Value) {
+    if let Some(o) = v.as_object_mut() {
+        for key in OSCILLATOR_FREQUENCY_KEYS {
+            if let Some(val) = o.remove(key) {
+                o.insert(format!("{key}_rad_s"), val);
+            }
+        }
+    }
+}
+
+/// `OscillatorConfig` from the constructor's keyword arguments.
+fn oscillator_config(kwargs: Option<&Bound<'_, PyDict>>) -> Result<OscillatorConfig> {
+    let what = "oscillator config";
+    let Some(kwargs) = kwargs else {
+        return Ok(OscillatorConfig::default());
+    };
+    let mut v = to_value(kwargs.as_any(), what)?;
+    oscillator_keys_in(&mut v, what)?;
+    let renamed = crate::convert::from_value(kwargs.py(), &v)?;
+    let renamed = renamed.cast_into::<PyDict>().map_err(PyErr::from)?;
+    config_from_kwargs(&OscillatorConfig::default(), Some(&renamed), what)
 }
 
 // ---------------------------------------------------------------------------
@@ -196,15 +261,15 @@ impl PyDmp {
 
 #[pymethods]
 impl PyDmp {
-    /// `dof` DOFs, `n_kernels` kernels, frequency `omega` rad/s; keyword
-    /// arguments: `kernel_width` (None = 2.5 N), `alpha_z`, `beta_z`,
-    /// `modulation_time_constant`.
+    /// `dof` DOFs, `n_kernels` kernels, frequency `frequency_rad_s` (Ω,
+    /// rad/s); at rest at phase 0. Keyword arguments: `kernel_width`
+    /// (None = 2.5 N), `alpha_z`, `beta_z`, `modulation_time_constant`.
     #[new]
-    #[pyo3(signature = (dof, n_kernels, omega, **config))]
+    #[pyo3(signature = (dof, n_kernels, frequency_rad_s, **config))]
     fn new(
-        dof: i128,
-        n_kernels: i128,
-        omega: f64,
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::n_kernels)] n_kernels: i128,
+        #[pyo3(from_py_with = crate::convert::arg::float::frequency_rad_s)] frequency_rad_s: f64,
         config: Option<&Bound<'_, PyDict>>,
     ) -> Result<Self> {
         let dof: usize = crate::convert::count(dof, "dof")?;
@@ -216,14 +281,19 @@ impl PyDmp {
                 "give `dof` and `n_kernels` as positional arguments only".into(),
             ));
         }
-        let inner = guard(|| Ok(PeriodicDmp::new(cfg, omega)?))?;
+        check_frequency(frequency_rad_s)?;
+        let inner = guard(|| Ok(PeriodicDmp::new(cfg, frequency_rad_s)?))?;
         Ok(Self { inner })
     }
 
     /// Advances one control cycle of `dt` s; `coupling` is the term C added
     /// inside eq. (1), shape (dof,), or None.
     #[pyo3(signature = (dt, coupling=None))]
-    fn step(&mut self, dt: f64, coupling: Option<&Bound<'_, PyAny>>) -> Result<()> {
+    fn step(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
+        coupling: Option<&Bound<'_, PyAny>>,
+    ) -> Result<()> {
         let c = match coupling {
             Some(c) => vector(c, "coupling", self.dof())?,
             None => Vec::new(),
@@ -232,12 +302,14 @@ impl PyDmp {
     }
 
     /// Offline rollout of `steps` steps of `dt` from a copy of the current
-    /// state (self unchanged), no coupling. Shape (steps, dof). GIL released.
+    /// state (self unchanged), no coupling. Shape (steps, dof): row k is the
+    /// position after k + 1 steps (the current state itself is not a row;
+    /// see `integrate` for one that starts with it). GIL released.
     fn rollout<'py>(
         &self,
         py: Python<'py>,
-        dt: f64,
-        steps: i128,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
+        #[pyo3(from_py_with = crate::convert::arg::int::steps)] steps: i128,
     ) -> Result<Bound<'py, PyArray2<f64>>> {
         let steps: usize = crate::convert::count(steps, "steps")?;
         check_steps(steps)?;
@@ -251,45 +323,117 @@ impl PyDmp {
         Ok(out2(py, out, steps, d))
     }
 
-    /// Rollout of `periods` whole periods from a copy of the current state:
-    /// steps of `dt` until the phase has wrapped `periods` times. Shape
+    /// Rollout of `periods` periods from a copy of the current state, from
+    /// whatever phase it is at: `round(periods · 2π / (Ω dt))` steps of `dt`
+    /// at the DMP's frequency Ω, so `periods` whole periods of time,
+    /// whether or not the phase starts at 0 (Ω: the current frequency). Rows
+    /// as `rollout`: shape
     /// (steps, dof). GIL released.
     fn rollout_periods<'py>(
         &self,
         py: Python<'py>,
-        periods: i128,
-        dt: f64,
+        #[pyo3(from_py_with = crate::convert::arg::int::periods)] periods: i128,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
     ) -> Result<Bound<'py, PyArray2<f64>>> {
         let periods: u64 = crate::convert::count(periods, "periods")?;
-        let d = self.dof();
-        let estimate = periods as f64 * TAU / (self.inner.frequency() * dt);
         if !(dt.is_finite() && dt > 0.0) {
             return Err(Error::Param(format!(
                 "`dt` must be finite and > 0, got {dt}"
             )));
         }
-        if !estimate.is_finite() || estimate > MAX_BATCH_STEPS as f64 {
+        let steps = (periods as f64 * TAU / (self.inner.frequency() * dt)).round();
+        if !steps.is_finite() || steps > MAX_BATCH_STEPS as f64 {
             return Err(Error::Param(format!(
-                "{periods} periods at dt = {dt} s are about {estimate:.0} steps; \
+                "{periods} periods at dt = {dt} s are about {steps:.0} steps; \
                  at most {MAX_BATCH_STEPS} per call"
             )));
         }
-        let mut sim = self.inner.clone();
-        let (out, rows) = detached(py, move || {
-            let start = sim.periods();
-            let mut out = Vec::with_capacity((estimate as usize + 2) * d);
-            let mut rows = 0;
-            while sim.periods() - start < periods {
-                sim.step(dt, &[])?;
-                out.extend_from_slice(sim.y());
-                rows += 1;
-                if rows > MAX_BATCH_STEPS {
-                    return Err(Error::Param("rollout exceeded the step limit".into()));
-                }
-            }
-            Ok((out, rows))
+        let steps = steps as usize;
+        let d = self.dof();
+        let dmp = &self.inner;
+        let out = detached(py, move || {
+            let mut out = vec![0.0; steps * d];
+            dmp.rollout(dt, &mut out)?;
+            Ok(out)
         })?;
-        Ok(out2(py, out, rows, d))
+        Ok(out2(py, out, steps, d))
+    }
+
+    /// Solves eqs. (1), (2), (5) from the current state (self unchanged, no
+    /// coupling) at the sample times `times` (shape (N,), strictly
+    /// increasing, s): row 0 is the current state at `times[0]`. Classic
+    /// Runge-Kutta in sub-steps of at most `max_step_s` s, with the forcing
+    /// term (3) evaluated at each stage's phase, and the current Ω, g and r
+    /// held (no modulation towards new targets). Unlike `step`/`rollout`
+    /// (the controller's discretisation, f held over a control cycle), the
+    /// result does not depend on the sampling. Returns `(y, yd, ydd)`, each
+    /// (N, dof): position, velocity Ω z and acceleration Ω ż. GIL released.
+    #[pyo3(signature = (times, max_step_s=0.001))]
+    fn integrate<'py>(
+        &self,
+        py: Python<'py>,
+        times: &Bound<'py, PyAny>,
+        #[pyo3(from_py_with = crate::convert::arg::float::max_step_s)] max_step_s: f64,
+    ) -> Result<Bound<'py, PyTuple>> {
+        let times = any_vector(times, "times")?;
+        check_steps(times.len())?;
+        all_finite(&times, "times")?;
+        if !(max_step_s.is_finite() && max_step_s > 0.0) {
+            return Err(Error::Param(format!(
+                "`max_step_s` must be finite and > 0, got {max_step_s}"
+            )));
+        }
+        if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(Error::Param(format!(
+                "`times` must be strictly increasing (times[{}] = {} <= times[{k}] = {})",
+                k + 1,
+                times[k + 1],
+                times[k]
+            )));
+        }
+        let span = times.last().copied().unwrap_or(0.0) - times.first().copied().unwrap_or(0.0);
+        if span / max_step_s > MAX_BATCH_STEPS as f64 {
+            return Err(Error::Param(format!(
+                "{span} s in steps of at most {max_step_s} s: more than {MAX_BATCH_STEPS} steps"
+            )));
+        }
+        let d = self.dof();
+        let dmp = &self.inner;
+        let (y, yd, ydd) = detached(py, move || {
+            let ode = Ode::new(dmp);
+            let n = times.len();
+            let (mut y, mut yd, mut ydd) = (
+                Vec::with_capacity(n * d),
+                Vec::with_capacity(n * d),
+                Vec::with_capacity(n * d),
+            );
+            let mut state = OdeState {
+                phase: dmp.phase(),
+                y: dmp.y().to_vec(),
+                z: dmp.z().to_vec(),
+            };
+            let mut work = ode.workspace();
+            for k in 0..n {
+                if k > 0 {
+                    let dt = times[k] - times[k - 1];
+                    let sub = (dt / max_step_s).ceil().max(1.0) as usize;
+                    let h = dt / sub as f64;
+                    for _ in 0..sub {
+                        ode.rk4(&mut state, h, &mut work);
+                    }
+                }
+                let acc = ode.zdot(&state, &mut work.psi);
+                y.extend_from_slice(&state.y);
+                yd.extend(state.z.iter().map(|z| ode.omega * z));
+                ydd.extend(acc.iter().map(|a| ode.omega * a));
+            }
+            Ok((y, yd, ydd))
+        })?;
+        let n = y.len() / d.max(1);
+        Ok(PyTuple::new(
+            py,
+            [out2(py, y, n, d), out2(py, yd, n, d), out2(py, ydd, n, d)],
+        )?)
     }
 
     /// One period of the limit cycle after `settle_periods` periods: shape
@@ -298,8 +442,8 @@ impl PyDmp {
     fn limit_cycle<'py>(
         &self,
         py: Python<'py>,
-        samples: i128,
-        settle_periods: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::samples)] samples: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::settle_periods)] settle_periods: i128,
     ) -> Result<Bound<'py, PyArray2<f64>>> {
         let samples: usize = crate::convert::count(samples, "samples")?;
         let settle_periods: usize = crate::convert::count(settle_periods, "settle_periods")?;
@@ -315,7 +459,11 @@ impl PyDmp {
     }
 
     /// The forcing term f of DOF `dof` at `phase`, eq. (3).
-    fn forcing_at(&self, dof: i128, phase: f64) -> Result<f64> {
+    fn forcing_at(
+        &self,
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        #[pyo3(from_py_with = crate::convert::arg::float::phase)] phase: f64,
+    ) -> Result<f64> {
         let dof: usize = crate::convert::count(dof, "dof")?;
         if dof >= self.dof() {
             return Err(Error::Param(format!(
@@ -338,13 +486,18 @@ impl PyDmp {
     }
 
     /// Sets the frequency target Ω (rad/s), reached smoothly unless `immediate`.
-    #[pyo3(signature = (omega, immediate=false))]
-    fn set_frequency(&mut self, omega: f64, immediate: bool) -> Result<()> {
+    #[pyo3(signature = (frequency_rad_s, immediate=false))]
+    fn set_frequency(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::arg::float::frequency_rad_s)] frequency_rad_s: f64,
+        #[pyo3(from_py_with = crate::convert::arg::flag::immediate)] immediate: bool,
+    ) -> Result<()> {
+        check_frequency(frequency_rad_s)?;
         guard(|| {
             if immediate {
-                self.inner.set_frequency_immediate(omega)?;
+                self.inner.set_frequency_immediate(frequency_rad_s)?;
             } else {
-                self.inner.set_frequency(omega)?;
+                self.inner.set_frequency(frequency_rad_s)?;
             }
             Ok(())
         })
@@ -352,7 +505,11 @@ impl PyDmp {
 
     /// Sets the goal g (shape (dof,)), reached smoothly unless `immediate`.
     #[pyo3(signature = (goal, immediate=false))]
-    fn set_goal(&mut self, goal: &Bound<'_, PyAny>, immediate: bool) -> Result<()> {
+    fn set_goal(
+        &mut self,
+        goal: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::convert::arg::flag::immediate)] immediate: bool,
+    ) -> Result<()> {
         let g = vector(goal, "goal", self.dof())?;
         guard(|| {
             if immediate {
@@ -366,7 +523,11 @@ impl PyDmp {
 
     /// Sets the amplitude r (shape (dof,), > 0), reached smoothly unless `immediate`.
     #[pyo3(signature = (amplitude, immediate=false))]
-    fn set_amplitude(&mut self, amplitude: &Bound<'_, PyAny>, immediate: bool) -> Result<()> {
+    fn set_amplitude(
+        &mut self,
+        amplitude: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::convert::arg::flag::immediate)] immediate: bool,
+    ) -> Result<()> {
         let r = vector(amplitude, "amplitude", self.dof())?;
         guard(|| {
             if immediate {
@@ -444,7 +605,8 @@ impl PyDmp {
         self.inner.phase()
     }
     #[setter]
-    fn set_phase(&mut self, phase: f64) -> Result<()> {
+    fn set_phase(&mut self, phase: &Bound<'_, PyAny>) -> Result<()> {
+        let phase = crate::convert::float_arg(phase, "phase")?;
         guard(|| Ok(self.inner.set_phase(phase)?))
     }
     /// Completed periods.
@@ -454,8 +616,13 @@ impl PyDmp {
     }
     /// Current frequency Ω, rad/s.
     #[getter]
-    fn frequency(&self) -> f64 {
+    fn frequency_rad_s(&self) -> f64 {
         self.inner.frequency()
+    }
+    /// Current frequency Ω / 2π, Hz.
+    #[getter]
+    fn frequency_hz(&self) -> f64 {
+        self.inner.frequency() / TAU
     }
     /// Current goal g, shape (dof,).
     #[getter]
@@ -510,7 +677,7 @@ impl PyDmp {
         let c = self.inner.config();
         format!(
             "PeriodicDmp(dof={}, n_kernels={}, kernel_width={}, alpha_z={}, beta_z={}, \
-             modulation_time_constant={}; frequency={}, phase={})",
+             modulation_time_constant={}; frequency_rad_s={}, phase={})",
             c.dof,
             c.n_kernels,
             fmt_f(c.width()),
@@ -520,6 +687,101 @@ impl PyDmp {
             fmt_f(self.inner.frequency()),
             fmt_f(self.inner.phase()),
         )
+    }
+}
+
+/// Eqs. (1), (2), (5) of a DMP as an ODE in (φ, y, z), with Ω, g, r and the
+/// weights of the DMP it was made from (for `PeriodicDmp.integrate`).
+struct Ode<'a> {
+    dmp: &'a PeriodicDmp,
+    omega: f64,
+    alpha_z: f64,
+    beta_z: f64,
+}
+
+struct OdeState {
+    phase: f64,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// Scratch space of one RK4 step.
+struct OdeWork {
+    psi: Vec<f64>,
+    k: [(Vec<f64>, Vec<f64>); 4],
+    tmp: OdeState,
+}
+
+impl<'a> Ode<'a> {
+    fn new(dmp: &'a PeriodicDmp) -> Self {
+        Self {
+            dmp,
+            omega: dmp.frequency(),
+            alpha_z: dmp.config().alpha_z,
+            beta_z: dmp.config().beta_z,
+        }
+    }
+
+    fn workspace(&self) -> OdeWork {
+        let d = self.dmp.dof();
+        let v = || (vec![0.0; d], vec![0.0; d]);
+        OdeWork {
+            psi: vec![0.0; self.dmp.n_kernels()],
+            k: [v(), v(), v(), v()],
+            tmp: OdeState {
+                phase: 0.0,
+                y: vec![0.0; d],
+                z: vec![0.0; d],
+            },
+        }
+    }
+
+    /// ż of eq. (1) at a state, per DOF.
+    fn zdot(&self, s: &OdeState, psi: &mut [f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.dmp.dof()];
+        self.derivatives(s, psi, &mut vec![0.0; self.dmp.dof()], &mut out);
+        out
+    }
+
+    /// (ẏ, ż) at a state.
+    fn derivatives(&self, s: &OdeState, psi: &mut [f64], dy: &mut [f64], dz: &mut [f64]) {
+        let n = self.dmp.n_kernels();
+        let sum = self.dmp.kernels().activations(s.phase, psi);
+        let inv = 1.0 / sum.max(f64::MIN_POSITIVE);
+        let (g, r) = (self.dmp.goal(), self.dmp.amplitude());
+        for j in 0..self.dmp.dof() {
+            let w = &self.dmp.weights()[j * n..(j + 1) * n];
+            let f = r[j] * w.iter().zip(psi.iter()).map(|(w, p)| w * p).sum::<f64>() * inv;
+            dz[j] = self.omega * (self.alpha_z * (self.beta_z * (g[j] - s.y[j]) - s.z[j]) + f);
+            dy[j] = self.omega * s.z[j];
+        }
+    }
+
+    /// One classic Runge-Kutta step of `h` s.
+    fn rk4(&self, s: &mut OdeState, h: f64, w: &mut OdeWork) {
+        let d = self.dmp.dof();
+        let OdeWork { psi, k, tmp } = w;
+        let stages = [0.0, 0.5, 0.5, 1.0];
+        for i in 0..4 {
+            let c = stages[i] * h;
+            tmp.phase = s.phase + c * self.omega;
+            for j in 0..d {
+                let (py, pz) = if i == 0 {
+                    (0.0, 0.0)
+                } else {
+                    (k[i - 1].0[j], k[i - 1].1[j])
+                };
+                tmp.y[j] = s.y[j] + c * py;
+                tmp.z[j] = s.z[j] + c * pz;
+            }
+            let (dy, dz) = &mut k[i];
+            self.derivatives(tmp, psi, dy, dz);
+        }
+        for j in 0..d {
+            s.y[j] += h / 6.0 * (k[0].0[j] + 2.0 * k[1].0[j] + 2.0 * k[2].0[j] + k[3].0[j]);
+            s.z[j] += h / 6.0 * (k[0].1[j] + 2.0 * k[1].1[j] + 2.0 * k[2].1[j] + k[3].1[j]);
+        }
+        s.phase = (s.phase + h * self.omega).rem_euclid(TAU);
     }
 }
 
@@ -552,7 +814,11 @@ impl PyIlwr {
     /// arguments: `forgetting_factor`, `initial_p`, `p_floor`, `p_ceiling`.
     #[new]
     #[pyo3(signature = (dof, n_kernels, **config))]
-    fn new(dof: i128, n_kernels: i128, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::n_kernels)] n_kernels: i128,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> Result<Self> {
         let dof: usize = crate::convert::count(dof, "dof")?;
         let n_kernels: usize = crate::convert::count(n_kernels, "n_kernels")?;
         let cfg: IlwrConfig = config_from_kwargs(&IlwrConfig::default(), config, "ILWR config")?;
@@ -593,10 +859,10 @@ impl PyIlwr {
     fn update_imitation_dof(
         &mut self,
         mut dmp: PyRefMut<'_, PyDmp>,
-        dof: i128,
-        y: f64,
-        yd: f64,
-        ydd: f64,
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        #[pyo3(from_py_with = crate::convert::arg::float::y)] y: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::yd)] yd: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::ydd)] ydd: f64,
     ) -> Result<()> {
         let dof: usize = crate::convert::count(dof, "dof")?;
         self.check_dof(dof)?;
@@ -608,7 +874,12 @@ impl PyIlwr {
     }
 
     /// Eqs. (13)-(14) with an error signal `e` in place of (15), for one DOF.
-    fn update_with_error(&mut self, mut dmp: PyRefMut<'_, PyDmp>, dof: i128, e: f64) -> Result<()> {
+    fn update_with_error(
+        &mut self,
+        mut dmp: PyRefMut<'_, PyDmp>,
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        #[pyo3(from_py_with = crate::convert::arg::float::e)] e: f64,
+    ) -> Result<()> {
         let dof: usize = crate::convert::count(dof, "dof")?;
         self.check_dof(dof)?;
         guard(|| Ok(self.inner.update_with_error(&mut dmp.inner, dof, e)?))
@@ -663,7 +934,13 @@ impl PyIlwr {
 
     /// The forcing target of eq. (12) for DOF `dof` of `dmp`.
     #[staticmethod]
-    fn forcing_target(dmp: PyRef<'_, PyDmp>, dof: i128, y: f64, yd: f64, ydd: f64) -> Result<f64> {
+    fn forcing_target(
+        dmp: PyRef<'_, PyDmp>,
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        #[pyo3(from_py_with = crate::convert::arg::float::y)] y: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::yd)] yd: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::ydd)] ydd: f64,
+    ) -> Result<f64> {
         let dof: usize = crate::convert::count(dof, "dof")?;
         if dof >= dmp.inner.dof() {
             return Err(Error::Param(format!(
@@ -723,6 +1000,9 @@ fn learner_config(
         .map_err(|e| Error::Param(format!("cannot convert learner config: {e}")))?;
     if let Some(kwargs) = config {
         let mut o = to_value(kwargs.as_any(), "learner config")?;
+        if let Some(osc) = o.get_mut("oscillator") {
+            oscillator_keys_in(osc, "learner config `oscillator`")?;
+        }
         if let Some(drive) = o.get_mut("drive")
             && let Some(i) = drive.as_u64()
         {
@@ -754,7 +1034,11 @@ impl PyLearner {
     /// `min_learned_periods`.
     #[new]
     #[pyo3(signature = (dof, n_kernels, **config))]
-    fn new(dof: i128, n_kernels: i128, config: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::n_kernels)] n_kernels: i128,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> Result<Self> {
         let dof: usize = crate::convert::count(dof, "dof")?;
         let n_kernels: usize = crate::convert::count(n_kernels, "n_kernels")?;
         let cfg = learner_config(dof, n_kernels, config)?;
@@ -763,14 +1047,23 @@ impl PyLearner {
     }
 
     /// Feeds one sample `y` (shape (dof,)) taken `dt` s after the previous one.
-    fn update(&mut self, y: &Bound<'_, PyAny>, dt: f64) -> Result<()> {
+    fn update(
+        &mut self,
+        y: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
+    ) -> Result<()> {
         let y = vector(y, "y", self.inner.config().dmp.dof)?;
         guard(|| Ok(self.inner.update(&y, dt)?))
     }
 
     /// Feeds a whole recording `positions` (N, dof) sampled every `dt` s,
     /// GIL released.
-    fn learn(&mut self, py: Python<'_>, positions: &Bound<'_, PyAny>, dt: f64) -> Result<()> {
+    fn learn(
+        &mut self,
+        py: Python<'_>,
+        positions: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64,
+    ) -> Result<()> {
         let d = self.inner.config().dmp.dof;
         let (data, rows) = matrix(positions, "positions", d)?;
         check_steps(rows)?;
@@ -819,8 +1112,13 @@ impl PyLearner {
     }
     /// Frequency estimate Ω, rad/s.
     #[getter]
-    fn frequency(&self) -> f64 {
+    fn frequency_rad_s(&self) -> f64 {
         self.inner.frequency()
+    }
+    /// Frequency estimate Ω / 2π, Hz.
+    #[getter]
+    fn frequency_hz(&self) -> f64 {
+        self.inner.frequency() / TAU
     }
     /// True once the frequency has converged.
     #[getter]
@@ -855,7 +1153,12 @@ impl PyLearner {
     /// The parameters.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        to_py(py, self.inner.config())
+        let mut v = serde_json::to_value(self.inner.config())
+            .map_err(|e| Error::Param(format!("cannot convert learner config: {e}")))?;
+        if let Some(osc) = v.get_mut("oscillator") {
+            oscillator_keys_out(osc);
+        }
+        Ok(crate::convert::from_value(py, &v)?)
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
@@ -930,7 +1233,7 @@ pub fn py_learn_offline(
     py: Python<'_>,
     times: &Bound<'_, PyAny>,
     positions: &Bound<'_, PyAny>,
-    n_kernels: i128,
+    #[pyo3(from_py_with = crate::convert::arg::int::n_kernels)] n_kernels: i128,
     config: Option<&Bound<'_, PyDict>>,
 ) -> Result<PyLearnReport> {
     let n_kernels: usize = crate::convert::count(n_kernels, "n_kernels")?;
@@ -948,8 +1251,18 @@ pub fn py_learn_offline(
     };
     let cfg = learner_config(dof, n_kernels, config)?;
     let report = detached(py, move || {
+        // `Demonstration::new` validates: what it rejects is a bad argument.
+        // `learn_offline` then fails with `DmpError::Demonstration` only when
+        // the frequency did not converge (a recording that is not periodic,
+        // or too short): a `ConvergenceError`.
         let demo = Demonstration::new(times, p.data, dof)?;
-        Ok(learn_offline(&demo, &cfg)?)
+        match learn_offline(&demo, &cfg) {
+            Ok(r) => Ok(r),
+            Err(e @ perimo_dmp::DmpError::Demonstration { .. }) => {
+                Err(Error::Convergence(e.to_string()))
+            }
+            Err(e) => Err(e.into()),
+        }
     })?;
     Ok(PyLearnReport { inner: report })
 }
@@ -957,7 +1270,10 @@ pub fn py_learn_offline(
 /// Reads a CSV demonstration (time column, then one column per DOF):
 /// returns `(times (N,), positions (N, dof), labels)`.
 #[pyfunction]
-pub fn read_demonstration_csv<'py>(py: Python<'py>, path: PathBuf) -> Result<Bound<'py, PyTuple>> {
+pub fn read_demonstration_csv<'py>(
+    py: Python<'py>,
+    #[pyo3(from_py_with = crate::convert::arg::path::path)] path: PathBuf,
+) -> Result<Bound<'py, PyTuple>> {
     let demo = detached(py, move || Ok(Demonstration::from_csv(&path)?))?;
     let n = demo.len();
     let times = out1(py, &demo.times);
@@ -992,13 +1308,20 @@ fn text_path() -> &'static Path {
 impl PySkill {
     /// Loads and validates a skill file.
     #[staticmethod]
-    fn load(py: Python<'_>, path: PathBuf) -> Result<Self> {
+    fn load(
+        py: Python<'_>,
+        #[pyo3(from_py_with = crate::convert::arg::path::path)] path: PathBuf,
+    ) -> Result<Self> {
         let inner = detached(py, move || Ok(Skill::load(&path)?))?;
         Ok(Self { inner })
     }
 
     /// Saves atomically (a crash leaves the old file or the new one).
-    fn save(&self, py: Python<'_>, path: PathBuf) -> Result<()> {
+    fn save(
+        &self,
+        py: Python<'_>,
+        #[pyo3(from_py_with = crate::convert::arg::path::path)] path: PathBuf,
+    ) -> Result<()> {
         let skill = &self.inner;
         detached(py, move || Ok(skill.save(&path)?))
     }
@@ -1010,8 +1333,10 @@ impl PySkill {
 
     /// Parses and validates JSON text.
     #[staticmethod]
-    fn from_json(text: &str) -> Result<Self> {
-        let inner = guard(|| Ok(Skill::from_json(text, text_path())?))?;
+    fn from_json(
+        #[pyo3(from_py_with = crate::convert::arg::text::text)] text: String,
+    ) -> Result<Self> {
+        let inner = guard(|| Ok(Skill::from_json(&text, text_path())?))?;
         Ok(Self { inner })
     }
 
@@ -1066,10 +1391,15 @@ impl PySkill {
     fn n_kernels(&self) -> usize {
         self.inner.dmp.n_kernels
     }
-    /// Frequency Ω, rad/s.
+    /// Frequency Ω, rad/s (the file's `frequency` field).
     #[getter]
-    fn frequency(&self) -> f64 {
+    fn frequency_rad_s(&self) -> f64 {
         self.inner.frequency
+    }
+    /// Frequency Ω / 2π, Hz.
+    #[getter]
+    fn frequency_hz(&self) -> f64 {
+        self.inner.frequency / TAU
     }
     /// Goal g, shape (dof,).
     #[getter]
@@ -1108,7 +1438,16 @@ impl PySkill {
         self.inner.labels.clone()
     }
     #[setter]
-    fn set_labels(&mut self, labels: Vec<String>) -> Result<()> {
+    fn set_labels(&mut self, labels: &Bound<'_, PyAny>) -> Result<()> {
+        // A str is a sequence of str too: not a list of labels.
+        let extracted = if labels.cast::<pyo3::types::PyString>().is_ok() {
+            None
+        } else {
+            labels.extract::<Vec<String>>().ok()
+        };
+        let Some(labels) = extracted else {
+            return Err(Error::Param("`labels` must be a list of str".into()));
+        };
         if !labels.is_empty() && labels.len() != self.inner.dmp.dof {
             return Err(Error::Shape {
                 what: "labels".into(),
@@ -1128,7 +1467,7 @@ impl PySkill {
     fn __repr__(&self) -> String {
         let c = &self.inner.dmp;
         format!(
-            "Skill(dof={}, n_kernels={}, frequency={} rad/s ({} Hz), goal={}, amplitude={}, labels={:?})",
+            "Skill(dof={}, n_kernels={}, frequency_rad_s={}, frequency_hz={}, goal={}, amplitude={}, labels={:?})",
             c.dof,
             c.n_kernels,
             fmt_f(self.inner.frequency),

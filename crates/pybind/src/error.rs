@@ -54,6 +54,9 @@ pub enum Error {
     },
     /// An argument the bindings themselves reject (a name, a non-numeric array).
     Param(String),
+    /// An iterative process found by the bindings not to converge (the
+    /// frequency of a demonstration that is not periodic).
+    Convergence(String),
     /// A file error found by the bindings.
     File {
         /// The file.
@@ -175,7 +178,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
             "ConvergenceError",
             &[&p],
             "An iterative process did not converge: inverse kinematics, or the frequency \
-             of a demonstration (run_wipe).",
+             of a demonstration that is not periodic (learn_offline, RhythmicDmp.imitate, \
+             run_wipe).",
         )?;
         let simulation = new_class(
             py,
@@ -329,6 +333,7 @@ impl From<Error> for PyErr {
                 ),
             ),
             Error::Param(msg) => (Kind::InvalidParameter, msg.clone()),
+            Error::Convergence(msg) => (Kind::Convergence, msg.clone()),
             Error::File { path, reason } => (Kind::File, format!("{}: {reason}", path.display())),
             Error::Panic(msg) => (
                 Kind::Internal,

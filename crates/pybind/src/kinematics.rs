@@ -111,7 +111,11 @@ impl PyKinematics {
     /// Reads the chain `base_link -> tip_link` from a URDF file.
     #[new]
     #[pyo3(signature = (urdf_path, base_link="base_link", tip_link="tool_tip"))]
-    fn new(urdf_path: PathBuf, base_link: &str, tip_link: &str) -> Result<Self> {
+    fn new(
+        #[pyo3(from_py_with = crate::convert::arg::path::urdf_path)] urdf_path: PathBuf,
+        base_link: &str,
+        tip_link: &str,
+    ) -> Result<Self> {
         let chain = guard(|| Ok(Chain::from_urdf_file(&urdf_path, base_link, tip_link)?))?;
         let ws = chain.workspace();
         Ok(Self {
@@ -191,7 +195,7 @@ impl PyKinematics {
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-        damping: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::damping)] damping: f64,
     ) -> Result<Bound<'py, PyArray2<f64>>> {
         let d = self.chain.dof();
         let q = vector(q, "q", d)?;
@@ -215,7 +219,7 @@ impl PyKinematics {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         task: &Bound<'py, PyAny>,
-        damping: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::damping)] damping: f64,
     ) -> Result<Bound<'py, PyArray1<f64>>> {
         let d = self.chain.dof();
         let q = vector(q, "q", d)?;

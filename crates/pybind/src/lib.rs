@@ -4,6 +4,14 @@
 //!
 //! - numpy in and out: inputs are converted to float64 and their shapes
 //!   checked, naming the argument (`convert.rs`); outputs are new float64 arrays.
+//!   An input is read in logical (row-major) order whatever its memory layout
+//!   (Fortran order, strides, transposed and fancy-indexed views).
+//! - Scalar arguments (numbers, ints, bools, paths) go through the
+//!   `from_py_with` converters of `convert::arg`: a wrong type (`n_kernels=25.0`,
+//!   a string for `dt`) is an `InvalidParameterError` naming the argument,
+//!   not pyo3's bare `TypeError`.
+//! - Frequencies carry their unit in their Python name (`frequency_rad_s`,
+//!   `frequency_hz`, the oscillator's `initial_frequency_rad_s`, ...).
 //! - Per-step calls (`step`, `update`, ...) for interactive use; batch calls
 //!   (`rollout`, `fit`, `learn`, `run_*`, `learn_offline`, `run_wipe`,
 //!   `run_fig2`, `read_log`) run in Rust with the GIL released.
