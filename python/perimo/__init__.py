@@ -4,6 +4,10 @@ Python bindings of the Rust crates of perimo, which implements Gams, Petrič,
 Do, Nemec, Morimoto, Asfour and Ude, *Adaptation and coaching of periodic
 motion primitives through physical and visual interaction* (RAS 2016):
 
+- ``RhythmicDmp``: a periodic DMP with the calls of pydmps and
+  movement_primitives (``imitate(T, Y)``, ``rollout(T)``, ``open_loop()``
+  returning ``(T, Y, Yd, Ydd)`` from phase 0; ``imitate_path``,
+  ``rollout_tracks``); see docs/from-pydmps-and-movement-primitives.md;
 - ``AdaptiveOscillator`` (eqs. 6-11), ``PeriodicDmp`` (eqs. 1-5), ``Ilwr``
   (eqs. 12-15), ``Learner`` / ``learn_offline`` and ``Skill`` (save/load,
   pickling, ``to_dict``/``from_dict``);
@@ -21,7 +25,9 @@ motion primitives through physical and visual interaction* (RAS 2016):
   into numpy arrays; ``python -m perimo.report`` plots a run
   (``pip install perimo[plot]``).
 
-Arrays go in and out as numpy float64. Every error is a ``PerimoError``.
+Arrays go in and out as numpy float64 (any memory layout goes in). Every
+error is a ``PerimoError``, wrong-typed arguments included. Frequencies are
+named with their unit: ``*_hz`` or ``*_rad_s``.
 ``perimo._msgs`` (ctypes mirrors of the iceoryx2 messages) is imported only
 when asked for.
 """
@@ -73,6 +79,7 @@ from perimo._core import (
     run_fig2,
     run_wipe,
 )
+from perimo.rhythmic import RhythmicDmp
 
 __all__ = [
     "PHASE_NAMES",
@@ -102,6 +109,7 @@ __all__ = [
     "PeriodicDmp",
     "PositionErrorCoaching",
     "PushCoach",
+    "RhythmicDmp",
     "RobotState",
     "ShapeError",
     "SimulationError",

@@ -247,3 +247,160 @@ def test_a_negative_size_names_the_argument() -> None:
         perimo.PeriodicDmp(2, -5, 6.0)
     with pytest.raises(perimo.InvalidParameterError, match="`steps`"):
         perimo.World().run_joint_position(-1, Q7)
+
+
+# ---- wrong types: a PerimoError naming the argument, never a bare TypeError ----
+
+S = "1"  # a string where a number is expected
+
+WRONG_TYPE: dict[str, tuple[Callable[[], object], str]] = {
+    "PeriodicDmp-n_kernels-float": (lambda: perimo.PeriodicDmp(2, 25.0, 6.0), "n_kernels"),
+    "PeriodicDmp-dof-str": (lambda: perimo.PeriodicDmp(S, 25, 6.0), "dof"),
+    "PeriodicDmp-frequency_rad_s": (lambda: perimo.PeriodicDmp(2, 25, S), "frequency_rad_s"),
+    "PeriodicDmp.step-dt": (lambda: dmp().step(S), "dt"),
+    "PeriodicDmp.rollout-dt": (lambda: dmp().rollout(None, 10), "dt"),
+    "PeriodicDmp.rollout-steps": (lambda: dmp().rollout(0.01, 10.0), "steps"),
+    "PeriodicDmp.rollout_periods-periods": (lambda: dmp().rollout_periods(2.5, 0.01), "periods"),
+    "PeriodicDmp.rollout_periods-dt": (lambda: dmp().rollout_periods(2, S), "dt"),
+    "PeriodicDmp.limit_cycle-samples": (lambda: dmp().limit_cycle(100.0), "samples"),
+    "PeriodicDmp.limit_cycle-settle_periods": (
+        lambda: dmp().limit_cycle(100, settle_periods=S), "settle_periods"),
+    "PeriodicDmp.forcing_at-dof": (lambda: dmp().forcing_at(0.0, 1.0), "dof"),
+    "PeriodicDmp.forcing_at-phase": (lambda: dmp().forcing_at(0, S), "phase"),
+    "PeriodicDmp.set_frequency": (lambda: dmp().set_frequency(S), "frequency_rad_s"),
+    "PeriodicDmp.set_frequency-immediate": (
+        lambda: dmp().set_frequency(6.0, immediate="yes"), "immediate"),
+    "PeriodicDmp.set_goal-immediate": (lambda: dmp().set_goal([0, 0, 0], immediate=1), "immediate"),
+    "PeriodicDmp.set_amplitude-immediate": (
+        lambda: dmp().set_amplitude([1, 1, 1], immediate=None), "immediate"),
+    "PeriodicDmp.phase": (lambda: setattr(dmp(), "phase", S), "phase"),
+    "AdaptiveOscillator.step-y_demo": (lambda: perimo.AdaptiveOscillator().step(S, 0.01), "y_demo"),
+    "AdaptiveOscillator.step-dt": (lambda: perimo.AdaptiveOscillator().step(0.0, S), "dt"),
+    "AdaptiveOscillator.run-dt": (lambda: perimo.AdaptiveOscillator().run([0.0], None), "dt"),
+    "Ilwr-dof": (lambda: perimo.Ilwr(2.0, 10), "dof"),
+    "Ilwr-n_kernels": (lambda: perimo.Ilwr(2, S), "n_kernels"),
+    "Ilwr.update_imitation_dof-dof": (
+        lambda: ilwr().update_imitation_dof(dmp(), 0.5, 0.0, 0.0, 0.0), "dof"),
+    "Ilwr.update_imitation_dof-y": (lambda: ilwr().update_imitation_dof(dmp(), 0, S, 0.0, 0.0), "y"),
+    "Ilwr.update_imitation_dof-yd": (
+        lambda: ilwr().update_imitation_dof(dmp(), 0, 0.0, S, 0.0), "yd"),
+    "Ilwr.update_imitation_dof-ydd": (
+        lambda: ilwr().update_imitation_dof(dmp(), 0, 0.0, 0.0, S), "ydd"),
+    "Ilwr.update_with_error-dof": (lambda: ilwr().update_with_error(dmp(), S, 0.1), "dof"),
+    "Ilwr.update_with_error-e": (lambda: ilwr().update_with_error(dmp(), 0, S), "e"),
+    "Ilwr.forcing_target-dof": (
+        lambda: perimo.Ilwr.forcing_target(dmp(), 1.0, 0.0, 0.0, 0.0), "dof"),
+    "Ilwr.forcing_target-y": (lambda: perimo.Ilwr.forcing_target(dmp(), 0, S, 0.0, 0.0), "y"),
+    "Learner-dof": (lambda: perimo.Learner(2.0, 10), "dof"),
+    "Learner-n_kernels": (lambda: perimo.Learner(2, 10.0), "n_kernels"),
+    "Learner.update-dt": (lambda: perimo.Learner(2, 10).update([0, 0], S), "dt"),
+    "Learner.learn-dt": (lambda: perimo.Learner(2, 10).learn(np.zeros((5, 2)), None), "dt"),
+    "learn_offline-n_kernels": (
+        lambda: perimo.learn_offline(np.arange(10.0), np.zeros((10, 1)), n_kernels=25.0),
+        "n_kernels"),
+    "ForceAdaptation-dof": (lambda: perimo.ForceAdaptation(3.0), "dof"),
+    "ForceAdaptation.update-dt": (
+        lambda: perimo.ForceAdaptation(3).update(dmp(), ilwr(), [0, 0, 0], [0, 0, 0], S), "dt"),
+    "ForceAdaptation.run-dt": (
+        lambda: perimo.ForceAdaptation(3).run(dmp(), ilwr(), np.zeros((5, 3)), [0, 0, 0], S), "dt"),
+    "ForceAdaptation.set_enabled-feedback": (
+        lambda: perimo.ForceAdaptation(3).set_enabled(1, True), "feedback"),
+    "ForceAdaptation.set_enabled-learning": (
+        lambda: perimo.ForceAdaptation(3).set_enabled(True, S), "learning"),
+    "ForceCoaching-dof": (lambda: perimo.ForceCoaching(3.0), "dof"),
+    "PositionErrorCoaching-dof": (lambda: perimo.PositionErrorCoaching(S), "dof"),
+    "GestureConfig-dof": (lambda: perimo.GestureConfig(3.5), "dof"),
+    "JointSpaceMap-damping": (lambda: perimo.JointSpaceMap(kin(), damping=S), "damping"),
+    "Kinematics.damped_pseudo_inverse-damping": (
+        lambda: kin().damped_pseudo_inverse(Q7, damping=S), "damping"),
+    "Kinematics.map_task_to_joint-damping": (
+        lambda: kin().map_task_to_joint(Q7, np.zeros(6), damping=None), "damping"),
+    "Kinematics-urdf_path": (lambda: perimo.Kinematics(3.0), "urdf_path"),
+    "Skill.load-path": (lambda: perimo.Skill.load(3), "path"),
+    "Skill.save-path": (lambda: dmp().to_skill().save(None), "path"),
+    "Skill.from_json-text": (lambda: perimo.Skill.from_json(3), "text"),
+    "Skill.labels": (lambda: setattr(dmp().to_skill(), "labels", "abc"), "labels"),
+    "read_demonstration_csv-path": (lambda: perimo.read_demonstration_csv(1.5), "path"),
+    "RhythmicDmp-n_dims": (lambda: perimo.RhythmicDmp(2.0, 25), "n_dims"),
+    "RhythmicDmp-n_kernels": (lambda: perimo.RhythmicDmp(2, 25.0), "n_kernels"),
+    "RhythmicDmp-dt": (lambda: perimo.RhythmicDmp(2, 25, dt=S), "dt"),
+    "RhythmicDmp.imitate-frequency_hz": (
+        lambda: perimo.RhythmicDmp(1, 10).imitate(np.arange(10.0), np.zeros(10), frequency_hz=S),
+        "frequency_hz"),
+    "RhythmicDmp.open_loop-run_t": (lambda: _imitated().open_loop(run_t=S), "run_t"),
+    "RhythmicDmp.open_loop-dt": (lambda: _imitated().open_loop(dt=[0.01]), "dt"),
+    "RhythmicDmp.imitate_path-dt": (
+        lambda: perimo.RhythmicDmp(1, 10).imitate_path(np.sin(np.arange(20.0)), dt=S), "dt"),
+    "RhythmicDmp.rollout_tracks-timesteps": (
+        lambda: _imitated().rollout_tracks(timesteps=10.0), "timesteps"),
+}
+
+
+def _imitated() -> perimo.RhythmicDmp:
+    t = np.arange(0.0, 3.0, 0.01)
+    return perimo.RhythmicDmp(1, 10).imitate(t, np.sin(TAU * t), frequency_hz=1.0)
+
+
+TAU = 2.0 * math.pi
+
+
+@pytest.mark.parametrize(
+    "call,arg", [pytest.param(c, a, id=name) for name, (c, a) in WRONG_TYPE.items()]
+)
+def test_a_wrong_type_raises_invalid_parameter_naming_the_argument(
+    call: Callable[[], object], arg: str
+) -> None:
+    with pytest.raises(perimo.PerimoError) as e:
+        call()
+    assert isinstance(e.value, perimo.InvalidParameterError), type(e.value)
+    assert not isinstance(e.value, TypeError)
+    assert f"`{arg}`" in str(e.value), str(e.value)
+
+
+def test_n_kernels_25_0_is_an_invalid_parameter_error_not_a_type_error() -> None:
+    """The issue's example."""
+    t = np.arange(0, 20, 0.01)
+    y = np.stack([np.sin(2 * np.pi * 0.8 * t), np.cos(2 * np.pi * 0.8 * t)], axis=1)
+    with pytest.raises(perimo.InvalidParameterError, match="`n_kernels` must be an integer"):
+        perimo.learn_offline(t, y, n_kernels=25.0)
+    # Integers of any kind are fine, numpy's too.
+    assert perimo.learn_offline(t, y, n_kernels=np.int64(25)).skill.n_kernels == 25
+    dmp = perimo.PeriodicDmp(np.int32(2), 10, np.float32(6.0))
+    assert dmp.dof == 2 and dmp.frequency_rad_s == 6.0
+
+
+# The simulator's and the controller's arguments (crates/pybind/src/sim.rs and
+# controller.rs) are converted by pyo3 directly: a wrong type there is still a
+# bare TypeError. These are expected to fail until those bindings use the
+# converters of convert.rs (`from_py_with = crate::convert::arg::...`);
+# `strict` makes this list fail loudly once they do, so it gets moved up.
+NOT_YET: dict[str, Callable[[], object]] = {
+    "World-rate_hz": lambda: perimo.World(rate_hz=S),
+    "World.run_joint_position-steps": lambda: world().run_joint_position(3.0, Q7),
+    "Surface.flat-height": lambda: perimo.Surface.flat(S),
+    "Demonstrator-frequency_hz": lambda: perimo.Demonstrator(frequency_hz=S),
+    "run_wipe-periods": lambda: perimo.run_wipe(periods=2.0),
+}
+
+
+@pytest.mark.xfail(strict=True, raises=TypeError, reason="sim.rs / controller.rs: not yet converted")
+@pytest.mark.parametrize("call", _cases(NOT_YET))
+def test_sim_and_controller_wrong_types_not_yet_perimo_errors(call: Callable[[], object]) -> None:
+    with pytest.raises(perimo.InvalidParameterError):
+        call()
+
+
+def test_a_demonstration_that_is_not_periodic_raises_convergence_error() -> None:
+    t = np.arange(0.0, 20.0, 0.01)
+    ramp = np.stack([0.1 * t, 0.05 * t], axis=1)  # a straight line: no period
+    with pytest.raises(perimo.ConvergenceError, match="did not converge"):
+        perimo.learn_offline(t, ramp)
+    with pytest.raises(perimo.ConvergenceError):
+        perimo.RhythmicDmp(2, 25).imitate(t, ramp)
+    # Not an InvalidParameterError: the arguments were fine.
+    with pytest.raises(perimo.PerimoError) as e:
+        perimo.learn_offline(t, ramp)
+    assert not isinstance(e.value, perimo.InvalidParameterError)
+    # ... while an unusable demonstration (time not increasing) is one.
+    with pytest.raises(perimo.InvalidParameterError):
+        perimo.learn_offline(t[::-1], ramp)

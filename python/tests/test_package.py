@@ -23,10 +23,18 @@ EXCEPTIONS = [
 ]
 
 
+#: Public names written in Python on top of the extension.
+PYTHON_ONLY = {"RhythmicDmp": "perimo.rhythmic"}
+
+
 def test_package_reexports_every_public_name_of_the_extension() -> None:
     assert set(_core.__all__) <= set(perimo.__all__)
+    assert set(perimo.__all__) - set(_core.__all__) == set(PYTHON_ONLY)
     for name in perimo.__all__:
-        assert getattr(perimo, name) is getattr(_core, name)
+        if name in PYTHON_ONLY:
+            assert getattr(perimo, name).__module__ == PYTHON_ONLY[name]
+        else:
+            assert getattr(perimo, name) is getattr(_core, name)
 
 
 def test_the_extension_is_the_installed_abi3_module_not_a_source_tree_copy() -> None:
@@ -86,7 +94,7 @@ def test_reprs_show_the_parameters(kuka_urdf: object) -> None:
         ]),
         (perimo.Ilwr(2, 10, forgetting_factor=0.99), ["forgetting_factor=0.99", "n_kernels=10"]),
         (perimo.Learner(3, 20), ["dof=3", "n_kernels=20", "largest_amplitude"]),
-        (perimo.PeriodicDmp(1, 5, 2.0).to_skill(), ["dof=1", "n_kernels=5", "frequency=2.0"]),
+        (perimo.PeriodicDmp(1, 5, 2.0).to_skill(), ["dof=1", "n_kernels=5", "frequency_rad_s=2.0"]),
         (perimo.Kinematics(str(kuka_urdf)), ["kuka_lwr4.urdf", "dof=7", "tool_tip"]),
         (perimo.Surface.flat(0.2), ["flat(height=0.2)"]),
         (perimo.Demonstrator(frequency_hz=0.8), ["frequency_hz=0.8", "left_right"]),
