@@ -10,13 +10,16 @@ reads the run's MCAP log (``run.mcap``; a run directory also gives its
 - ``force.png``: measured and desired contact force over time (Figs. 4, 5),
   with the controller's phases shaded;
 - ``z_period.png``: the commanded height ``z_p`` over the period, one curve
-  per period of contact, early periods light, late ones dark (Fig. 5);
+  per period of contact, early periods light, late ones dark, with a colour
+  bar giving the period (Fig. 5);
 - ``xy_path.png``: the tool's x-y path in the period before coaching, while
   coached, and after (Fig. 8); without coaching, the first and the last
-  period of contact;
+  period of contact; equal scales on both axes, so a circle looks round;
 - ``frequency.png``: the DMP's frequency over time (the ``/phase`` topic; the
   oscillator's running estimate during the demonstration is not logged, so
-  the curve holds the initial frequency until learning ends);
+  the curve holds the initial frequency until learning ends), and the
+  demonstrator's true frequency (``demo_frequency_hz`` of the run's
+  ``metrics.json``, when it is there) as a dashed reference line;
 - ``fig2.png``: the per-period error of the three adaptation methods
   (Fig. 2): the force RMS error per period from the ``metrics.json`` of the
   runs given with ``--runs`` (one curve per run, labelled by its method), or,
@@ -140,6 +143,7 @@ def _fig_z_period(plt: Any, log: dict[str, dict[str, np.ndarray]]) -> Any:
         idx = _periods(phi)
         n = int(idx.max()) + 1
         cmap = plt.get_cmap("viridis_r")
+        norm = _normalize(0, max(n - 1, 1))
         for p in range(n):
             sel = idx == p
             if sel.sum() < 3:
@@ -148,11 +152,13 @@ def _fig_z_period(plt: Any, log: dict[str, dict[str, np.ndarray]]) -> Any:
             ax.plot(
                 phi[sel][order],
                 1e3 * zc[sel][order],
-                color=cmap(p / max(n - 1, 1)),
+                color=cmap(norm(p)),
                 lw=1.0,
-                label=f"period {p}" if p in (0, n - 1) else None,
             )
-        ax.legend(fontsize=8)
+        mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        mappable.set_array(np.arange(n))
+        bar = fig.colorbar(mappable, ax=ax, pad=0.02)
+        bar.set_label("period of contact")
     else:
         ax.text(0.5, 0.5, "no contact in this run", transform=ax.transAxes, ha="center")
     ax.set_xlim(0.0, 2.0 * np.pi)
@@ -197,16 +203,37 @@ def _fig_xy(plt: Any, log: dict[str, dict[str, np.ndarray]]) -> Any:
         ax.legend(fontsize=8)
     ax.set_xlabel("y [mm]")
     ax.set_ylabel("x [mm]")
+    # One millimetre is as long on both axes: the path's true shape.
+    ax.set_aspect("equal", adjustable="datalim")
     ax.set_title("Tool path before, during and after coaching (cf. Fig. 8)")
     ax.grid(alpha=0.3)
     return fig
 
 
-def _fig_frequency(plt: Any, log: dict[str, dict[str, np.ndarray]], t0: float) -> Any:
+def _normalize(vmin: float, vmax: float) -> Any:
+    from matplotlib.colors import Normalize
+
+    return Normalize(vmin=vmin, vmax=vmax)
+
+
+def _fig_frequency(
+    plt: Any,
+    log: dict[str, dict[str, np.ndarray]],
+    t0: float,
+    demo_frequency_hz: Optional[float] = None,
+) -> Any:
     fig, ax = plt.subplots(figsize=FIGSIZE)
     ph = log["/phase"]
     t = ph["log_time"] - t0
     ax.plot(t, ph["omega"] / (2.0 * np.pi), color="tab:purple", lw=1.0, label="Ω / 2π of the DMP")
+    if demo_frequency_hz is not None:
+        ax.axhline(
+            demo_frequency_hz,
+            color="k",
+            ls="--",
+            lw=1.0,
+            label=f"demonstrator's true frequency ({demo_frequency_hz:g} Hz)",
+        )
     _shade(ax, _phase_spans(t, ph["controller_phase"]))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("frequency [Hz]")
@@ -247,6 +274,54 @@ def _fig2_experiment(plt: Any, periods: int) -> Any:
     return fig
 
 
+def _demo_frequency_hz(log_path: Path) -> Optional[float]:
+    """``demo_frequency_hz`` of the run's metrics.json (next to the log), if any."""
+    metrics = (log_path if log_path.is_dir() else log_path.parent) / "metrics.json"
+    try:
+        with open(metrics) as f:
+            value = json.load(f).get("demo_frequency_hz")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def _figure_makers(
+    plt: Any,
+    log_path: Path,
+    runs: Optional[Sequence["str | Path"]],
+    fig2_periods: int,
+) -> dict[str, Callable[[], Any]]:
+    log = perimo.read_log(_mcap_path(log_path))
+    for topic in ("/force", "/phase", "/tool/pose", "/tool/desired_pose"):
+        if topic not in log:
+            raise perimo.FileError(f"{log_path}: the log has no {topic} topic")
+    t0 = float(log["/phase"]["log_time"][0])
+    demo_hz = _demo_frequency_hz(log_path)
+    return {
+        "force.png": lambda: _fig_force(plt, log, t0),
+        "z_period.png": lambda: _fig_z_period(plt, log),
+        "xy_path.png": lambda: _fig_xy(plt, log),
+        "frequency.png": lambda: _fig_frequency(plt, log, t0, demo_hz),
+        "fig2.png": lambda: (
+            _fig2_from_runs(plt, [Path(r) for r in runs])
+            if runs
+            else _fig2_experiment(plt, fig2_periods)
+        ),
+    }
+
+
+def make_figures(
+    log_path: "str | Path",
+    runs: Optional[Sequence["str | Path"]] = None,
+    fig2_periods: int = 30,
+) -> dict[str, Any]:
+    """The matplotlib figures ``make_report`` saves, by file name, unsaved
+    (the caller closes them)."""
+    plt = _pyplot()
+    makers = _figure_makers(plt, Path(log_path), runs, fig2_periods)
+    return {name: make() for name, make in makers.items()}
+
+
 def make_report(
     log_path: "str | Path",
     out_dir: "str | Path",
@@ -258,24 +333,9 @@ def make_report(
     or its directory) into ``out_dir``; returns the paths written.
     ``runs``: run directories (or metrics.json files) for ``fig2.png``."""
     plt = _pyplot()
-    log = perimo.read_log(_mcap_path(Path(log_path)))
-    for topic in ("/force", "/phase", "/tool/pose", "/tool/desired_pose"):
-        if topic not in log:
-            raise perimo.FileError(f"{log_path}: the log has no {topic} topic")
+    figures = _figure_makers(plt, Path(log_path), runs, fig2_periods)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    t0 = float(log["/phase"]["log_time"][0])
-    figures: dict[str, Callable[[], Any]] = {
-        "force.png": lambda: _fig_force(plt, log, t0),
-        "z_period.png": lambda: _fig_z_period(plt, log),
-        "xy_path.png": lambda: _fig_xy(plt, log),
-        "frequency.png": lambda: _fig_frequency(plt, log, t0),
-        "fig2.png": lambda: (
-            _fig2_from_runs(plt, [Path(r) for r in runs])
-            if runs
-            else _fig2_experiment(plt, fig2_periods)
-        ),
-    }
     written = []
     for name, make in figures.items():
         fig = make()

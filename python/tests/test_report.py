@@ -124,3 +124,33 @@ def test_report_on_a_missing_log_fails_cleanly(mpl: None, tmp_path: Path) -> Non
     )
     assert r.returncode == 1
     assert "error:" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_report_figures_colour_bar_equal_aspect_and_true_frequency(
+    mpl: None, run_dir: Path
+) -> None:
+    import matplotlib.pyplot as plt
+
+    from perimo.report import make_figures
+
+    figures = make_figures(run_dir, runs=[run_dir])
+    try:
+        # The period plot: the curves' axes and a colour bar's axes, labelled.
+        z_axes = figures["z_period.png"].axes
+        assert len(z_axes) == 2
+        bar = z_axes[1]
+        assert bar.get_ylabel() == "period of contact"
+        # The x-y path: one mm is as long on both axes.
+        assert figures["xy_path.png"].axes[0].get_aspect() == 1.0
+        # The frequency plot: a horizontal line at the demonstrator's frequency.
+        with open(run_dir / "metrics.json") as f:
+            demo_hz = json.load(f)["demo_frequency_hz"]
+        assert demo_hz == pytest.approx(0.8)
+        ax = figures["frequency.png"].axes[0]
+        refs = [ln for ln in ax.get_lines() if "true frequency" in str(ln.get_label())]
+        assert len(refs) == 1
+        y = np.asarray(refs[0].get_ydata(), dtype=float)
+        assert np.all(y == demo_hz)
+    finally:
+        for fig in figures.values():
+            plt.close(fig)
