@@ -6,6 +6,10 @@ import os
 import re
 from pathlib import Path
 
+import numpy as np
+
+import perimo
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -20,10 +24,19 @@ def test_readme_python_example_runs(tmp_path: Path) -> None:
         exec(compile(blocks[0], "README.md", "exec"), scope)
     finally:
         os.chdir(cwd)
+    dmp = scope["dmp"]
+    assert isinstance(dmp, perimo.RhythmicDmp)
+    assert abs(dmp.frequency_hz - 0.8) < 0.005  # type: ignore[operator]
     report = scope["report"]
-    assert abs(report.frequency_hz - 0.8) < 0.01  # type: ignore[attr-defined]
-    assert scope["path"].shape == (2000, 2)  # type: ignore[attr-defined]
-    assert (tmp_path / "skill.json").is_file()
+    assert abs(report.frequency_hz - dmp.frequency_hz) < 1e-12  # type: ignore[attr-defined]
+    assert scope["T"].shape == (401,)  # type: ignore[attr-defined]
+    for name in ("Y", "Yd", "Ydd"):
+        assert scope[name].shape == (401, 2), name  # type: ignore[attr-defined]
+    demo = scope["demo"]
+    assert np.abs(scope["Y"] - demo[:401]).max() < 0.012  # type: ignore[index, operator]
+    skill = perimo.Skill.load(tmp_path / "skill.json")
+    assert skill.start_phase == 0.0
+    assert abs(skill.frequency_hz - dmp.frequency_hz) < 1e-12  # type: ignore[operator]
 
 
 def test_readme_run_wipe_example_runs_and_the_report_command_works(tmp_path: Path) -> None:
