@@ -316,6 +316,11 @@ WRONG_TYPE: dict[str, tuple[Callable[[], object], str]] = {
     "Kinematics.map_task_to_joint-damping": (
         lambda: kin().map_task_to_joint(Q7, np.zeros(6), damping=None), "damping"),
     "Kinematics-urdf_path": (lambda: perimo.Kinematics(3.0), "urdf_path"),
+    "Kinematics-base_link": (lambda: perimo.Kinematics(str(KUKA_URDF), base_link=1), "base_link"),
+    "Kinematics-tip_link": (lambda: perimo.Kinematics(str(KUKA_URDF), tip_link=None), "tip_link"),
+    "Kinematics.from_urdf_string-xml": (
+        lambda: perimo.Kinematics.from_urdf_string(None, "a", "b"), "xml"),
+    "ForceAdaptation-method": (lambda: perimo.ForceAdaptation(3, 5), "method"),
     "Skill.load-path": (lambda: perimo.Skill.load(3), "path"),
     "Skill.save-path": (lambda: dmp().to_skill().save(None), "path"),
     "Skill.from_json-text": (lambda: perimo.Skill.from_json(3), "text"),

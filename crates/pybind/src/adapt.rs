@@ -49,14 +49,17 @@ impl PyForceAdaptation {
     /// A law for a `dof`-DOF DMP. Keyword arguments are the fields of
     /// `AdaptationConfig` (see `config`), over its defaults for `method`.
     #[new]
-    #[pyo3(signature = (dof, method="direct", **config))]
+    #[pyo3(
+        signature = (dof, method=String::from("direct"), **config),
+        text_signature = "(dof, method='direct', **config)"
+    )]
     fn new(
         #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
-        method: &str,
+        #[pyo3(from_py_with = crate::convert::arg::text::method)] method: String,
         config: Option<&Bound<'_, PyDict>>,
     ) -> Result<Self> {
         let dof: usize = crate::convert::count(dof, "dof")?;
-        let m = method_from(method)?;
+        let m = method_from(&method)?;
         let cfg: AdaptationConfig =
             config_from_kwargs(&AdaptationConfig::new(dof, m), config, "adaptation config")?;
         let inner = guard(|| Ok(ForceAdaptation::new(cfg, dof)?))?;

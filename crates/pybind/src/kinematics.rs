@@ -110,13 +110,20 @@ fn ik_options(kwargs: Option<&Bound<'_, PyDict>>) -> Result<IkOptions> {
 impl PyKinematics {
     /// Reads the chain `base_link -> tip_link` from a URDF file.
     #[new]
-    #[pyo3(signature = (urdf_path, base_link="base_link", tip_link="tool_tip"))]
+    #[pyo3(
+        signature = (
+            urdf_path,
+            base_link=String::from("base_link"),
+            tip_link=String::from("tool_tip"),
+        ),
+        text_signature = "(urdf_path, base_link='base_link', tip_link='tool_tip')"
+    )]
     fn new(
         #[pyo3(from_py_with = crate::convert::arg::path::urdf_path)] urdf_path: PathBuf,
-        base_link: &str,
-        tip_link: &str,
+        #[pyo3(from_py_with = crate::convert::arg::text::base_link)] base_link: String,
+        #[pyo3(from_py_with = crate::convert::arg::text::tip_link)] tip_link: String,
     ) -> Result<Self> {
-        let chain = guard(|| Ok(Chain::from_urdf_file(&urdf_path, base_link, tip_link)?))?;
+        let chain = guard(|| Ok(Chain::from_urdf_file(&urdf_path, &base_link, &tip_link)?))?;
         let ws = chain.workspace();
         Ok(Self {
             chain,
@@ -128,8 +135,12 @@ impl PyKinematics {
     /// Reads the chain from URDF text.
     #[staticmethod]
     #[pyo3(signature = (xml, base_link, tip_link))]
-    fn from_urdf_string(xml: &str, base_link: &str, tip_link: &str) -> Result<Self> {
-        let chain = guard(|| Ok(Chain::from_urdf_str(xml, base_link, tip_link)?))?;
+    fn from_urdf_string(
+        #[pyo3(from_py_with = crate::convert::arg::text::xml)] xml: String,
+        #[pyo3(from_py_with = crate::convert::arg::text::base_link)] base_link: String,
+        #[pyo3(from_py_with = crate::convert::arg::text::tip_link)] tip_link: String,
+    ) -> Result<Self> {
+        let chain = guard(|| Ok(Chain::from_urdf_str(&xml, &base_link, &tip_link)?))?;
         let ws = chain.workspace();
         Ok(Self {
             chain,
