@@ -91,3 +91,46 @@ def test_the_peer_blocks_run_when_the_peer_is_installed(package: str, tmp_path: 
     for run, code in blocks(PAGE.read_text()):
         if not run and package in code:
             exec(compile(code, PAGE.name, "exec"), scope)
+
+
+def test_the_shapes_are_the_peers_shapes() -> None:
+    """Where the peers are installed: the same demonstration through
+    movement_primitives' DMP and pydmps' DMPs_rhythmic gives results of the
+    shapes (and movement_primitives' time axis) that RhythmicDmp gives."""
+    import warnings
+
+    import numpy as np
+
+    import perimo
+
+    have_mp = importlib.util.find_spec("movement_primitives") is not None
+    have_pydmps = importlib.util.find_spec("pydmps") is not None
+    if not (have_mp or have_pydmps):
+        pytest.skip("neither pydmps nor movement_primitives is installed")
+    T = np.arange(0.0, 4.0, 0.01)
+    Y = np.stack([np.sin(np.pi * T), np.cos(np.pi * T)], axis=1)
+    ours = perimo.RhythmicDmp(2, 25, dt=0.01).imitate(T, Y, frequency_hz=0.5)
+    T_ours, Y_ours, _, _ = ours.open_loop()
+    if have_mp:
+        from movement_primitives.dmp import DMP
+
+        theirs = DMP(n_dims=2, execution_time=T[-1], dt=0.01, n_weights_per_dim=25)
+        theirs.imitate(T, Y)
+        T_mp, Y_mp = theirs.open_loop()
+        assert T_ours.shape == T_mp.shape and Y_ours.shape == Y_mp.shape
+        np.testing.assert_allclose(T_ours, T_mp, atol=1e-9)
+    if have_pydmps:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import pydmps.dmp_rhythmic
+
+            n = 200
+            phase = 2 * np.pi * np.arange(n) / n
+            y_des = np.stack([np.sin(phase), np.cos(phase)])
+            pd = pydmps.dmp_rhythmic.DMPs_rhythmic(n_dmps=2, n_bfs=50, dt=0.01)
+            pd.imitate_path(y_des=y_des)
+            y_pd, dy_pd, ddy_pd = pd.rollout()
+        y, dy, ddy = perimo.RhythmicDmp(2, 50, dt=0.01).imitate_path(y_des).rollout_tracks(
+            timesteps=pd.timesteps
+        )
+        assert y.shape == y_pd.shape == dy.shape == dy_pd.shape == ddy.shape == ddy_pd.shape
