@@ -191,16 +191,14 @@ class RhythmicDmp:
         n = y.shape[1]
         if n < 4:
             raise InvalidParameterError("`y_des` needs at least 4 samples")
-        path = y.T  # (n, n_dims)
-        # One period: periodic central differences, exact at the ends too.
+        path = np.ascontiguousarray(y.T)  # (n, n_dims)
+        # One period: periodic central differences (the ends wrap around,
+        # no one-sided differences).
         yd = (np.roll(path, -1, axis=0) - np.roll(path, 1, axis=0)) / (2.0 * step)
         ydd = (np.roll(path, -1, axis=0) - 2.0 * path + np.roll(path, 1, axis=0)) / step**2
-        # Two passes over the period, so each kernel's regression has settled.
-        reps = 2
-        t = step * np.arange(reps * n, dtype=np.float64)
+        t = step * np.arange(n, dtype=np.float64)
         self.learn_report = None
-        self._fit(t, np.tile(path, (reps, 1)), np.tile(yd, (reps, 1)), np.tile(ydd, (reps, 1)),
-                  1.0 / (n * step), duration_s=n * step)
+        self._fit(t, path, yd, ydd, 1.0 / (n * step), duration_s=n * step)
         return self
 
     def rollout_tracks(self, timesteps: Optional[int] = None) -> tuple[_F64, _F64, _F64]:
@@ -278,7 +276,8 @@ class RhythmicDmp:
         config = {"kernel_width": float(self.n_kernels), **self._dmp_config}
         dmp = PeriodicDmp(self.n_dims, self.n_kernels, omega, **config)
         c = dmp.config
-        h = c["kernel_width"]
+        # kernel_width None: PeriodicDmp's default, 2.5 N.
+        h = c["kernel_width"] if c["kernel_width"] is not None else 2.5 * self.n_kernels
         alpha, beta = c["alpha_z"], c["beta_z"]
         # The goal: the mean over the whole periods the demonstration holds.
         whole = math.floor((t[-1] - t[0]) * frequency_hz + 1e-9)

@@ -244,3 +244,31 @@ def test_frequencies_name_their_unit() -> None:
         perimo.Learner(1, 5, oscillator={"max_frequency": 30.0})
     dmp.set_frequency(frequency_rad_s=5.0, immediate=True)
     assert dmp.frequency_rad_s == 5.0
+
+
+@pytest.mark.parametrize("width", [None, 7.0])
+def test_the_fit_uses_periodic_dmps_own_kernels(width: object) -> None:
+    """RhythmicDmp fits over Γ_i = exp(h (cos(φ - 2π i / N) - 1)), normalised:
+    the kernels PeriodicDmp evaluates (its `activations`), for the default
+    width 2.5 N (kernel_width None) and a given one."""
+    n = 12
+    r = perimo.RhythmicDmp(1, n, dmp_config={"kernel_width": width})
+    t = np.arange(0.0, 3.0, 0.005)
+    r.imitate(t, np.sin(TAU * t) + 0.3 * np.cos(2 * TAU * t), frequency_hz=1.0)
+    dmp = r.dmp
+    h = 2.5 * n if width is None else width
+    assert dmp.config["kernel_width"] == width
+    centres = TAU * np.arange(n) / n
+    for phase in np.linspace(0.0, TAU, 17)[:-1] + 0.1:
+        dmp.phase = phase
+        ours = np.exp(h * (np.cos(phase - centres) - 1.0))
+        np.testing.assert_allclose(dmp.activations / dmp.activations.sum(),
+                                   ours / ours.sum(), atol=1e-12)
+    # And the fit through them reproduces the motion; with 12 narrow
+    # kernels (2.5 N) the forcing term's ripple shows (~9 % of the
+    # amplitude), with wider ones (7 < N) not (the reason for RhythmicDmp's
+    # default width N).
+    _, y, _, _ = r.rollout(t[:200])
+    target = np.sin(TAU * t[:200]) + 0.3 * np.cos(2 * TAU * t[:200])
+    err = np.abs(y[:, 0] - target).max()
+    assert err < (0.12 if width is None else 0.01), err
