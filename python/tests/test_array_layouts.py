@@ -264,14 +264,31 @@ def _world(call: Callable[[perimo.World], Any], control: Optional[str] = None) -
     return r, w.state.to_dict()
 
 
-def _impedance(w: perimo.World, p: np.ndarray, stiffness: np.ndarray, wrench: np.ndarray) -> Any:
-    orientation = w.state.tool_orientation  # whatever the convention, as reported
-    w.step_impedance(w.state.tool_position + p, orientation, stiffness, 0.7, wrench)
+_START = perimo.World()
+#: The home configuration (7,), and the tool's start position (3,) and
+#: orientation (4,) as the simulator reports them (whatever the quaternion
+#: convention): the World cases' inputs are offsets from these, added in
+#: the draw, so the layouts are applied to the arrays the calls receive.
+HOME = _START.home_configuration
+TOOL = _START.state.tool_position
+ORIENTATION = _START.state.tool_orientation
+del _START
 
 
-def _run_impedance(w: perimo.World, p: np.ndarray, stiffness: np.ndarray) -> Any:
-    orientation = w.state.tool_orientation
-    return w.run_impedance(3, w.state.tool_position + p, orientation, stiffness)
+def _impedance(w: perimo.World, p: np.ndarray, o: np.ndarray, stiffness: np.ndarray,
+               wrench: np.ndarray) -> Any:
+    w.step_impedance(p, o, stiffness, 0.7, wrench)
+
+
+def _run_impedance(w: perimo.World, p: np.ndarray, o: np.ndarray, stiffness: np.ndarray) -> Any:
+    return w.run_impedance(3, p, o, stiffness)
+
+
+def near(draw: st.DrawFn, centre: np.ndarray, spread: float, rows: int = 0) -> np.ndarray:
+    """``centre`` plus small drawn offsets ((rows, n) when rows > 0)."""
+    if rows:
+        return centre + matrix(draw, rows, centre.shape[0], -spread, spread)
+    return centre + vector(draw, centre.shape[0], -spread, spread)
 
 
 def _pose(q: np.ndarray) -> np.ndarray:
@@ -291,7 +308,7 @@ def _rhythmic_rollout(t: np.ndarray) -> Any:
     tt = np.arange(0.0, 4.0, 0.01)
     yy = np.stack([np.sin(TAU * tt), np.cos(TAU * tt)], axis=1)
     r = perimo.RhythmicDmp(2, 15).imitate(tt, yy, frequency_hz=1.0)
-    return r.rollout(np.sort(t) + np.arange(len(t)) * 1e-3)
+    return r.rollout(t)
 
 
 def _rhythmic_path(y: np.ndarray) -> Any:
@@ -361,23 +378,26 @@ CASES: list[Case] = [
          lambda q: planar().within_limits(q)),
     Case("Kinematics.clamp_to_limits", lambda d: [vector(d, 2, -4, 4)],
          lambda q: planar().clamp_to_limits(q)),
-    Case("World.step_joint_position", lambda d: [vector(d, 7, -0.05, 0.05)],
-         lambda q: _world(lambda w: w.step_joint_position(w.home_configuration + q), JOINT),
-         examples=5),
-    Case("World.run_joint_position", lambda d: [vector(d, 7, -0.05, 0.05)],
-         lambda q: _world(lambda w: w.run_joint_position(3, w.home_configuration + q), JOINT),
-         examples=5),
-    Case("World.set_configuration", lambda d: [vector(d, 7, -0.05, 0.05)],
-         lambda q: _world(lambda w: w.set_configuration(w.home_configuration + q)),
-         examples=5),
-    Case("World.set_external_force", lambda d: [vector(d, 3, -5, 5)],
-         lambda f: _world(lambda w: (w.set_external_force(f), w.step_joint_position(
-             w.home_configuration)), JOINT), examples=5),
+    Case("World.step_joint_position", lambda d: [near(d, HOME, 0.05)],
+         lambda q: _world(lambda w: w.step_joint_position(q), JOINT), examples=5),
+    Case("World.run_joint_position", lambda d: [near(d, HOME, 0.05)],
+         lambda q: _world(lambda w: w.run_joint_position(3, q), JOINT), examples=5),
+    Case("World.run_joint_position-rows", lambda d: [near(d, HOME, 0.05, rows=3)],
+         lambda q: _world(lambda w: w.run_joint_position(3, q), JOINT), examples=5),
+    Case("World.set_configuration", lambda d: [near(d, HOME, 0.05)],
+         lambda q: _world(lambda w: w.set_configuration(q)), examples=5),
+    Case("World.set_external_force", lambda d: [vector(d, 3, -5, 5), near(d, HOME, 0.0)],
+         lambda f, q: _world(lambda w: (w.set_external_force(f), w.step_joint_position(q)),
+                             JOINT), examples=5),
     Case("World.step_impedance",
-         lambda d: [vector(d, 3, -0.01, 0.01), stiffness(d), vector(d, 6, -1, 1)],
-         lambda p, k, f: _world(lambda w: _impedance(w, p, k, f)), examples=5),
-    Case("World.run_impedance", lambda d: [vector(d, 3, -0.01, 0.01), stiffness(d)],
-         lambda p, k: _world(lambda w: _run_impedance(w, p, k)), examples=5),
+         lambda d: [near(d, TOOL, 0.01), ORIENTATION.copy(), stiffness(d), vector(d, 6, -1, 1)],
+         lambda p, o, k, f: _world(lambda w: _impedance(w, p, o, k, f)), examples=5),
+    Case("World.run_impedance", lambda d: [near(d, TOOL, 0.01), ORIENTATION.copy(), stiffness(d)],
+         lambda p, o, k: _world(lambda w: _run_impedance(w, p, o, k)), examples=5),
+    Case("World.run_impedance-rows",
+         lambda d: [near(d, TOOL, 0.01, rows=3), np.stack([ORIENTATION] * 3),
+                    np.stack([stiffness(d) for _ in range(3)])],
+         lambda p, o, k: _world(lambda w: _run_impedance(w, p, o, k)), examples=5),
     Case("PushCoach.force_at_batch", lambda d: [vector(d, 6, 0, 5), vector(d, 6, 0, TAU)],
          lambda t, ph: perimo.PushCoach([{"direction": [1, 0, 0], "magnitude_n": 5,
                                           "phase_start": 0.1, "phase_end": 0.6}])
@@ -385,7 +405,8 @@ CASES: list[Case] = [
     Case("RhythmicDmp.imitate", lambda d: list(demo(d)), _rhythmic_imitate, examples=5),
     Case("RhythmicDmp.imitate-frequency_hz", lambda d: list(demo(d)), _rhythmic_imitate_hz,
          examples=5),
-    Case("RhythmicDmp.rollout", lambda d: [vector(d, 30, 0, 3)], _rhythmic_rollout, examples=10),
+    Case("RhythmicDmp.rollout", lambda d: [np.cumsum(vector(d, 30, 0.001, 0.1))],
+         _rhythmic_rollout, examples=10),
     Case("RhythmicDmp.imitate_path", lambda d: [matrix(d, 2, 40)], _rhythmic_path),
 ]
 
