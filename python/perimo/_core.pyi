@@ -987,7 +987,7 @@ class World:
 
     def __new__(
         cls,
-        robot: str = "kuka_lwr4",
+        robot: str = "kuka-lwr4",
         surface: Optional[Surface] = None,
         rate_hz: float = 500.0,
         *,
@@ -1136,10 +1136,13 @@ class GestureCoach:
     """A scripted visual coach (sections 5.3-5.4)."""
 
     def __new__(cls, segments: list[dict[str, Any]]) -> GestureCoach:
-        """``segments``: dicts with start_s, end_s (s), hand, gesture, wrist, elbow, target (3,) m.
+        """``segments``: dicts with start_s, end_s (s), hand ("left"/"right"),
+        gesture ("none", "one-finger-point", "two-finger-pull", "fist-push",
+        "open-hand"), wrist, elbow, target (3,) m or None.
         """
     def sample(self, t: float) -> dict[str, Any]:
-        """The tracker frame at time t s, as a dict."""
+        """The tracker frame at time t s, as a dict: left_wrist, left_elbow,
+        right_wrist, right_elbow, kind, target (m), hand (or None)."""
     @property
     def segments(self) -> list[dict[str, Any]]:
         """The script, as dicts."""

@@ -50,7 +50,7 @@ FIGURES = ("force.png", "z_period.png", "xy_path.png", "frequency.png", "fig2.pn
 _PHASE_COLOURS = {
     "demonstrate": "#dddddd",
     "reproduce": "#e8f0ff",
-    "seek_contact": "#fff0d0",
+    "seek-contact": "#fff0d0",
     "adapt": "#ffffff",
     "coach": "#ffe0e0",
     "hold": "#f0d0ff",

@@ -138,7 +138,7 @@ def test_traces(short_run: perimo.WipeResult) -> None:
     assert names[0] == "demonstrate"
     assert names[-1] in ("adapt", "coach")
     seen = list(dict.fromkeys(names))
-    assert seen[:3] == ["demonstrate", "reproduce", "seek_contact"], seen
+    assert seen[:3] == ["demonstrate", "reproduce", "seek-contact"], seen
     # The desired force is F_0 once the arm looks for the surface.
     contact = np.isin(r.phase, [4, 5])
     assert np.all(r.desired_force[contact] == m["force_target_n"])

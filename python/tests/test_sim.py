@@ -27,7 +27,7 @@ def lwr() -> perimo.World:
 
 
 def test_world_defaults_and_state(lwr: perimo.World) -> None:
-    assert lwr.robot == "kuka_lwr4" and lwr.rate_hz == 500.0 and lwr.dt == pytest.approx(0.002)
+    assert lwr.robot == "kuka-lwr4" and lwr.rate_hz == 500.0 and lwr.dt == pytest.approx(0.002)
     assert lwr.surface == perimo.Surface.flat(0.15)
     assert lwr.urdf_path.endswith("kuka_lwr4.urdf")
     s = lwr.state
@@ -75,7 +75,7 @@ def test_per_step_and_batch_runs_agree_exactly() -> None:
 
 
 def test_all_robots_build() -> None:
-    for name, mode in [("kuka_lwr4", "TorqueImpedance"), ("armar3", "JointPosition"), ("cbi", "TorqueImpedance")]:
+    for name, mode in [("kuka-lwr4", "TorqueImpedance"), ("armar3", "JointPosition"), ("cbi", "TorqueImpedance")]:
         w = perimo.World(name, perimo.Surface.none(), 250.0)
         assert w.robot == name and w.rate_hz == 250.0
         assert mode in w.config["control"]
@@ -170,8 +170,8 @@ def test_demonstrator_and_coaches() -> None:
             {
                 "start_s": 1.0,
                 "end_s": 2.0,
-                "hand": "Right",
-                "gesture": "FistPush",
+                "hand": "right",
+                "gesture": "fist-push",
                 "wrist": [0.8, 0.2, 0.1],
                 "elbow": [1.0, 0.25, 0.0],
                 "target": None,
@@ -179,8 +179,11 @@ def test_demonstrator_and_coaches() -> None:
         ]
     )
     frame = coach.sample(1.5)
-    assert frame["gesture"] == "FistPush" and frame["active_hand"] == "Right"
-    assert coach.sample(3.0)["gesture"] == "None"
+    # The frame is the coaching law's GestureFrame: one spelling of gesture
+    # kinds and hands everywhere.
+    assert frame["kind"] == "fist-push" and frame["hand"] == "right"
+    assert frame["right_wrist"] == [0.8, 0.2, 0.1]
+    assert coach.sample(3.0)["kind"] == "none" and coach.sample(3.0)["hand"] is None
     with pytest.raises(perimo.InvalidParameterError, match="gesture"):
         perimo.GestureCoach([{"start_s": 0.0}])
 

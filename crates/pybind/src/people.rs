@@ -210,9 +210,9 @@ pub struct PyGestureCoach {
 
 #[pymethods]
 impl PyGestureCoach {
-    /// `segments`: dicts with keys start_s, end_s, hand ("Left"/"Right"),
-    /// gesture ("None", "OneFingerPoint", "TwoFingerPull", "FistPush",
-    /// "OpenHand"), wrist (3,), elbow (3,), target (3,) or None.
+    /// `segments`: dicts with keys start_s, end_s, hand ("left"/"right"),
+    /// gesture ("none", "one-finger-point", "two-finger-pull", "fist-push",
+    /// "open-hand"), wrist (3,), elbow (3,), target (3,) or None.
     #[new]
     fn new(segments: &Bound<'_, PyAny>) -> Result<Self> {
         let segments: Vec<GestureSegment> =
@@ -221,7 +221,9 @@ impl PyGestureCoach {
         Ok(Self { inner })
     }
 
-    /// The tracker frame at time t, as a dict.
+    /// The tracker frame at time t, as a dict: the coaching law's
+    /// GestureFrame (left_wrist, left_elbow, right_wrist, right_elbow,
+    /// kind, target, hand).
     fn sample<'py>(&self, py: Python<'py>, t: f64) -> Result<Bound<'py, PyAny>> {
         to_py(py, &self.inner.sample(t))
     }
