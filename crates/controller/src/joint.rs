@@ -2,11 +2,13 @@
 //! demonstration, and [`JointCommander`] for position-controlled arms.
 
 use crate::{
-    CartesianCommand, ConfigError, Controller, Feedback, Inputs, Output, Phase, PushCoaching,
+    CartesianCommand, ConfigError, Controller, ControllerConfig, Feedback, Inputs, Output, Phase,
+    PushCoaching,
 };
 use perimo_adapt::{
     Chain, ChainWorkspace, GestureKind, IkOptions, JointSpaceMap, apply_coaching, gesture_coupling,
 };
+use perimo_dmp::{Ilwr, PeriodicDmp};
 
 /// The joint-space mode's kinematics and buffers (allocated once).
 #[derive(Debug, Clone)]
@@ -68,118 +70,48 @@ impl Controller {
         let Some(j) = self.joint.as_deref_mut() else {
             return;
         };
-        let dt = self.dt;
         let x = fb.tool_position;
-        let xd = fb.tool_velocity;
         let settled = fb.time >= self.reproduce_until;
-        let kind = inputs.gesture.map_or(GestureKind::None, |g| g.kind);
-        let mut coached = false;
-        let mut c_y = [0.0; 3];
-        let mut err = [0.0; 3];
-        if settled {
-            // The open hand slows down; anything else restores the frequency.
-            match (kind, j.nominal_frequency) {
-                (GestureKind::OpenHand, None) => {
-                    let nominal = self.dmp.frequency();
-                    j.nominal_frequency = Some(nominal);
-                    let _ = self
-                        .dmp
-                        .set_frequency(nominal * self.cfg.gesture.slow_down_factor);
-                }
-                (GestureKind::OpenHand, Some(_)) => {}
-                (_, Some(nominal)) => {
-                    let _ = self.dmp.set_frequency(nominal);
-                    j.nominal_frequency = None;
-                }
-                (_, None) => {}
-            }
-            if let Some(g) = inputs.gesture {
-                match g.kind {
-                    GestureKind::OpenHand => coached = true,
-                    GestureKind::OneFingerPoint if g.target.iter().all(|v| v.is_finite()) => {
-                        // The joint goal whose tool position is the target in
-                        // the selected directions (the others keep the goal's).
-                        let mut start = [0.0; 7];
-                        start.copy_from_slice(self.dmp.goal());
-                        if let Ok(tip) = j.map.chain().forward_kinematics(&start, &mut j.ws) {
-                            let mut p = [tip.translation.x, tip.translation.y, tip.translation.z];
-                            for (k, sel) in self.cfg.gesture.goal_selection.iter().enumerate() {
-                                if *sel && k < 3 {
-                                    p[k] = g.target[k];
-                                }
-                            }
-                            if j.solve(&p, self.orientation, &start) {
-                                let _ = self.dmp.set_goal(&j.q_buf);
-                            }
-                        }
-                        coached = true;
-                    }
-                    GestureKind::TwoFingerPull | GestureKind::FistPush => {
-                        if let Ok(Some(f)) = gesture_coupling(&self.cfg.gesture, g, &x, &xd) {
-                            c_y = f.c_y;
-                            coached = true;
-                        }
-                    }
-                    _ => {}
-                }
-            }
+        let (c_y, err, coached) = if settled {
+            let (c_y, mut coached) = j.gesture_terms(
+                &mut self.dmp,
+                &self.cfg,
+                self.orientation,
+                inputs,
+                &x,
+                &fb.tool_velocity,
+            );
+            let mut err = [0.0; 3];
             if self.feedback_enabled {
-                err = c_y;
                 let measured = [wrench[0], wrench[1], wrench[2]];
-                let mut e = [0.0; 3];
-                let push = match self.cfg.push_coaching {
-                    PushCoaching::Force => self
-                        .cfg
-                        .force_coaching
-                        .error(&measured, &mut e)
-                        .unwrap_or(false),
-                    PushCoaching::PositionError => self
-                        .cfg
-                        .position_coaching
-                        .error(&out.command.position, &x, &mut e)
-                        .unwrap_or(false),
-                };
-                coached |= push;
-                for (a, b) in err.iter_mut().zip(e) {
-                    *a += b;
-                }
-                if let Some(markers) = inputs.markers
-                    && let Ok(e) = self.cfg.markers.error(&x, markers)
-                    && e != 0.0
-                {
-                    err[self.cfg.marker_dof] += e;
-                    coached = true;
-                }
+                let (e, c) = coaching_error(
+                    &self.cfg,
+                    c_y,
+                    &measured,
+                    &out.command.position,
+                    &x,
+                    inputs.markers,
+                );
+                err = e;
+                coached |= c;
             }
-        }
-        // Eq. (37): C_q = J† C_y, for the coupling and for the learning error.
-        let ok = j.map.map(&fb.q, &c_y, &mut j.c_q).is_ok()
-            && j.map.map(&fb.q, &err, &mut j.e_q).is_ok();
-        if !ok {
-            j.c_q = [0.0; 7];
-            j.e_q = [0.0; 7];
-        }
-        let _ = self.dmp.step(dt, &j.c_q);
-        if !settled {
-            // As in task space: let P settle on the DMP's own output.
-            let mut y = [0.0; 7];
-            let mut yd = [0.0; 7];
-            let mut ydd = [0.0; 7];
-            for k in 0..7 {
-                y[k] = self.dmp.y()[k];
-                yd[k] = self.dmp.velocity(k);
-                ydd[k] = self.dmp.acceleration(k);
-            }
-            let _ = self.ilwr.update_imitation(&mut self.dmp, &y, &yd, &ydd);
-        } else if j.e_q.iter().any(|e| *e != 0.0) {
-            let _ = apply_coaching(&mut self.dmp, &mut self.ilwr, &j.e_q);
-        }
+            (c_y, err, coached)
+        } else {
+            ([0.0; 3], [0.0; 3], false)
+        };
+        j.learn(
+            &mut self.dmp,
+            &mut self.ilwr,
+            &fb.q,
+            (&c_y, &err),
+            self.dt,
+            settled,
+        );
         // The command: the DMP's joint angles and their forward kinematics.
         let mut qd = [0.0; 7];
         qd.copy_from_slice(self.dmp.y());
         out.joint_position = Some(qd);
-        let pose = j.map.chain().forward_kinematics(&qd, &mut j.ws);
-        let (p, o) = match pose {
+        let (p, o) = match j.map.chain().forward_kinematics(&qd, &mut j.ws) {
             Ok(t) => {
                 let r = t.rotation.quaternion();
                 (
@@ -218,6 +150,136 @@ impl Controller {
         }
         self.hold_position = p;
     }
+}
+
+impl JointSpace {
+    /// The gestures once the motion has settled: the open hand slows the
+    /// DMP down (anything else restores its frequency), one finger moves the
+    /// joint goal to the IK of the target, a pull or push gives the field's
+    /// `C_y`. Returns `C_y` and whether a gesture coached.
+    fn gesture_terms(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        cfg: &ControllerConfig,
+        orientation: [f64; 4],
+        inputs: &Inputs<'_>,
+        x: &[f64; 3],
+        xd: &[f64; 3],
+    ) -> ([f64; 3], bool) {
+        let kind = inputs.gesture.map_or(GestureKind::None, |g| g.kind);
+        match (kind, self.nominal_frequency) {
+            (GestureKind::OpenHand, None) => {
+                let nominal = dmp.frequency();
+                self.nominal_frequency = Some(nominal);
+                let _ = dmp.set_frequency(nominal * cfg.gesture.slow_down_factor);
+            }
+            (GestureKind::OpenHand, Some(_)) => {}
+            (_, Some(nominal)) => {
+                let _ = dmp.set_frequency(nominal);
+                self.nominal_frequency = None;
+            }
+            (_, None) => {}
+        }
+        let Some(g) = inputs.gesture else {
+            return ([0.0; 3], false);
+        };
+        match g.kind {
+            GestureKind::OpenHand => ([0.0; 3], true),
+            GestureKind::OneFingerPoint if g.target.iter().all(|v| v.is_finite()) => {
+                // The joint goal whose tool position is the target in the
+                // selected directions (the others keep the goal's).
+                let mut start = [0.0; 7];
+                start.copy_from_slice(dmp.goal());
+                if let Ok(tip) = self.map.chain().forward_kinematics(&start, &mut self.ws) {
+                    let mut p = [tip.translation.x, tip.translation.y, tip.translation.z];
+                    for (k, sel) in cfg.gesture.goal_selection.iter().enumerate() {
+                        if *sel && k < 3 {
+                            p[k] = g.target[k];
+                        }
+                    }
+                    if self.solve(&p, orientation, &start) {
+                        let _ = dmp.set_goal(&self.q_buf);
+                    }
+                }
+                ([0.0; 3], true)
+            }
+            GestureKind::TwoFingerPull | GestureKind::FistPush => {
+                match gesture_coupling(&cfg.gesture, g, x, xd) {
+                    Ok(Some(f)) => (f.c_y, true),
+                    _ => ([0.0; 3], false),
+                }
+            }
+            _ => ([0.0; 3], false),
+        }
+    }
+
+    /// One step of the joint DMP with the coupling `J† C_y` (37), and the
+    /// learning: before the motion settled, P settles on the DMP's own
+    /// output (as in task space); after, the coaching error `J† e` is learned.
+    fn learn(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        ilwr: &mut Ilwr,
+        q: &[f64; 7],
+        (c_y, err): (&[f64; 3], &[f64; 3]),
+        dt: f64,
+        settled: bool,
+    ) {
+        // Eq. (37): C_q = J† C_y, for the coupling and for the learning error.
+        let ok = self.map.map(q, c_y, &mut self.c_q).is_ok()
+            && self.map.map(q, err, &mut self.e_q).is_ok();
+        if !ok {
+            self.c_q = [0.0; 7];
+            self.e_q = [0.0; 7];
+        }
+        let _ = dmp.step(dt, &self.c_q);
+        if !settled {
+            let mut y = [0.0; 7];
+            let mut yd = [0.0; 7];
+            let mut ydd = [0.0; 7];
+            for k in 0..7 {
+                y[k] = dmp.y()[k];
+                yd[k] = dmp.velocity(k);
+                ydd[k] = dmp.acceleration(k);
+            }
+            let _ = ilwr.update_imitation(dmp, &y, &yd, &ydd);
+        } else if self.e_q.iter().any(|e| *e != 0.0) {
+            let _ = apply_coaching(dmp, ilwr, &self.e_q);
+        }
+    }
+}
+
+/// The coaching error of the joint-space motion in task space: the gesture
+/// field's `c_y` plus the push (26) or (32) and the marker field (27); and
+/// whether a push or the markers coached.
+fn coaching_error(
+    cfg: &ControllerConfig,
+    c_y: [f64; 3],
+    measured: &[f64; 3],
+    commanded: &[f64; 3],
+    x: &[f64; 3],
+    markers: Option<&[[f64; 3]]>,
+) -> ([f64; 3], bool) {
+    let mut err = c_y;
+    let mut e = [0.0; 3];
+    let mut coached = match cfg.push_coaching {
+        PushCoaching::Force => cfg.force_coaching.error(measured, &mut e).unwrap_or(false),
+        PushCoaching::PositionError => cfg
+            .position_coaching
+            .error(commanded, x, &mut e)
+            .unwrap_or(false),
+    };
+    for (a, b) in err.iter_mut().zip(e) {
+        *a += b;
+    }
+    if let Some(markers) = markers
+        && let Ok(e) = cfg.markers.error(x, markers)
+        && e != 0.0
+    {
+        err[cfg.marker_dof] += e;
+        coached = true;
+    }
+    (err, coached)
 }
 
 /// Turns Cartesian commands into joint angles for a position-controlled arm

@@ -63,7 +63,7 @@ pub(super) fn load_arm(
         rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
         ..UrdfLoaderOptions::default()
     };
-    let urdf_robot = UrdfRobot::from_robot(&robot, options, Path::new("."));
+    let urdf_robot = UrdfRobot::from_robot(robot, options, Path::new("."));
     let link_names: Vec<String> = urdf_robot
         .links
         .iter()
@@ -95,14 +95,13 @@ pub(super) fn load_arm(
         *b = body_of(&format!("link_{i}"))?;
     }
     let sponge_body = body_of("sponge")?;
-    let sponge_collider = handles.links
-        [link_names.iter().position(|n| n == "sponge").unwrap_or(0)]
-    .colliders
-    .first()
-    .map(|c| c.handle)
-    .ok_or_else(|| SimError::MalformedChain {
-        reason: "link `sponge` has no collision shape".into(),
-    })?;
+    let sponge_collider = handles.links[link_names.iter().position(|n| n == "sponge").unwrap_or(0)]
+        .colliders
+        .first()
+        .map(|c| c.handle)
+        .ok_or_else(|| SimError::MalformedChain {
+            reason: "link `sponge` has no collision shape".into(),
+        })?;
     if !joint_names.iter().any(|n| n == "sponge_joint") {
         return Err(SimError::MalformedChain {
             reason: "sponge_joint was not loaded".into(),
@@ -141,7 +140,11 @@ pub(super) fn load_arm(
 
 /// Friction on the sponge (the surface gets the same coefficient), no
 /// restitution, and rounded edges.
-pub(super) fn soften_sponge(physics: &mut PhysicsWorld, sponge_collider: ColliderHandle, friction: f64) {
+pub(super) fn soften_sponge(
+    physics: &mut PhysicsWorld,
+    sponge_collider: ColliderHandle,
+    friction: f64,
+) {
     if let Some(c) = physics.colliders.get_mut(sponge_collider) {
         c.set_friction(friction as f32);
         c.set_restitution(0.0);
@@ -160,7 +163,6 @@ pub(super) fn soften_sponge(physics: &mut PhysicsWorld, sponge_collider: Collide
             ));
         }
     }
-
 }
 
 impl World {
@@ -222,7 +224,6 @@ impl World {
         }
         Ok(())
     }
-
 
     pub(super) fn insert_surface(&mut self, surface: &Surface) {
         let friction = self.config.sponge.friction as f32;
@@ -336,7 +337,11 @@ pub(super) fn pose_of_joint(robot: &urdf_rs::Robot, name: &str) -> Isometry3<f64
         .unwrap_or_else(Isometry3::identity)
 }
 
-pub(super) fn check_limits(kin: &ArmKinematics, q: &[f64; DOF], what: &'static str) -> Result<(), SimError> {
+pub(super) fn check_limits(
+    kin: &ArmKinematics,
+    q: &[f64; DOF],
+    what: &'static str,
+) -> Result<(), SimError> {
     for (i, (&qi, lim)) in q.iter().zip(kin.limits()).enumerate() {
         if qi < lim[0] - 1e-9 || qi > lim[1] + 1e-9 {
             return Err(SimError::JointLimit {
@@ -350,4 +355,3 @@ pub(super) fn check_limits(kin: &ArmKinematics, q: &[f64; DOF], what: &'static s
     }
     Ok(())
 }
-
