@@ -584,7 +584,10 @@ mod id_tests {
             );
         }
         // Aliases are accepted; they are printed as the id.
-        assert_eq!("kuka_lwr4".parse::<RobotModel>().unwrap().name(), "kuka-lwr4");
+        assert_eq!(
+            "kuka_lwr4".parse::<RobotModel>().unwrap().name(),
+            "kuka-lwr4"
+        );
         assert_eq!("cb-i".parse::<RobotModel>(), Ok(RobotModel::Cbi));
         assert!("panda".parse::<RobotModel>().is_err());
     }

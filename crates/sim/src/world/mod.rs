@@ -25,7 +25,9 @@ use crate::surface::{SLAB_HALF_EXTENT, SLAB_HALF_THICKNESS, Surface};
 mod build;
 mod physics;
 
-use build::{check_limits, load_arm, make_sponge_compliant, physics_world, pose_of_joint, soften_sponge};
+use build::{
+    check_limits, load_arm, make_sponge_compliant, physics_world, pose_of_joint, soften_sponge,
+};
 
 /// A Cartesian impedance target at the `tool_tip` (base frame).
 ///
@@ -242,7 +244,6 @@ impl World {
         Ok(world)
     }
 
-
     /// Teleports the arm to joint angles `q` (rad) at rest, sponge relaxed;
     /// position-mode targets are set to `q` as well.
     ///
@@ -426,5 +427,4 @@ impl World {
         }
         Ok(())
     }
-
 }
