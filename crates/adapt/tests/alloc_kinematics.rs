@@ -1,62 +1,16 @@
 //! Proof that the per-cycle kinematics calls allocate nothing after
-//! `Chain::workspace()`: a counting global allocator, a warm-up, then 10 000
+//! `Chain::workspace()`: a counting global allocator (installed in `main.rs`), a warm-up, then 10 000
 //! rounds of FK + Jacobian + task maps + pseudo-inverse + IK on the 7-DOF arm,
 //! including the singular (eigen-decomposition) fallback and failing IK.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{Isometry3, MatrixXx3, MatrixXx6, Translation3, UnitQuaternion};
 use perimo_adapt::{
     Chain, IkOptions, damped_least_squares, damped_pseudo_inverse, damped_pseudo_inverse_position,
 };
 
-/// Counts allocations made by threads that switched counting on.
-struct CountingAllocator;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // const-initialised and without destructor: reading it never allocates.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note_allocation() {
-    if COUNTING.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards every call unchanged to `System`.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_allocation();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
-
 /// Allocations made by `f` on this thread.
-fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+fn allocations_in(f: impl FnOnce()) -> u64 {
+    perimo_test_support::alloc::count(f).1
 }
 
 #[test]

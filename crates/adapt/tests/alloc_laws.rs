@@ -1,35 +1,10 @@
 //! One control cycle of every adaptation and coaching law allocates nothing
-//! after warm-up (a counting global allocator over 10 000 cycles).
+//! after warm-up (a counting global allocator, installed in `main.rs`, over
+//! 10 000 cycles of this test's thread).
 
 use perimo_adapt::*;
 use perimo_dmp::{DmpConfig, Ilwr, IlwrConfig, PeriodicDmp};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-thread_local! {
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-    static ON: Cell<bool> = const { Cell::new(false) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if ON.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if ON.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-#[global_allocator]
-static A: Counting = Counting;
+use perimo_test_support::alloc::count;
 
 #[test]
 fn every_law_cycle_allocates_nothing() {
@@ -108,13 +83,11 @@ fn every_law_cycle_allocates_nothing() {
     for k in 0..2000 {
         cycle(k);
     }
-    COUNT.with(|c| c.set(0));
-    ON.with(|o| o.set(true));
-    for k in 2000..12_000 {
-        cycle(k);
-    }
-    ON.with(|o| o.set(false));
-    let n = COUNT.with(Cell::get);
+    let ((), n) = count(|| {
+        for k in 2000..12_000 {
+            cycle(k);
+        }
+    });
     assert_eq!(
         n, 0,
         "{n} allocations in 10 000 cycles of the three laws and the coaching laws"

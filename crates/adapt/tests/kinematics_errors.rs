@@ -1,8 +1,6 @@
 //! Every bad input yields its specific error, naming what is wrong; none panics.
 
-mod kinematics_support;
-
-use kinematics_support::{MIXED_URDF, lwr};
+use crate::kinematics_support::{MIXED_URDF, lwr};
 use perimo_adapt::{AdaptError, Chain};
 
 /// A two-link robot whose second joint is given by `joint` (parent `a`, child `b`).
@@ -163,7 +161,7 @@ fn non_tree_duplicate_and_mimic_models_are_rejected() {
 
 #[test]
 fn missing_file_is_io_error() {
-    let path = kinematics_support::data_path("does_not_exist.urdf");
+    let path = crate::kinematics_support::data_path("does_not_exist.urdf");
     match Chain::from_urdf_file(&path, "base_link", "tool_tip") {
         Err(AdaptError::Io { path: p, source }) => {
             assert_eq!(p, path);

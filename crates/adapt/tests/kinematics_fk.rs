@@ -1,8 +1,6 @@
 //! Forward kinematics against hand-computed poses.
 
-mod kinematics_support;
-
-use kinematics_support::{lwr, mixed};
+use crate::kinematics_support::{lwr, mixed};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
 use perimo_adapt::{Chain, JointKind};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
@@ -233,7 +231,7 @@ fn mixed_chain_loads_kinds_and_limits() {
 
 #[test]
 fn urdf_robot_and_file_constructors_agree_with_string() {
-    let path = kinematics_support::data_path("lwr_like.urdf");
+    let path = crate::kinematics_support::data_path("lwr_like.urdf");
     let xml = std::fs::read_to_string(&path).unwrap();
     let robot = urdf_rs::read_from_string(&xml).unwrap();
     let from_robot = Chain::from_urdf_robot(&robot, "base_link", "tool_tip").unwrap();

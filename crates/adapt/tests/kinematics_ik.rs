@@ -1,8 +1,6 @@
 //! Inverse kinematics: round trips, limits, position-only, failure reports.
 
-mod kinematics_support;
-
-use kinematics_support::{lwr, mixed, random_q, rng, rotation_log};
+use crate::kinematics_support::{lwr, mixed, random_q, rng, rotation_log};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use perimo_adapt::{AdaptError, Chain, IkOptions};
 use rand::Rng;

@@ -1,9 +1,7 @@
 //! Geometric Jacobian against finite differences of forward kinematics, and
 //! the damped pseudo-inverse / task-to-joint map against their definitions.
 
-mod kinematics_support;
-
-use kinematics_support::{finite_difference_jacobian, lwr, mixed, random_q, rng};
+use crate::kinematics_support::{finite_difference_jacobian, lwr, mixed, random_q, rng};
 use nalgebra::{DMatrix, DVector, Matrix6xX, MatrixXx3, MatrixXx6};
 use perimo_adapt::{Chain, damped_pseudo_inverse, damped_pseudo_inverse_position};
 

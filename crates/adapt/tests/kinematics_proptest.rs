@@ -1,21 +1,9 @@
 //! Property tests (seeded): finite outputs for any finite q, and no panic on
 //! any URDF text.
 
-mod kinematics_support;
-
-use kinematics_support::{MIXED_URDF, data_path, lwr, mixed};
+use crate::kinematics_support::{MIXED_URDF, data_path, lwr, mixed};
+use perimo_test_support::fuzz::config;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
-
-fn config(cases: u32, seed: u64) -> Config {
-    Config {
-        cases,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
 
 proptest! {
     #![proptest_config(config(64, 0x5eed_0001))]

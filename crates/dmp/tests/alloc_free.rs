@@ -1,46 +1,10 @@
 //! The per-cycle calls of `perimo-dmp` allocate nothing after warm-up: a
-//! counting global allocator watches 10 000 steps of each.
+//! counting global allocator (`perimo_test_support::alloc`, installed in
+//! `main.rs`) watches 10 000 steps of each on this test's thread.
 #![allow(clippy::needless_range_loop)]
 
 use perimo_dmp::*;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-    static ON: Cell<bool> = const { Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ON.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
-        if ON.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.realloc(ptr, layout, new) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
-
-fn count<F: FnMut()>(mut f: F) -> u64 {
-    COUNT.with(|c| c.set(0));
-    ON.with(|o| o.set(true));
-    f();
-    ON.with(|o| o.set(false));
-    COUNT.with(Cell::get)
-}
+use perimo_test_support::alloc::count;
 
 #[test]
 fn control_step_and_regression_allocate_nothing() {
@@ -69,7 +33,7 @@ fn control_step_and_regression_allocate_nothing() {
     for k in 0..2000 {
         step(k);
     }
-    let n = count(|| {
+    let ((), n) = count(|| {
         for k in 2000..12_000 {
             step(k);
         }

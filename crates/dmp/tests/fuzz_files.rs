@@ -9,19 +9,9 @@
 //! a skill's DMP is built from it.
 
 use perimo_dmp::*;
+use perimo_test_support::fuzz::{self, Edit, TextEdits, config};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 use std::path::Path;
-
-fn config(seed: u64) -> Config {
-    Config {
-        cases: 256,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
 
 const PATH: &str = "fuzzed/skill.json";
 
@@ -52,28 +42,10 @@ fn a_csv() -> String {
     t
 }
 
-/// Byte ranges of the numbers in `text` (digits, sign, dot, exponent).
+/// Byte ranges of the numbers in `text` (a JSON or CSV number follows no
+/// letter or digit).
 fn numbers(text: &str) -> Vec<(usize, usize)> {
-    let b = text.as_bytes();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < b.len() {
-        let starts =
-            b[i].is_ascii_digit() || (b[i] == b'-' && b.get(i + 1).is_some_and(u8::is_ascii_digit));
-        if starts && (i == 0 || !b[i - 1].is_ascii_alphanumeric()) {
-            let s = i;
-            i += 1;
-            while i < b.len()
-                && (b[i].is_ascii_digit() || matches!(b[i], b'.' | b'e' | b'E' | b'-' | b'+'))
-            {
-                i += 1;
-            }
-            out.push((s, i));
-        } else {
-            i += 1;
-        }
-    }
-    out
+    fuzz::numbers(text, |b| !b.is_ascii_alphanumeric())
 }
 
 /// What a number may be replaced with: non-finite and overflowing
@@ -108,101 +80,20 @@ const SPECIAL: &[&str] = &[
     "1_0",
 ];
 
-/// One edit of a text file.
-#[derive(Debug, Clone)]
-enum Edit {
-    /// Replace the `k`-th number with `SPECIAL[s]`.
-    Number(usize, usize),
-    /// Replace the `k`-th number with another finite number.
-    Value(usize, f64),
-    /// Delete line `k`.
-    DeleteLine(usize),
-    /// Duplicate line `k`.
-    DuplicateLine(usize),
-    /// Swap lines `a` and `b`.
-    SwapLines(usize, usize),
-    /// Flip a byte (kept printable ASCII).
-    Byte(usize, u8),
-    /// Cut the text at `k`.
-    Truncate(usize),
-    /// Insert junk at `k`.
-    Insert(usize, String),
-}
+/// The edits of a skill or CSV file: mostly numbers, and junk inserted.
+const EDITS: TextEdits = TextEdits {
+    special: SPECIAL,
+    numbers,
+    weights: [4, 2, 1, 1, 1, 1, 1, 1],
+    values: || prop_oneof![-1e6..1e6f64, -2.0..2.0f64, Just(0.0)].boxed(),
+};
 
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        4 => (any::<usize>(), 0..SPECIAL.len()).prop_map(|(k, s)| Edit::Number(k, s)),
-        2 => (any::<usize>(), prop_oneof![-1e6..1e6f64, -2.0..2.0f64, Just(0.0)]).prop_map(|(k, v)| Edit::Value(k, v)),
-        1 => any::<usize>().prop_map(Edit::DeleteLine),
-        1 => any::<usize>().prop_map(Edit::DuplicateLine),
-        1 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::SwapLines(a, b)),
-        1 => (any::<usize>(), 0x20u8..0x7f).prop_map(|(k, b)| Edit::Byte(k, b)),
-        1 => any::<usize>().prop_map(Edit::Truncate),
-        1 => (any::<usize>(), "[ -~]{0,12}").prop_map(|(k, s)| Edit::Insert(k, s)),
-    ]
+fn edits() -> impl Strategy<Value = Vec<Edit>> {
+    EDITS.edits()
 }
 
 fn apply(text: &str, e: &Edit) -> String {
-    let lines: Vec<&str> = text.lines().collect();
-    let nl = lines.len().max(1);
-    match e {
-        Edit::Number(k, _) | Edit::Value(k, _) if !numbers(text).is_empty() => {
-            let nums = numbers(text);
-            let (a, b) = nums[k % nums.len()];
-            let with = match e {
-                Edit::Number(_, s) => SPECIAL[*s].to_string(),
-                Edit::Value(_, v) => format!("{v:?}"),
-                _ => unreachable!(),
-            };
-            format!("{}{with}{}", &text[..a], &text[b..])
-        }
-        Edit::DeleteLine(k) => {
-            let mut l = lines.clone();
-            if !l.is_empty() {
-                l.remove(k % nl);
-            }
-            l.join("\n")
-        }
-        Edit::DuplicateLine(k) => {
-            let mut l = lines.clone();
-            if !l.is_empty() {
-                l.insert(k % nl, lines[k % nl]);
-            }
-            l.join("\n")
-        }
-        Edit::SwapLines(a, b) => {
-            let mut l = lines.clone();
-            if !l.is_empty() {
-                l.swap(a % nl, b % nl);
-            }
-            l.join("\n")
-        }
-        Edit::Byte(k, b) if !text.is_empty() => {
-            let mut bytes = text.as_bytes().to_vec();
-            let k = k % bytes.len();
-            bytes[k] = *b;
-            String::from_utf8(bytes).unwrap_or_default()
-        }
-        Edit::Truncate(k) => {
-            let mut k = k % (text.len() + 1);
-            while !text.is_char_boundary(k) {
-                k -= 1;
-            }
-            text[..k].to_string()
-        }
-        Edit::Insert(k, s) => {
-            let mut k = k % (text.len() + 1);
-            while !text.is_char_boundary(k) {
-                k -= 1;
-            }
-            format!("{}{s}{}", &text[..k], &text[k..])
-        }
-        _ => text.to_string(),
-    }
-}
-
-fn edits() -> impl Strategy<Value = Vec<Edit>> {
-    prop::collection::vec(edit(), 1..4)
+    EDITS.apply(text, e)
 }
 
 /// A skill text: an error naming the file, or a valid skill whose DMP runs.
@@ -260,7 +151,7 @@ fn check_csv(text: &str) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(config(0xf1e5_0001))]
+    #![proptest_config(config(256, 0xf1e5_0001))]
 
     #[test]
     fn random_bytes_are_no_skill(bytes in prop::collection::vec(any::<u8>(), 0..400)) {

@@ -2,8 +2,7 @@
 //! offline, reconstruction error, CSV input.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-use common::{Noise, half_range, harmonic};
+use crate::common::{Noise, half_range, harmonic};
 use perimo_dmp::*;
 use std::f64::consts::TAU;
 

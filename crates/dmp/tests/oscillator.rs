@@ -2,8 +2,7 @@
 //! follows a change of frequency (paper §2.1, eqs. (6)–(11)).
 #![allow(clippy::needless_range_loop)]
 
-mod common;
-use common::{Noise, half_range, harmonic};
+use crate::common::{Noise, half_range, harmonic};
 use perimo_dmp::{AdaptiveOscillator, OscillatorConfig};
 
 /// Relative frequency error after `periods` periods of a signal of `f` Hz with

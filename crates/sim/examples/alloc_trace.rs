@@ -18,50 +18,12 @@
 //! body-change list, taken and dropped every step). None in perimo-sim's own
 //! code.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use perimo_sim::{Command, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
+use perimo_test_support::alloc::{Counting, set_tracing, untraced};
 
-struct Tracing;
-static ARMED: AtomicBool = AtomicBool::new(false);
-thread_local! {
-    static IN_HOOK: Cell<bool> = const { Cell::new(false) };
-}
-
-fn hook(size: usize) {
-    if !ARMED.load(Ordering::Relaxed) {
-        return;
-    }
-    // Capturing and printing a backtrace allocates: the guard stops the recursion.
-    let _ = IN_HOOK.try_with(|g| {
-        if g.get() {
-            return;
-        }
-        g.set(true);
-        let bt = std::backtrace::Backtrace::force_capture();
-        eprintln!("=== allocation of {size} bytes\n{bt}");
-        g.set(false);
-    });
-}
-
-unsafe impl GlobalAlloc for Tracing {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        hook(layout.size());
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        hook(new_size);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
+// Prints the backtrace of every allocation while tracing is on.
 #[global_allocator]
-static GLOBAL: Tracing = Tracing;
+static A: Counting = Counting;
 
 fn main() -> Result<(), perimo_sim::SimError> {
     let args: Vec<String> = std::env::args().collect();
@@ -121,16 +83,14 @@ fn main() -> Result<(), perimo_sim::SimError> {
         let c = slide(&world);
         world.step(&c)?;
     }
-    ARMED.store(true, Ordering::Relaxed);
+    set_tracing(true);
     for k in 0..steps {
         let c = slide(&world);
         if flag("slide") {
-            IN_HOOK.with(|g| g.set(true));
-            eprintln!("--- step {k}");
-            IN_HOOK.with(|g| g.set(false));
+            untraced(|| eprintln!("--- step {k}"));
         }
         world.step(&c)?;
     }
-    ARMED.store(false, Ordering::Relaxed);
+    set_tracing(false);
     Ok(())
 }

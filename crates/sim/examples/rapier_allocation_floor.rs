@@ -25,52 +25,11 @@
 //! `World::step` measures 0). Set `TRACE=1` to print the backtrace of every
 //! allocation of one more step per scene on stderr.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-
+use perimo_test_support::alloc::{Counting, set_tracing, total_allocations};
 use rapier3d::prelude::*;
 
-struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-static TRACE: AtomicBool = AtomicBool::new(false);
-thread_local! {
-    static IN_HOOK: Cell<bool> = const { Cell::new(false) };
-}
-
-fn hook() {
-    ALLOCS.fetch_add(1, Ordering::Relaxed);
-    if TRACE.load(Ordering::Relaxed) {
-        // Capturing a backtrace allocates: the guard stops the recursion.
-        let _ = IN_HOOK.try_with(|g| {
-            if !g.get() {
-                g.set(true);
-                eprintln!(
-                    "=== allocation\n{}",
-                    std::backtrace::Backtrace::force_capture()
-                );
-                g.set(false);
-            }
-        });
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        hook();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        hook();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: Counting = Counting;
 
 /// Warms up 1000 steps, then prints the min..max allocations over 200 steps.
 fn count(name: &str, w: &mut PhysicsWorld) {
@@ -80,18 +39,18 @@ fn count(name: &str, w: &mut PhysicsWorld) {
     let mut min = u64::MAX;
     let mut max = 0;
     for _ in 0..200 {
-        let a = ALLOCS.load(Ordering::Relaxed);
+        let a = total_allocations();
         w.step();
-        let d = ALLOCS.load(Ordering::Relaxed) - a;
+        let d = total_allocations() - a;
         min = min.min(d);
         max = max.max(d);
     }
     println!("{name:<44} allocations per step {min}..{max}");
     if std::env::var_os("TRACE").is_some() {
         eprintln!("##### {name}");
-        TRACE.store(true, Ordering::Relaxed);
+        set_tracing(true);
         w.step();
-        TRACE.store(false, Ordering::Relaxed);
+        set_tracing(false);
     }
 }
 

@@ -11,29 +11,16 @@
 //! per step: 0 with the patched rapier3d in `third_party/rapier3d` (the
 //! unpatched 0.36.1 made 11 and 19, inside rapier: multibody mass-matrix
 //! LUs, solver buffers and one `StageSync`; see
-//! `tests/step_allocates_nothing.rs`).
+//! `tests/step_allocates_nothing.rs`). The counting allocator is
+//! `perimo_test_support::alloc`'s.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
-
-struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use perimo_test_support::alloc::{Counting, total_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static A: Counting = Counting;
 
 fn command(robot: RobotModel, world: &World, t: f64) -> Command {
     let home = robot.home_configuration();
@@ -82,7 +69,7 @@ fn main() -> Result<(), perimo_sim::SimError> {
         let n = 10 * rate as usize;
         let mut force = 0.0;
         let mut contact = 0usize;
-        let a0 = ALLOCS.load(Ordering::Relaxed);
+        let a0 = total_allocations();
         let start = Instant::now();
         for _ in 0..n {
             let cmd = command(robot, &world, world.time());
@@ -92,7 +79,7 @@ fn main() -> Result<(), perimo_sim::SimError> {
             contact += usize::from(s.in_contact);
         }
         let elapsed = start.elapsed().as_secs_f64();
-        let allocs = (ALLOCS.load(Ordering::Relaxed) - a0) as f64 / n as f64;
+        let allocs = (total_allocations() - a0) as f64 / n as f64;
         let sps = n as f64 / elapsed;
         println!(
             "{:<10} {:>5}  {:>8.0}   {:>10.1}  {:>11.1}  {:>12.2}  {:>6.1} %",

@@ -2,9 +2,7 @@
 //! force within 2 %, and the compression equals force / k_env.
 #![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
 
-mod common;
-
-use common::{impedance_config, press_command, run};
+use crate::common::{impedance_config, press_command, run};
 use perimo_sim::{Command, ImpedanceCommand, RobotModel, Surface, World};
 
 /// Presses `force` N on the default table and checks sensor and compression.

@@ -2,7 +2,7 @@
 //! impedance stiffness within 5 % (push test).
 #![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
 
-mod common;
+use crate::common;
 
 use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
 

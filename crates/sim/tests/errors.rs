@@ -1,7 +1,7 @@
 //! Bad inputs give clear errors, never a panic or a silent NaN; a
 //! simulation that goes non-finite is detected and reported.
 
-mod common;
+use crate::common;
 
 use perimo_sim::{Command, ImpedanceCommand, RobotModel, SimConfig, SimError, Surface, World};
 

@@ -1,6 +1,6 @@
 //! After warm-up, `World::step` does not touch the heap (the control loop
-//! is real time). A counting global allocator counts every allocation made
-//! on this test's thread.
+//! is real time). A counting global allocator (installed in `main.rs`)
+//! counts every allocation made on this test's thread.
 //!
 //! This holds because the workspace builds rapier3d 0.36.1 from the patched
 //! copy in `third_party/rapier3d` (`[patch.crates-io]` in the root
@@ -27,37 +27,8 @@
 //! debug-assertion checks too; `examples/steps_per_second.rs` prints the
 //! release count (0).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
-
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> u64 {
-    COUNT.with(Cell::get)
-}
+use perimo_test_support::alloc::allocations;
 
 /// `robot` in its paper control mode on a tilted table (`tweak` may change
 /// the configuration), 1000 steps pressing (6 N in impedance mode, a

@@ -3,8 +3,13 @@
 //!
 //! - [`alloc`]: a counting global allocator, to prove a step allocation-free;
 //! - [`fixtures`] (feature `controller`): a point robot on an elastic table;
+//! - [`fuzz`]: a seeded proptest configuration and random edits of text files.
+//!
+//! The process helpers (spawning the `perimo` binary) stay in the root
+//! package's `tests/support/mod.rs`: they need `CARGO_BIN_EXE_perimo`.
 #![warn(missing_docs)]
 
 pub mod alloc;
 #[cfg(feature = "controller")]
 pub mod fixtures;
+pub mod fuzz;
