@@ -413,20 +413,8 @@ impl ForceAdaptation {
         extra_coupling: &[f64],
         dt: f64,
     ) -> Result<AdaptStatus> {
+        self.check_update(dmp, force, extra_coupling, dt)?;
         let d = self.dof;
-        if dmp.dof() != d {
-            return Err(AdaptError::SizeMismatch {
-                what: "dmp dof",
-                expected: d,
-                got: dmp.dof(),
-            });
-        }
-        check_input("measured force", d, force.measured)?;
-        check_input("desired force", d, force.desired)?;
-        if !extra_coupling.is_empty() {
-            check_input("coupling", d, extra_coupling)?;
-        }
-        positive("dt", dt)?;
         let mut status = AdaptStatus::default();
         let max = self.cfg.max_force_error;
 
@@ -458,17 +446,7 @@ impl ForceAdaptation {
                 continue;
             }
             if !contact {
-                // Seek contact: move against F_0 at the approach speed, learn nothing.
-                self.seeking[j] = true;
-                let dir = if force.desired[j] >= 0.0 { 1.0 } else { -1.0 };
-                self.integral[j] += dir * self.cfg.approach_speed * dt;
-                let p = if self.cfg.method == Method::ChangeReference {
-                    self.cfg.k_p[j] * e_f
-                } else {
-                    0.0
-                };
-                self.offset[j] = -(self.integral[j] + p);
-                self.command[j] = dmp.y()[j] + self.offset[j];
+                self.seek(dmp, j, force.desired[j], e_f, dt);
                 continue;
             }
             if self.seeking[j] {
@@ -479,91 +457,157 @@ impl ForceAdaptation {
                 self.transfer_offset(dmp, j)?;
                 self.command[j] = dmp.y()[j];
             }
-            let e_j = match self.cfg.method {
-                Method::ChangeReference => {
-                    // (18)/(21): y_r = y + S_F (∫ k_i e_f dt + k_p e_f), with the
-                    // integral's rate limited to the approach speed. Sign: see
-                    // the module docs (the paper's z_p points into the surface).
-                    let rate = (self.cfg.k_i[j] * e_f)
-                        .clamp(-self.cfg.approach_speed, self.cfg.approach_speed);
-                    self.integral[j] += rate * dt;
-                    self.offset[j] = -(self.integral[j] + self.cfg.k_p[j] * e_f);
-                    self.command[j] = dmp.y()[j] + self.offset[j];
-                    if self.learning_on {
-                        // y_r takes the place of y_demo in (12): its velocity and
-                        // acceleration are the DMP's own plus the filtered
-                        // derivatives of the offset.
-                        let (_, od, odd) = self.filters[j].update(self.offset[j], dt);
-                        let y_r = self.command[j];
-                        let yd = dmp.velocity(j) + od;
-                        let ydd = dmp.acceleration(j) + odd;
-                        ilwr.update_imitation_dof(dmp, j, y_r, yd, ydd)
-                            .map_err(dmp_error)?;
-                    }
-                    // As the DMP learns y_r, the contact moves with it, the force
-                    // error turns and the integral bleeds off: in steady state
-                    // the offset (the feedback share) is zero and the DMP alone
-                    // holds the contact (§6).
-                    self.offset[j]
-                }
-                Method::Direct | Method::Derived => {
-                    if self.cfg.method == Method::Direct {
-                        // (22), sign of the module docs, on the force error
-                        // low-passed by the derivative filter (see the
-                        // learning step below for why).
-                        let (e_lp, _, _) = self.filters[j].update(e_f, dt);
-                        -self.cfg.k_l * e_lp
-                    } else {
-                        // (24): the force error as a position change, k_2 ȳ = k_l k_env (y_0 − y),
-                        // which for an elastic contact is q = k_l (F_0 − F) up to the sign
-                        // convention, turned into the forcing increment that moves the
-                        // DMP's output by q: δf = q̈/Ω² + α_z q̇/Ω + α_z β_z q (from (1)–(2)
-                        // by linearity; the paper's g − k_2 ȳ with g = 0, since q is a change).
-                        let q_raw = -self.cfg.k_l * e_f;
-                        let (q, qd, qdd) = self.filters[j].update(q_raw, dt);
-                        let c = dmp.config();
-                        let omega = dmp.frequency();
-                        qdd / (omega * omega) + c.alpha_z * qd / omega + c.alpha_z * c.beta_z * q
-                    }
-                }
-            };
+            let e_j = self.law_error(dmp, ilwr, j, e_f, dt)?;
             status.learning_error = status.learning_error.max(e_j.abs());
             if self.learning_on {
-                match self.cfg.method {
-                    Method::ChangeReference => {}
-                    Method::Direct => {
-                        // Learning from period to period is iterative learning
-                        // control: a harmonic of the error whose response lags
-                        // by more than a quarter of its period is learned with
-                        // the wrong sign and grows. Applied at the current
-                        // phase, (22) let the 6th-8th harmonics grow 3-5 % a
-                        // period on the LWR-4 and the CB-i (the LWR-4 hit the
-                        // force limit after 70 periods).
-                        // So the error is low-passed (the filter above) and
-                        // given to the kernels of the phase whose forcing
-                        // term caused it: the filter's delay 2/ω_c plus the
-                        // DMP's own, 2/ω_n with ω_n = Ω √(α_z β_z) (its
-                        // transformation system is critically damped).
-                        let c = dmp.config();
-                        let omega = dmp.frequency();
-                        let delay = self.filters[j].delay_s()
-                            + 2.0 / (omega * (c.alpha_z * c.beta_z).sqrt());
-                        let phase = dmp.phase() - omega * delay;
-                        ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
-                            .map_err(dmp_error)?;
-                    }
-                    Method::Derived => {
-                        // The derivative filter delays q by about 2/ω_c: give the
-                        // correction to the kernels of the phase it was measured at.
-                        // (Derived's δf already inverts the DMP's dynamics.)
-                        let phase = dmp.phase() - dmp.frequency() * self.filters[j].delay_s();
-                        ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
-                            .map_err(dmp_error)?;
-                    }
-                }
+                self.learn_error(dmp, ilwr, j, e_j)?;
             }
         }
         Ok(status)
+    }
+
+    /// The checks of [`ForceAdaptation::update`]'s input.
+    fn check_update(
+        &self,
+        dmp: &PeriodicDmp,
+        force: &ForceSample<'_>,
+        extra_coupling: &[f64],
+        dt: f64,
+    ) -> Result<()> {
+        let d = self.dof;
+        if dmp.dof() != d {
+            return Err(AdaptError::SizeMismatch {
+                what: "dmp dof",
+                expected: d,
+                got: dmp.dof(),
+            });
+        }
+        check_input("measured force", d, force.measured)?;
+        check_input("desired force", d, force.desired)?;
+        if !extra_coupling.is_empty() {
+            check_input("coupling", d, extra_coupling)?;
+        }
+        positive("dt", dt)
+    }
+
+    /// Out of contact on DOF `j`: move against the desired force `f0` at the
+    /// approach speed, learn nothing.
+    fn seek(&mut self, dmp: &PeriodicDmp, j: usize, f0: f64, e_f: f64, dt: f64) {
+        self.seeking[j] = true;
+        let dir = if f0 >= 0.0 { 1.0 } else { -1.0 };
+        self.integral[j] += dir * self.cfg.approach_speed * dt;
+        let p = if self.cfg.method == Method::ChangeReference {
+            self.cfg.k_p[j] * e_f
+        } else {
+            0.0
+        };
+        self.offset[j] = -(self.integral[j] + p);
+        self.command[j] = dmp.y()[j] + self.offset[j];
+    }
+
+    /// In contact on DOF `j`: the law's command and the error it learns,
+    /// from the clamped force error `e_f`: the changed reference (16)–(21),
+    /// or the forcing error of Direct (22) or Derived (24).
+    fn law_error(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        ilwr: &mut Ilwr,
+        j: usize,
+        e_f: f64,
+        dt: f64,
+    ) -> Result<f64> {
+        Ok(match self.cfg.method {
+            Method::ChangeReference => {
+                // (18)/(21): y_r = y + S_F (∫ k_i e_f dt + k_p e_f), with the
+                // integral's rate limited to the approach speed. Sign: see
+                // the module docs (the paper's z_p points into the surface).
+                let rate = (self.cfg.k_i[j] * e_f)
+                    .clamp(-self.cfg.approach_speed, self.cfg.approach_speed);
+                self.integral[j] += rate * dt;
+                self.offset[j] = -(self.integral[j] + self.cfg.k_p[j] * e_f);
+                self.command[j] = dmp.y()[j] + self.offset[j];
+                if self.learning_on {
+                    // y_r takes the place of y_demo in (12): its velocity and
+                    // acceleration are the DMP's own plus the filtered
+                    // derivatives of the offset.
+                    let (_, od, odd) = self.filters[j].update(self.offset[j], dt);
+                    let y_r = self.command[j];
+                    let yd = dmp.velocity(j) + od;
+                    let ydd = dmp.acceleration(j) + odd;
+                    ilwr.update_imitation_dof(dmp, j, y_r, yd, ydd)
+                        .map_err(dmp_error)?;
+                }
+                // As the DMP learns y_r, the contact moves with it, the force
+                // error turns and the integral bleeds off: in steady state
+                // the offset (the feedback share) is zero and the DMP alone
+                // holds the contact (§6).
+                self.offset[j]
+            }
+            Method::Direct | Method::Derived => {
+                if self.cfg.method == Method::Direct {
+                    // (22), sign of the module docs, on the force error
+                    // low-passed by the derivative filter (see the
+                    // learning step below for why).
+                    let (e_lp, _, _) = self.filters[j].update(e_f, dt);
+                    -self.cfg.k_l * e_lp
+                } else {
+                    // (24): the force error as a position change, k_2 ȳ = k_l k_env (y_0 − y),
+                    // which for an elastic contact is q = k_l (F_0 − F) up to the sign
+                    // convention, turned into the forcing increment that moves the
+                    // DMP's output by q: δf = q̈/Ω² + α_z q̇/Ω + α_z β_z q (from (1)–(2)
+                    // by linearity; the paper's g − k_2 ȳ with g = 0, since q is a change).
+                    let q_raw = -self.cfg.k_l * e_f;
+                    let (q, qd, qdd) = self.filters[j].update(q_raw, dt);
+                    let c = dmp.config();
+                    let omega = dmp.frequency();
+                    qdd / (omega * omega) + c.alpha_z * qd / omega + c.alpha_z * c.beta_z * q
+                }
+            }
+        })
+    }
+
+    /// Learns the error `e_j` of DOF `j` (Direct and Derived; the changed
+    /// reference is learned in [`Self::law_error`]).
+    fn learn_error(
+        &self,
+        dmp: &mut PeriodicDmp,
+        ilwr: &mut Ilwr,
+        j: usize,
+        e_j: f64,
+    ) -> Result<()> {
+        match self.cfg.method {
+            Method::ChangeReference => {}
+            Method::Direct => {
+                // Learning from period to period is iterative learning
+                // control: a harmonic of the error whose response lags
+                // by more than a quarter of its period is learned with
+                // the wrong sign and grows. Applied at the current
+                // phase, (22) let the 6th-8th harmonics grow 3-5 % a
+                // period on the LWR-4 and the CB-i (the LWR-4 hit the
+                // force limit after 70 periods).
+                // So the error is low-passed (the filter above) and
+                // given to the kernels of the phase whose forcing
+                // term caused it: the filter's delay 2/ω_c plus the
+                // DMP's own, 2/ω_n with ω_n = Ω √(α_z β_z) (its
+                // transformation system is critically damped).
+                let c = dmp.config();
+                let omega = dmp.frequency();
+                let delay =
+                    self.filters[j].delay_s() + 2.0 / (omega * (c.alpha_z * c.beta_z).sqrt());
+                let phase = dmp.phase() - omega * delay;
+                ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
+                    .map_err(dmp_error)?;
+            }
+            Method::Derived => {
+                // The derivative filter delays q by about 2/ω_c: give the
+                // correction to the kernels of the phase it was measured at.
+                // (Derived's δf already inverts the DMP's dynamics.)
+                let phase = dmp.phase() - dmp.frequency() * self.filters[j].delay_s();
+                ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
+                    .map_err(dmp_error)?;
+            }
+        }
+        Ok(())
     }
 
     /// Moves DOF `j`'s approach offset into the DMP's goal and state.
