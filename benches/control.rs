@@ -11,8 +11,8 @@
 //! Inputs are seeded; states are warmed up (in contact, on the limit cycle)
 //! before timing. As in `benches/dmp.rs`, a worst-case pass after the
 //! criterion groups times single calls and prints median, p99, p99.99, max
-//! and heap allocations per call (a counting global allocator, see
-//! `common/alloc.rs`).
+//! and heap allocations per call (the counting global allocator of
+//! `perimo_test_support::alloc`, all threads).
 //!
 //! What is timed (see `benches/README.md` for the table):
 //! * `law/<method>/6dof_50k_Sz_hot`: one `ForceAdaptation::update` on a
@@ -41,14 +41,14 @@ use std::f64::consts::TAU;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-#[path = "common/alloc.rs"]
-mod alloc;
+use perimo_test_support::alloc;
+use perimo_test_support::fixtures::{ElasticTable, step_demo, wipe_demo};
 #[path = "common/latency.rs"]
 mod samples;
 use samples::{Latency, summarise};
 
 #[global_allocator]
-static GLOBAL: alloc::Counting = alloc::Counting;
+static A: alloc::Counting = alloc::Counting;
 
 use criterion::measurement::WallTime;
 use criterion::{BatchSize, BenchmarkGroup, Criterion, criterion_group, criterion_main};
@@ -248,6 +248,9 @@ fn laws(c: &mut Criterion) {
 // ---------------------------------------------------------------------------
 // The controller against a point robot on an elastic table.
 
+/// The point robot's elastic table (1000 N/m at z = 0.1, no friction).
+const POINT_TABLE: ElasticTable = ElasticTable::at(0.1);
+
 /// A controller driven to the adapt phase against a point robot on an elastic table.
 fn adapting_controller(method: Method) -> (Controller, Feedback, [f64; 3]) {
     let mut c = Controller::new(ControllerConfig::new(method, 500.0)).unwrap();
@@ -256,30 +259,8 @@ fn adapting_controller(method: Method) -> (Controller, Feedback, [f64; 3]) {
     let mut fb = Feedback::default();
     for k in 0..100_000usize {
         let t = (k + 1) as f64 * DT;
-        let demo = k
-            .is_multiple_of(4)
-            .then(|| ([0.55, 0.08 * (TAU * 0.8 * t).sin(), 0.13], 4.0 * DT));
-        let fz = if pos[2] < 0.1 {
-            1000.0 * (0.1 - pos[2])
-        } else {
-            0.0
-        };
-        fb = Feedback {
-            time: t,
-            tool_position: pos,
-            tool_orientation: [0.0, 1.0, 0.0, 0.0],
-            tool_velocity: [0.0; 3],
-            wrench: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
-            q: [0.0; 7],
-        };
-        c.step(
-            &fb,
-            &Inputs {
-                demo,
-                ..Inputs::default()
-            },
-            &mut out,
-        );
+        fb = POINT_TABLE.feedback(t, pos, [0.0; 3], 0.0);
+        step_demo(&mut c, &fb, wipe_demo(k, DT, 0.13), &mut out);
         pos = out.command.position;
         if c.phase() == Phase::Adapt && c.adapted_periods() >= 3 {
             break;
@@ -294,11 +275,7 @@ fn adapting_controller(method: Method) -> (Controller, Feedback, [f64; 3]) {
 fn close_loop(fb: &mut Feedback, pos: [f64; 3]) {
     fb.time += DT;
     fb.tool_position = pos;
-    fb.wrench[2] = if pos[2] < 0.1 {
-        1000.0 * (0.1 - pos[2])
-    } else {
-        0.0
-    };
+    fb.wrench[2] = POINT_TABLE.normal_force(pos[2]);
 }
 
 /// The controller of [`adapting_controller`] and its point robot.
@@ -355,11 +332,11 @@ impl AdaptingLoop for PointRobot {
 
     fn cycle(&mut self) -> Duration {
         close_loop(&mut self.fb, self.pos);
-        let a0 = alloc::allocations();
+        let a0 = alloc::total_allocations();
         let t0 = Instant::now();
         self.ctl.step(&self.fb, &Inputs::default(), &mut self.out);
         let d = t0.elapsed();
-        self.ctl_allocs += alloc::allocations() - a0;
+        self.ctl_allocs += alloc::total_allocations() - a0;
         self.pos = black_box(self.out.command.position);
         d
     }
@@ -474,11 +451,11 @@ impl AdaptingLoop for Lwr4Loop {
 
     fn cycle(&mut self) -> Duration {
         let fb = feedback(&self.world);
-        let a0 = alloc::allocations();
+        let a0 = alloc::total_allocations();
         let t0 = Instant::now();
         self.ctl.step(&fb, &Inputs::default(), &mut self.out);
         let dt = t0.elapsed();
-        self.ctl_allocs += alloc::allocations() - a0;
+        self.ctl_allocs += alloc::total_allocations() - a0;
         self.world
             .step(&impedance(&self.out.command))
             .expect("the simulation stays finite");
@@ -635,11 +612,11 @@ fn latency(calls: usize, mut op: impl FnMut(usize) -> Duration) -> Latency {
         op(i);
     }
     let mut ns = vec![0u64; calls];
-    let a0 = alloc::allocations();
+    let a0 = alloc::total_allocations();
     for (i, slot) in ns.iter_mut().enumerate() {
         *slot = op(i).as_nanos() as u64;
     }
-    let allocs = alloc::allocations() - a0;
+    let allocs = alloc::total_allocations() - a0;
     summarise(ns, allocs)
 }
 

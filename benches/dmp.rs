@@ -21,14 +21,13 @@ use std::f64::consts::TAU;
 use std::hint::black_box;
 use std::time::Instant;
 
-#[path = "common/alloc.rs"]
-mod alloc;
+use perimo_test_support::alloc;
 #[path = "common/latency.rs"]
 mod samples;
 use samples::{Latency, summarise};
 
 #[global_allocator]
-static GLOBAL: alloc::Counting = alloc::Counting;
+static A: alloc::Counting = alloc::Counting;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use perimo_adapt::Chain;
@@ -311,13 +310,13 @@ fn latency(calls: usize, mut op: impl FnMut(usize)) -> Latency {
         op(i);
     }
     let mut ns = vec![0u64; calls];
-    let a0 = alloc::allocations();
+    let a0 = alloc::total_allocations();
     for (i, slot) in ns.iter_mut().enumerate() {
         let t0 = Instant::now();
         op(i);
         *slot = t0.elapsed().as_nanos() as u64;
     }
-    summarise(ns, alloc::allocations() - a0)
+    summarise(ns, alloc::total_allocations() - a0)
 }
 
 /// Prints median, p99, p99.99 and max of single calls of every benchmarked
@@ -376,7 +375,7 @@ fn worst_case(_: &mut Criterion) {
     let mut ns = vec![0u64; calls];
     // Allocations are counted over the whole loop, the untimed DMP steps
     // included (they allocate nothing either: tests/alloc_free.rs).
-    let a0 = alloc::allocations();
+    let a0 = alloc::total_allocations();
     for (i, slot) in ns.iter_mut().enumerate() {
         let s = &demo[(i & (TABLE - 1)) * 3 * dof..][..3 * dof];
         let t0 = Instant::now();
@@ -387,10 +386,10 @@ fn worst_case(_: &mut Criterion) {
     }
     report(
         "ilwr/update_imitation_6dof_50kernels",
-        summarise(ns, alloc::allocations() - a0),
+        summarise(ns, alloc::total_allocations() - a0),
     );
     let mut ns = vec![0u64; calls];
-    let a0 = alloc::allocations();
+    let a0 = alloc::total_allocations();
     for (i, slot) in ns.iter_mut().enumerate() {
         let e = errors[i & (TABLE - 1)];
         let t0 = Instant::now();
@@ -401,7 +400,7 @@ fn worst_case(_: &mut Criterion) {
     }
     report(
         "ilwr/update_with_error_6dof_50kernels",
-        summarise(ns, alloc::allocations() - a0),
+        summarise(ns, alloc::total_allocations() - a0),
     );
 
     let signal = periodic_signal(1, 6);

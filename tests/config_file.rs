@@ -69,7 +69,7 @@ fn check_cli(name: &str, text: &str) -> (i32, String, String) {
 fn the_commented_default_round_trips_and_the_cli_prints_it() {
     let text = default_toml();
     assert_eq!(
-        DaemonConfig::from_toml_str(&text).unwrap(),
+        DaemonConfig::from_toml_str(text).unwrap(),
         DaemonConfig::default()
     );
     // Also through the plain serialisation.
@@ -99,7 +99,7 @@ fn the_commented_default_round_trips_and_the_cli_prints_it() {
         .unwrap();
     assert!(out.status.success());
     assert_eq!(String::from_utf8(out.stdout).unwrap(), text);
-    let (code, stdout, _) = check_cli("default", &text);
+    let (code, stdout, _) = check_cli("default", text);
     assert_eq!((code, stdout.trim()), (0, "ok"));
 }
 

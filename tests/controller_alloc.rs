@@ -1,55 +1,19 @@
 //! The controller's step allocates nothing, in every phase: a counting global
-//! allocator watches the demonstration, the reproduction, seeking, adapting
+//! allocator (installed in `main.rs`) watches, on this test's thread, the demonstration, the reproduction, seeking, adapting
 //! and coaching (gestures, pushes, markers) against a simple elastic table.
 
 use perimo_adapt::{GestureFrame, GestureKind, Method};
 use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use perimo_test_support::alloc::count;
+use perimo_test_support::fixtures::ElasticTable;
 use std::f64::consts::TAU;
-
-struct Counting;
-thread_local! {
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-    static ON: Cell<bool> = const { Cell::new(false) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if ON.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if ON.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-#[global_allocator]
-static A: Counting = Counting;
 
 /// A point robot that follows the command exactly, over an elastic table
 /// (1000 N/m) at z = 0.1, with a little friction.
-fn feedback(t: f64, pos: [f64; 3], vel: [f64; 3], push: f64) -> Feedback {
-    let fz = if pos[2] < 0.1 {
-        1000.0 * (0.1 - pos[2])
-    } else {
-        0.0
-    };
-    Feedback {
-        time: t,
-        tool_position: pos,
-        tool_orientation: [0.0, 1.0, 0.0, 0.0],
-        tool_velocity: vel,
-        wrench: [push, -0.3 * fz * vel[1].signum(), fz, 0.0, 0.0, 0.0],
-        q: [0.0; 7],
-    }
-}
+const TABLE: ElasticTable = ElasticTable {
+    friction: 0.3,
+    ..ElasticTable::at(0.1)
+};
 
 #[test]
 fn every_phase_of_the_control_step_allocates_nothing() {
@@ -88,7 +52,7 @@ fn every_phase_of_the_control_step_allocates_nothing() {
             gesture: g,
             markers: m,
         };
-        let fb = feedback(t, pos, vel, push);
+        let fb = TABLE.feedback(t, pos, vel, push);
         c.step(&fb, &inputs, out);
         let new = out.command.position;
         vel = [
@@ -101,11 +65,7 @@ fn every_phase_of_the_control_step_allocates_nothing() {
     // Every step is counted, from the first one of a fresh controller
     // (construction allocates; stepping must not, in any phase).
     for k in 0..200_000 {
-        let before = COUNT.with(Cell::get);
-        ON.with(|o| o.set(true));
-        step(k, &mut c, &mut out);
-        ON.with(|o| o.set(false));
-        let n = COUNT.with(Cell::get) - before;
+        let ((), n) = count(|| step(k, &mut c, &mut out));
         seen.insert(c.phase());
         if n > 0 {
             *alloc_in.entry(c.phase()).or_insert(0u64) += n;
@@ -202,11 +162,7 @@ fn the_joint_space_step_allocates_nothing() {
             gesture: g,
             markers: None,
         };
-        let before = COUNT.with(Cell::get);
-        ON.with(|o| o.set(true));
-        c.step(&fb, &inputs, &mut out);
-        ON.with(|o| o.set(false));
-        allocs += COUNT.with(Cell::get) - before;
+        allocs += count(|| c.step(&fb, &inputs, &mut out)).1;
         seen.insert(c.phase());
         if let Some(qc) = out.joint_position {
             q = qc;

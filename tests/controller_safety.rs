@@ -4,7 +4,7 @@
 
 use perimo_adapt::Method;
 use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
-use std::f64::consts::TAU;
+use perimo_test_support::fixtures::{ElasticTable, step_demo, wipe_demo};
 
 const DT: f64 = 0.002;
 
@@ -17,21 +17,8 @@ fn adapting(table_z: f64) -> (Controller, [f64; 3], f64) {
     let mut t = 0.0;
     for k in 0..200_000usize {
         t = (k + 1) as f64 * DT;
-        let demo = k.is_multiple_of(4).then(|| {
-            (
-                [0.55, 0.08 * (TAU * 0.8 * t).sin(), table_z + 0.03],
-                4.0 * DT,
-            )
-        });
         let fb = feedback(t, pos, table_z, [0.0, 0.3, 0.0]);
-        c.step(
-            &fb,
-            &Inputs {
-                demo,
-                ..Inputs::default()
-            },
-            &mut out,
-        );
+        step_demo(&mut c, &fb, wipe_demo(k, DT, table_z + 0.03), &mut out);
         pos = out.command.position;
         if c.phase() == Phase::Adapt && c.adapted_periods() >= 3 {
             break;
@@ -41,20 +28,14 @@ fn adapting(table_z: f64) -> (Controller, [f64; 3], f64) {
     (c, pos, t)
 }
 
+/// The point robot's reading on the table at `table_z`, with a live
+/// sensor's ripple (1e-3 N).
 fn feedback(t: f64, pos: [f64; 3], table_z: f64, vel: [f64; 3]) -> Feedback {
-    let fz = if pos[2] < table_z {
-        1000.0 * (table_z - pos[2])
-    } else {
-        0.0
+    let table = ElasticTable {
+        ripple_n: 1e-3,
+        ..ElasticTable::at(table_z)
     };
-    Feedback {
-        time: t,
-        tool_position: pos,
-        tool_orientation: [0.0, 1.0, 0.0, 0.0],
-        tool_velocity: vel,
-        wrench: [0.0, 0.0, fz + 1e-3 * (t * 91.0).sin(), 0.0, 0.0, 0.0],
-        q: [0.0; 7],
-    }
+    table.feedback(t, pos, vel, 0.0)
 }
 
 #[test]

@@ -5,7 +5,6 @@
 //!
 //! Every test uses its own service prefix and output directory.
 
-mod support;
 use perimo_controller::Phase;
 use perimo_ipc::msg::{StateMsg, codes, monotonic_now_ns};
 use perimo_ipc::transport::Subscriber;
@@ -14,7 +13,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use support::*;
+use crate::support::*;
 
 /// Names this test crate in scratch directories and service prefixes.
 const TAG: &str = "ext";
@@ -23,8 +22,12 @@ const TAG: &str = "ext";
 /// (a daemon and a server at 500 Hz), which must not compete for the cores.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn exclusive() -> std::sync::MutexGuard<'static, ()> {
-    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+fn exclusive() -> (Group, std::sync::MutexGuard<'static, ()>) {
+    let group = group(TAG);
+    (
+        group,
+        ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner()),
+    )
 }
 
 fn spawn_server(dir: &Path, prefix: &str) -> Proc {
@@ -70,8 +73,8 @@ fn wait_state(
 #[test]
 fn the_daemon_drives_a_sim_server_over_shared_memory() {
     let _one = exclusive();
-    let dir = scratch("drive");
-    let p = prefix("drive");
+    let dir = scratch(TAG, "drive");
+    let p = prefix(TAG, "drive");
     // A generous timeout: this test is about the data flow, not the timeout.
     let cfg = write_config(
         &dir,
@@ -82,7 +85,7 @@ fn the_daemon_drives_a_sim_server_over_shared_memory() {
         ],
     );
     let mut server = spawn_server(&dir, &p);
-    let (_t, mut sub) = state_subscriber("drive", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "drive", &p);
     let mut run = spawn_run(&dir, &cfg, Some(4.0));
     // The daemon steps its controller only once it has a robot state.
     let s = wait_state(&mut sub, Duration::from_secs(20), |m| m.time_s > 0.5);
@@ -136,8 +139,8 @@ fn the_daemon_drives_a_sim_server_over_shared_memory() {
 #[test]
 fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
     let _one = exclusive();
-    let dir = scratch("kill");
-    let p = prefix("kill");
+    let dir = scratch(TAG, "kill");
+    let p = prefix(TAG, "kill");
     let timeout_ms = 100.0;
     let cfg = write_config(
         &dir,
@@ -151,7 +154,7 @@ fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
         ],
     );
     let mut server = spawn_server(&dir, &p);
-    let (_t, mut sub) = state_subscriber("kill", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "kill", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     wait_state(&mut sub, Duration::from_secs(20), |m| {
         m.time_s > 1.0 && m.phase == codes::phase(Phase::Demonstrate)
@@ -209,13 +212,13 @@ fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
 #[test]
 fn the_sim_server_gives_the_metrics_of_the_built_in_simulator() {
     let _one = exclusive();
-    let root = scratch("same");
+    let root = scratch(TAG, "same");
     let skill = learned_skill(&root);
 
     let run_with = |name: &str, external: bool| {
         let dir = root.join(name);
         std::fs::create_dir_all(&dir).unwrap();
-        let p = prefix(&format!("same-{name}"));
+        let p = prefix(TAG, &format!("same-{name}"));
         let mut edits = vec![load_and_save(&skill, &dir)];
         if external {
             edits.push(("driver", "driver = \"external\"".into()));
@@ -324,8 +327,8 @@ fn the_sim_server_lifts_the_arm_off_when_the_daemon_dies() {
     let _one = exclusive();
     use perimo_ipc::msg::RobotStateMsg;
     use perimo_ipc::transport::{Transport, TransportConfig};
-    let dir = scratch("watchdog");
-    let p = prefix("watchdog");
+    let dir = scratch(TAG, "watchdog");
+    let p = prefix(TAG, "watchdog");
     let skill = learned_skill(&dir);
     let cfg = write_config(
         &dir,
@@ -337,7 +340,7 @@ fn the_sim_server_lifts_the_arm_off_when_the_daemon_dies() {
         ],
     );
     let mut server = spawn_server(&dir, &p);
-    let (_t, mut sub) = state_subscriber("watchdog", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "watchdog", &p);
     let robot = Transport::new(
         &format!("perimo-test-watchdog-{}", std::process::id()),
         TransportConfig::with_prefix(p.clone()),

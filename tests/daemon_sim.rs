@@ -6,14 +6,13 @@
 //!
 //! Every test uses its own service prefix and output directory.
 
-mod support;
 use perimo_controller::Phase;
 use perimo_ipc::msg::{StateMsg, codes, monotonic_now_ns};
 use perimo_ipc::transport::{Subscriber, Transport, TransportConfig};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
-use support::*;
+use crate::support::*;
 
 /// Names this test crate in scratch directories and service prefixes.
 const TAG: &str = "sim";
@@ -32,10 +31,11 @@ fn first_state(sub: &mut Subscriber<StateMsg>, timeout: Duration) -> StateMsg {
 
 #[test]
 fn a_run_shorter_than_learning_stops_cleanly_with_a_log_and_a_skill() {
-    let dir = scratch("duration");
-    let p = prefix("duration");
+    let _group = group(TAG);
+    let dir = scratch(TAG, "duration");
+    let p = prefix(TAG, "duration");
     let cfg = write_config(&dir, &p, &[]);
-    let (_t, mut sub) = state_subscriber("duration", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "duration", &p);
     let mut run = spawn_run(&dir, &cfg, Some(3.0));
     // The daemon publishes its state every cycle while it learns.
     let s = first_state(&mut sub, Duration::from_secs(20));
@@ -104,10 +104,11 @@ fn a_run_shorter_than_learning_stops_cleanly_with_a_log_and_a_skill() {
 
 #[test]
 fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
-    let dir = scratch("sigint");
-    let p = prefix("sigint");
+    let _group = group(TAG);
+    let dir = scratch(TAG, "sigint");
+    let p = prefix(TAG, "sigint");
     let cfg = write_config(&dir, &p, &[]);
-    let (_t, mut sub) = state_subscriber("sigint", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "sigint", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     first_state(&mut sub, Duration::from_secs(20));
     std::thread::sleep(Duration::from_millis(1500));
@@ -140,11 +141,11 @@ fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
 
     // A second run loads that skill: no demonstration, the controller starts
     // by reproducing it.
-    let dir2 = scratch("sigint-load");
-    let p2 = prefix("sigint-load");
+    let dir2 = scratch(TAG, "sigint-load");
+    let p2 = prefix(TAG, "sigint-load");
     let load = format!("load = {:?}", saved_path.display().to_string());
     let cfg2 = write_config(&dir2, &p2, &[("save", load)]);
-    let (_t2, mut sub2) = state_subscriber("sigint-load", &p2);
+    let (_t2, mut sub2) = state_subscriber(TAG, "sigint-load", &p2);
     let mut run2 = spawn_run(&dir2, &cfg2, Some(1.5));
     let s = first_state(&mut sub2, Duration::from_secs(20));
     assert_eq!(codes::phase_of(s.phase), Some(Phase::Reproduce));
@@ -176,10 +177,11 @@ fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
 
 #[test]
 fn demonstration_and_coach_inputs_arrive_over_shared_memory() {
+    let _group = group(TAG);
     use perimo_adapt::GestureKind;
     use perimo_ipc::msg::{DemoPoseMsg, GestureMsg, MarkersMsg, codes};
-    let dir = scratch("inputs");
-    let p = prefix("inputs");
+    let dir = scratch(TAG, "inputs");
+    let p = prefix(TAG, "inputs");
     let cfg = write_config(&dir, &p, &[("source", "source = \"external\"".into())]);
     let t = Transport::new(
         &format!("test-daemon-sim-inputs-tx-{}", std::process::id()),
@@ -189,7 +191,7 @@ fn demonstration_and_coach_inputs_arrive_over_shared_memory() {
     let mut demo = t.publisher::<DemoPoseMsg>().unwrap();
     let mut gesture = t.publisher::<GestureMsg>().unwrap();
     let mut markers = t.publisher::<MarkersMsg>().unwrap();
-    let (_t, mut sub) = state_subscriber("inputs", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "inputs", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     first_state(&mut sub, Duration::from_secs(20));
     // 2 s of a 0.8 Hz wipe at 120 Hz, with a gesture and markers at 30 Hz.

@@ -16,7 +16,6 @@
 //! The child processes are this test binary re-executed with
 //! `--exact <child> --ignored` and an environment variable.
 
-mod support;
 use perimo_adapt::GestureKind;
 use perimo_controller::Phase;
 use perimo_dmp::Skill;
@@ -27,7 +26,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use support::*;
+use crate::support::*;
 
 /// Names this test crate in scratch directories and service prefixes.
 const TAG: &str = "fault";
@@ -102,7 +101,8 @@ fn spawn_child(name: &str, env: (&str, &str)) -> (Proc, BufReader<std::process::
     let mut c: Child = Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            name,
+            // The test's name in the merged binary (tests/processes.rs).
+            &format!("fault_daemon::{name}"),
             "--ignored",
             "--nocapture",
             "--test-threads=1",
@@ -158,7 +158,7 @@ fn wait_state(
 /// Learns a skill with a free-running daemon (30 s of controller time, a
 /// few seconds of wall time) and returns its path.
 fn learn_skill(dir: &Path, test: &str) -> PathBuf {
-    let p = prefix(&format!("{test}-learn"));
+    let p = prefix(TAG, &format!("{test}-learn"));
     let learn_dir = dir.join("learn");
     std::fs::create_dir_all(&learn_dir).unwrap();
     let cfg = write_config(&learn_dir, &p, &[]);
@@ -185,15 +185,16 @@ fn learn_skill(dir: &Path, test: &str) -> PathBuf {
 
 #[test]
 fn gesture_publisher_killed_mid_session() {
-    let dir = scratch("gesture-kill");
+    let _group = group(TAG);
+    let dir = scratch(TAG, "gesture-kill");
     let skill = learn_skill(&dir, "gesture-kill");
-    let p = prefix("gesture-kill");
+    let p = prefix(TAG, "gesture-kill");
     let load = format!("load = {:?}", skill.display().to_string());
     let cfg = write_config(&dir, &p, &[("save", load)]);
     let daemon_cfg = perimo_runtime::config::DaemonConfig::load(&cfg).unwrap();
     let max_age = Duration::from_secs_f64(daemon_cfg.transport.gesture_max_age_ms / 1e3);
     let release = Duration::from_secs_f64(daemon_cfg.controller.coach_release_s);
-    let (_t, mut sub) = state_subscriber("gesture-kill", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "gesture-kill", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     wait_state(&mut sub, Duration::from_secs(30), "adapt", |m| {
         phase_of(m) == Some(Phase::Adapt)
@@ -274,17 +275,18 @@ fn gesture_publisher_killed_mid_session() {
 
 #[test]
 fn a_killed_daemon_leaves_the_saved_skill_intact_and_a_readable_log() {
-    let dir = scratch("daemon-kill");
+    let _group = group(TAG);
+    let dir = scratch(TAG, "daemon-kill");
     let learned = learn_skill(&dir, "daemon-kill");
     // The skill this run loads is also where it would save: a crash must
     // not damage it.
     let skill = dir.join("skill.json");
     std::fs::copy(&learned, &skill).unwrap();
     let before = std::fs::read(&skill).unwrap();
-    let p = prefix("daemon-kill");
+    let p = prefix(TAG, "daemon-kill");
     let s = skill.display().to_string();
     let cfg = write_config(&dir, &p, &[("save", format!("load = {s:?}\nsave = {s:?}"))]);
-    let (_t, mut sub) = state_subscriber("daemon-kill", &p);
+    let (_t, mut sub) = state_subscriber(TAG, "daemon-kill", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     wait_state(&mut sub, Duration::from_secs(30), "adapt", |m| {
         phase_of(m) == Some(Phase::Adapt) && m.time_s > 4.0
@@ -347,7 +349,8 @@ fn a_killed_daemon_leaves_the_saved_skill_intact_and_a_readable_log() {
 
 #[test]
 fn a_killed_skill_save_leaves_a_whole_file() {
-    let dir = scratch("save-kill");
+    let _group = group(TAG);
+    let dir = scratch(TAG, "save-kill");
     let path = dir.join("skill.json");
     let (a, b) = two_skills();
     let mut seen = [0u32; 2];

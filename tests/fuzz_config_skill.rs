@@ -19,42 +19,15 @@ use perimo_adapt::Method;
 use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
 use perimo_dmp::{DmpConfig, PeriodicDmp, Skill};
 use perimo_runtime::config::{ConfigFileError, DaemonConfig, default_toml};
+use perimo_test_support::fixtures::{ElasticTable, step_demo, wipe_demo};
+use perimo_test_support::fuzz::{self, Edit, TextEdits, config};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 use std::path::Path;
 
-fn config(cases: u32, seed: u64) -> Config {
-    Config {
-        cases,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
-
-/// Byte ranges of the numbers in `text`.
+/// Byte ranges of the numbers in `text` (a TOML number follows no letter,
+/// digit or `_`).
 fn numbers(text: &str) -> Vec<(usize, usize)> {
-    let b = text.as_bytes();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < b.len() {
-        let starts =
-            b[i].is_ascii_digit() || (b[i] == b'-' && b.get(i + 1).is_some_and(u8::is_ascii_digit));
-        if starts && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_')) {
-            let s = i;
-            i += 1;
-            while i < b.len()
-                && (b[i].is_ascii_digit() || matches!(b[i], b'.' | b'e' | b'E' | b'-' | b'+'))
-            {
-                i += 1;
-            }
-            out.push((s, i));
-        } else {
-            i += 1;
-        }
-    }
-    out
+    fuzz::numbers(text, |b| !(b.is_ascii_alphanumeric() || b == b'_'))
 }
 
 /// The numbers that are TOML values (not in comments, not in strings).
@@ -105,85 +78,25 @@ const SPECIAL: &[&str] = &[
     "[nan, nan, nan]",
 ];
 
-#[derive(Debug, Clone)]
-enum Edit {
-    Number(usize, usize),
-    Value(usize, f64),
-    DeleteLine(usize),
-    DuplicateLine(usize),
-    SwapLines(usize, usize),
-    Byte(usize, u8),
-    Truncate(usize),
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        5 => (any::<usize>(), 0..SPECIAL.len()).prop_map(|(k, s)| Edit::Number(k, s)),
-        3 => (any::<usize>(), prop_oneof![-1e6..1e6f64, -2.0..2.0f64, 0.0..1e4f64]).prop_map(|(k, v)| Edit::Value(k, v)),
-        1 => any::<usize>().prop_map(Edit::DeleteLine),
-        1 => any::<usize>().prop_map(Edit::DuplicateLine),
-        1 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::SwapLines(a, b)),
-        1 => (any::<usize>(), 0x20u8..0x7f).prop_map(|(k, b)| Edit::Byte(k, b)),
-        1 => any::<usize>().prop_map(Edit::Truncate),
-    ]
-}
+/// The edits of a configuration file: mostly its values.
+const EDITS: TextEdits = TextEdits {
+    special: SPECIAL,
+    numbers: value_numbers,
+    weights: [5, 3, 1, 1, 1, 1, 1, 0],
+    values: || prop_oneof![-1e6..1e6f64, -2.0..2.0f64, 0.0..1e4f64].boxed(),
+};
 
 fn apply(text: &str, e: &Edit) -> String {
-    let lines: Vec<&str> = text.lines().collect();
-    let nl = lines.len().max(1);
-    let nums = value_numbers(text);
-    match e {
-        Edit::Number(k, _) | Edit::Value(k, _) if !nums.is_empty() => {
-            let (a, b) = nums[k % nums.len()];
-            let with = match e {
-                Edit::Number(_, s) => SPECIAL[*s].to_string(),
-                Edit::Value(_, v) => format!("{v:?}"),
-                _ => unreachable!(),
-            };
-            format!("{}{with}{}", &text[..a], &text[b..])
-        }
-        Edit::DeleteLine(k) if !lines.is_empty() => {
-            let mut l = lines.clone();
-            l.remove(k % nl);
-            l.join("\n")
-        }
-        Edit::DuplicateLine(k) if !lines.is_empty() => {
-            let mut l = lines.clone();
-            l.insert(k % nl, lines[k % nl]);
-            l.join("\n")
-        }
-        Edit::SwapLines(a, b) if !lines.is_empty() => {
-            let mut l = lines.clone();
-            l.swap(a % nl, b % nl);
-            l.join("\n")
-        }
-        Edit::Byte(k, b) if !text.is_empty() => {
-            let mut bytes = text.as_bytes().to_vec();
-            let k = k % bytes.len();
-            bytes[k] = *b;
-            String::from_utf8(bytes).unwrap_or_default()
-        }
-        Edit::Truncate(k) => text[..k % (text.len() + 1)].to_string(),
-        _ => text.to_string(),
-    }
+    EDITS.apply(text, e)
 }
 
 /// A point robot on an elastic table (1000 N/m) under the wiping centre.
 fn feedback(t: f64, pos: [f64; 3], vel: [f64; 3]) -> Feedback {
-    let table = 0.15;
-    let fz = if pos[2] < table {
-        1000.0 * (table - pos[2])
-    } else {
-        0.0
+    let table = ElasticTable {
+        ripple_n: 1e-3,
+        ..ElasticTable::at(0.15)
     };
-    Feedback {
-        time: t,
-        tool_position: pos,
-        tool_orientation: [0.0, 1.0, 0.0, 0.0],
-        tool_velocity: vel,
-        wrench: [0.0, 0.0, fz + 1e-3 * (t * 91.0).sin(), 0.0, 0.0, 0.0],
-        q: [0.0; 7],
-    }
+    table.feedback(t, pos, vel, 0.0)
 }
 
 /// Runs `c` for `cycles` on the point robot (with a demonstration while it
@@ -197,21 +110,8 @@ fn drive(c: &mut Controller, cycles: usize) -> Result<(), TestCaseError> {
     let mut last = pos;
     for k in 0..cycles {
         let t = (k + 1) as f64 * dt;
-        let demo = k.is_multiple_of(4).then(|| {
-            (
-                [0.55, 0.08 * (std::f64::consts::TAU * 0.8 * t).sin(), 0.18],
-                4.0 * dt,
-            )
-        });
         let fb = feedback(t, pos, [0.0, 0.1, 0.0]);
-        c.step(
-            &fb,
-            &Inputs {
-                demo,
-                ..Inputs::default()
-            },
-            &mut out,
-        );
+        step_demo(c, &fb, wipe_demo(k, dt, 0.18), &mut out);
         let p = out.command.position;
         prop_assert!(
             p.iter().all(|v| v.is_finite()),
@@ -278,7 +178,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_configurations_are_rejected_by_key_or_safe(e in prop::collection::vec(edit(), 1..4)) {
+    fn mutated_configurations_are_rejected_by_key_or_safe(e in EDITS.edits()) {
         let mut text = default_toml().to_string();
         for x in &e {
             text = apply(&text, x);
@@ -294,7 +194,7 @@ proptest! {
     #[test]
     fn a_non_finite_number_is_rejected_with_its_key(k in any::<usize>(), s in prop::sample::select(vec!["nan", "+nan", "-nan", "inf", "+inf", "-inf"])) {
         let text = default_toml();
-        let nums = value_numbers(&text);
+        let nums = value_numbers(text);
         let (a, b) = nums[k % nums.len()];
         let line_start = text[..a].rfind('\n').map_or(0, |i| i + 1);
         let key = text[line_start..a].split('=').next().unwrap().trim().to_string();
@@ -372,13 +272,13 @@ proptest! {
 #[test]
 fn the_default_is_accepted_and_the_mutations_bite() {
     let text = default_toml();
-    let cfg = check_config(&text).unwrap().unwrap();
+    let cfg = check_config(text).unwrap().unwrap();
     let mut c = Controller::new(cfg.controller).unwrap();
     drive(&mut c, 200).unwrap();
-    assert!(value_numbers(&text).len() > 40);
+    assert!(value_numbers(text).len() > 40);
     let mut rejected = 0;
-    for k in 0..value_numbers(&text).len() {
-        if DaemonConfig::from_toml_str(&apply(&text, &Edit::Number(k, 13))).is_err() {
+    for k in 0..value_numbers(text).len() {
+        if DaemonConfig::from_toml_str(&apply(text, &Edit::Number(k, 13))).is_err() {
             rejected += 1; // -1 for every number
         }
     }

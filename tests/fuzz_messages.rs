@@ -16,34 +16,23 @@
 //!   reaches the controller (every published `StateMsg` carries the valid
 //!   robot state).
 
-mod support;
 use perimo_adapt::{GestureKind, Hand};
 use perimo_controller::Phase;
 use perimo_ipc::msg::*;
 use perimo_ipc::transport::{Publisher, Subscriber, Transport, TransportConfig};
+use perimo_test_support::fuzz::config;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
 use rand::{Rng, SeedableRng};
 use std::mem::size_of;
 use std::time::{Duration, Instant};
 
-use support::*;
+use crate::support::*;
 
 /// Names this test crate in scratch directories and service prefixes.
 const TAG: &str = "fuzzmsg";
 
 const NOW: u64 = 7_000_000_000_000;
 const MAX_AGE: u64 = 200_000_000;
-
-fn config(seed: u64) -> Config {
-    Config {
-        cases: 256,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
 
 /// `T` from its bytes: every message is plain `u32`/`u64`/`f64` without
 /// implicit padding, so every bit pattern is a value.
@@ -328,7 +317,7 @@ fn damage() -> impl Strategy<Value = Damage> {
 }
 
 proptest! {
-    #![proptest_config(config(0xf022_0001))]
+    #![proptest_config(config(256, 0xf022_0001))]
 
     #[test]
     fn random_bytes_as_any_message_never_panic(bytes in prop::collection::vec(any::<u8>(), 240)) {
@@ -487,7 +476,7 @@ fn through_transport<T: Accepted + PartialEq>(
 
 #[test]
 fn damaged_messages_through_shared_memory_are_rejected_and_counted() {
-    let p = prefix("transport");
+    let p = prefix(TAG, "transport");
     let t = Transport::new(
         &format!("fuzzmsg-transport-{}", std::process::id()),
         TransportConfig::with_prefix(p),
@@ -532,8 +521,8 @@ fn invalid_copy<T: Accepted>(m: T, now: u64, rng: &mut rand::rngs::StdRng) -> T 
 
 #[test]
 fn a_daemon_fed_invalid_inputs_counts_them_and_never_uses_them() {
-    let dir = scratch("daemon");
-    let p = prefix("daemon");
+    let dir = scratch(TAG, "daemon");
+    let p = prefix(TAG, "daemon");
     let cfg = write_config(
         &dir,
         &p,
@@ -553,7 +542,7 @@ fn a_daemon_fed_invalid_inputs_counts_them_and_never_uses_them() {
     let mut gestures: Publisher<GestureMsg> = t.publisher().unwrap();
     let mut marker_pub: Publisher<MarkersMsg> = t.publisher().unwrap();
     let mut demo_pub: Publisher<DemoPoseMsg> = t.publisher().unwrap();
-    let (_ts, mut states) = state_subscriber("daemon", &p);
+    let (_ts, mut states) = state_subscriber(TAG, "daemon", &p);
     let mut run = spawn_run(&dir, &cfg, None);
     let mut rng = rand::rngs::StdRng::seed_from_u64(0xdae);
     let good = robot_state(0).tool_position;

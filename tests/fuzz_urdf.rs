@@ -13,18 +13,8 @@
 
 use perimo_adapt::Chain;
 use perimo_sim::{Command, ImpedanceCommand, RobotModel, SimConfig, World};
+use perimo_test_support::fuzz::{self, config, pick, splice};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngAlgorithm, RngSeed};
-
-fn config(cases: u32, seed: u64) -> Config {
-    Config {
-        cases,
-        rng_algorithm: RngAlgorithm::ChaCha,
-        rng_seed: RngSeed::Fixed(seed),
-        failure_persistence: None,
-        ..Config::default()
-    }
-}
 
 const ROBOTS: [RobotModel; 3] = [RobotModel::KukaLwr4, RobotModel::Armar3, RobotModel::Cbi];
 
@@ -32,34 +22,10 @@ fn text_of(r: RobotModel) -> String {
     std::fs::read_to_string(r.urdf_path()).unwrap()
 }
 
-/// Byte ranges of the numbers inside attribute values.
+/// Byte ranges of the numbers inside attribute values (each after the
+/// opening quote or a space).
 fn numbers(text: &str) -> Vec<(usize, usize)> {
-    let b = text.as_bytes();
-    let mut out = Vec::new();
-    let mut in_value = false;
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'"' {
-            in_value = !in_value;
-            i += 1;
-            continue;
-        }
-        let starts =
-            b[i].is_ascii_digit() || (b[i] == b'-' && b.get(i + 1).is_some_and(u8::is_ascii_digit));
-        if in_value && starts && (i == 0 || matches!(b[i - 1], b'"' | b' ')) {
-            let s = i;
-            i += 1;
-            while i < b.len()
-                && (b[i].is_ascii_digit() || matches!(b[i], b'.' | b'e' | b'E' | b'-' | b'+'))
-            {
-                i += 1;
-            }
-            out.push((s, i));
-        } else {
-            i += 1;
-        }
-    }
-    out
+    fuzz::quoted(text, fuzz::numbers(text, |b| matches!(b, b'"' | b' ')))
 }
 
 /// Byte ranges of `needle`'s occurrences.
@@ -146,14 +112,6 @@ fn edit() -> impl Strategy<Value = Edit> {
         1 => (tag, any::<usize>()).prop_map(|(t, k)| Edit::DuplicateElement(t, k)),
         1 => any::<usize>().prop_map(Edit::Truncate),
     ]
-}
-
-fn splice(text: &str, (a, b): (usize, usize), with: &str) -> String {
-    format!("{}{with}{}", &text[..a], &text[b..])
-}
-
-fn pick<T: Copy>(v: &[T], k: usize) -> Option<T> {
-    (!v.is_empty()).then(|| v[k % v.len()])
 }
 
 fn apply(text: &str, e: &Edit) -> String {

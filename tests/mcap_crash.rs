@@ -65,7 +65,13 @@ fn killed_writer_leaves_a_log_readable_up_to_the_last_chunk() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("killed.mcap");
     let mut child = Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "child_writer", "--nocapture", "--test-threads=1"])
+        // The test's name in the merged binary (tests/e2e.rs).
+        .args([
+            "--exact",
+            "mcap_crash::child_writer",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(CHILD_PATH, &path)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())

@@ -1,49 +1,12 @@
 //! Proves that pushing into (and popping from) the real-time queue
-//! allocates nothing: a counting global allocator wraps the system one and
+//! allocates nothing: a counting global allocator (installed in `main.rs`)
+//! wraps the system one and
 //! counts the allocations of the test's own thread (the test harness's
 //! other threads may allocate meanwhile, e.g. on a loaded machine).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use perimo_controller::rtqueue::channel;
 use perimo_log::{ForceRecord, LogRecord};
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn count() {
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-fn allocations() -> u64 {
-    ALLOCATIONS.with(Cell::get)
-}
-
-// SAFETY: forwards to the system allocator, only counting calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use perimo_test_support::alloc::allocations;
 
 #[test]
 fn hundred_thousand_pushes_allocate_nothing() {

@@ -21,7 +21,6 @@
 //! CI runs 2 minutes of controller time; the full hour is opt-in:
 //! `cargo test --release --test soak -- --ignored`.
 
-mod support;
 use perimo_adapt::GestureKind;
 use perimo_ipc::msg::{GestureMsg, codes, monotonic_now_ns};
 use perimo_ipc::transport::{Transport, TransportConfig};
@@ -29,7 +28,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use support::*;
+use crate::support::*;
 
 /// Names this test crate in scratch directories and service prefixes.
 const TAG: &str = "soak";
@@ -59,10 +58,10 @@ fn rss_bytes(pid: u32) -> Option<u64> {
 /// Runs the soak for `controller_s` seconds of controller time and checks
 /// the bounds; prints the figures.
 fn soak(test: &str, controller_s: f64) {
-    let dir = scratch(test);
-    let p = prefix(test);
+    let dir = scratch(TAG, test);
+    let p = prefix(TAG, test);
     let cfg = write_config(&dir, &p, &[("rate_hz", "rate_hz = 1000.0".into())]);
-    let (_t, mut states) = state_subscriber(test, &p);
+    let (_t, mut states) = state_subscriber(TAG, test, &p);
     let mut c = std::process::Command::new(BIN);
     c.args(["run", "--quiet", "--free-run", "--duration"])
         .arg(controller_s.to_string())
@@ -207,6 +206,7 @@ fn soak(test: &str, controller_s: f64) {
 /// CI: two minutes of controller time (learning takes the first ~20 s).
 #[test]
 fn soak_two_minutes() {
+    let _group = group(TAG);
     soak("short", 120.0);
 }
 
@@ -214,6 +214,7 @@ fn soak_two_minutes() {
 #[test]
 #[ignore = "an hour of controller time (minutes of wall time); run on demand"]
 fn soak_one_hour() {
+    let _group = group(TAG);
     let s = std::env::var("PERIMO_SOAK_S")
         .ok()
         .and_then(|s| s.parse().ok())

@@ -1,5 +1,6 @@
 //! What the control loop's transport calls allocate after start-up, counted
-//! by a counting global allocator around the system one:
+//! by a counting global allocator around the system one (installed in
+//! `main.rs`; this test's thread only):
 //!
 //! - `Subscriber::latest` allocates nothing, with and without samples;
 //! - `Publisher::publish` allocates exactly once per message: iceoryx2 0.10
@@ -9,37 +10,9 @@
 //!   pins that fact: if a future iceoryx2 stops allocating, it fails and the
 //!   docs of `Publisher::publish` should be updated.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use perimo_ipc::msg::*;
 use perimo_ipc::transport::{Transport, TransportConfig};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator, only counting calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+use perimo_test_support::alloc::allocations;
 
 #[test]
 fn publish_and_latest_allocate_nothing_after_start_up() {
@@ -72,7 +45,7 @@ fn publish_and_latest_allocate_nothing_after_start_up() {
     let mut received = 0;
     for i in 0..10_000u64 {
         let now = monotonic_now_ns();
-        let a = ALLOCATIONS.load(Ordering::SeqCst);
+        let a = allocations();
         state_pub
             .publish(&StateMsg {
                 timestamp_ns: now,
@@ -87,12 +60,12 @@ fn publish_and_latest_allocate_nothing_after_start_up() {
                 ..Default::default()
             })
             .unwrap();
-        let b = ALLOCATIONS.load(Ordering::SeqCst);
+        let b = allocations();
         if state_sub.latest(now).is_some() {
             received += 1;
         }
         let _ = robot_sub.latest(now); // nothing published: the empty path
-        let c = ALLOCATIONS.load(Ordering::SeqCst);
+        let c = allocations();
         publish_allocs += b - a;
         latest_allocs += c - b;
     }

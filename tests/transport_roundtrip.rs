@@ -390,7 +390,8 @@ fn spawn_child(prefix: &str, node: &str, count: Option<u64>) -> std::process::Ch
     let mut cmd = Command::new(std::env::current_exe().unwrap());
     cmd.args([
         "--exact",
-        "child_publisher",
+        // The test's name in the merged binary (tests/e2e.rs).
+        "transport_roundtrip::child_publisher",
         "--nocapture",
         "--test-threads=1",
     ])

@@ -1,6 +1,8 @@
 //! Helpers shared by the daemon's process tests: spawning `perimo run`,
-//! scratch directories, unique service prefixes (each test crate names itself
-//! with `crate::TAG`), reading summaries and MCAP logs.
+//! scratch directories, unique service prefixes (each test module names
+//! itself with its `TAG`), reading summaries and MCAP logs, and [`group`],
+//! which keeps the real-time tests of one module from running beside
+//! another module's.
 #![allow(dead_code)]
 
 use perimo_ipc::msg::StateMsg;
@@ -9,6 +11,7 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 pub const BIN: &str = env!("CARGO_BIN_EXE_perimo");
@@ -44,10 +47,10 @@ impl Proc {
     }
 }
 
-pub fn scratch(test: &str) -> PathBuf {
+pub fn scratch(tag: &str, test: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!(
         "perimo-daemon-{}-{}-{test}",
-        crate::TAG,
+        tag,
         std::process::id()
     ));
     let _ = std::fs::remove_dir_all(&d);
@@ -55,12 +58,8 @@ pub fn scratch(test: &str) -> PathBuf {
     d
 }
 
-pub fn prefix(test: &str) -> String {
-    format!(
-        "perimo/test-daemon-{}-{}-{test}",
-        crate::TAG,
-        std::process::id()
-    )
+pub fn prefix(tag: &str, test: &str) -> String {
+    format!("perimo/test-daemon-{}-{}-{test}", tag, std::process::id())
 }
 
 /// The default configuration with the test's directory and prefix, the
@@ -147,12 +146,43 @@ pub fn read_mcap(path: &Path) -> (BTreeMap<String, u64>, Vec<String>) {
     (topics, logs)
 }
 
-pub fn state_subscriber(test: &str, prefix: &str) -> (Transport, Subscriber<StateMsg>) {
+pub fn state_subscriber(tag: &str, test: &str, prefix: &str) -> (Transport, Subscriber<StateMsg>) {
     let t = Transport::new(
-        &format!("test-daemon-{}-{test}-{}", crate::TAG, std::process::id()),
+        &format!("test-daemon-{}-{test}-{}", tag, std::process::id()),
         TransportConfig::with_prefix(prefix),
     )
     .unwrap();
     let s = t.subscriber::<StateMsg>(1_000_000_000).unwrap();
     (t, s)
+}
+
+/// Which group of tests runs now, and how many of its tests.
+static RUNNING: Mutex<(&str, usize)> = Mutex::new(("", 0));
+static CHANGED: Condvar = Condvar::new();
+
+/// Held while a test of a group runs.
+pub struct Group;
+
+/// Waits until no test of another group runs, then runs as one of `name`'s.
+///
+/// The real-time tests of a module (a daemon and a server at 500 Hz or
+/// 1 kHz) were a test binary of their own, and so never competed with
+/// another module's for the cores: with the modules in one binary, each test
+/// takes its module's group (its `TAG`) first. Tests of the same group still
+/// run side by side, as they did.
+pub fn group(name: &'static str) -> Group {
+    let mut running = RUNNING.lock().unwrap_or_else(|e| e.into_inner());
+    while running.1 > 0 && running.0 != name {
+        running = CHANGED.wait(running).unwrap_or_else(|e| e.into_inner());
+    }
+    *running = (name, running.1 + 1);
+    Group
+}
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        let mut running = RUNNING.lock().unwrap_or_else(|e| e.into_inner());
+        running.1 -= 1;
+        CHANGED.notify_all();
+    }
 }

@@ -2,7 +2,7 @@
 //! and the table pushes back with `stiffness_n_m` per metre below its
 //! surface. It stands in for an arm where a test is about the controller.
 
-use perimo_controller::Feedback;
+use perimo_controller::{Controller, Feedback, Inputs, Output};
 
 /// An elastic table under a point robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,7 +21,7 @@ pub struct ElasticTable {
 impl ElasticTable {
     /// A 1000 N/m table at `height_m`, without friction or ripple.
     #[must_use]
-    pub fn at(height_m: f64) -> Self {
+    pub const fn at(height_m: f64) -> Self {
         Self {
             height_m,
             stiffness_n_m: 1000.0,
@@ -64,4 +64,33 @@ impl ElasticTable {
             q: [0.0; 7],
         }
     }
+}
+
+/// The demonstration the point-robot tests give: on every 4th cycle `k`
+/// (at `t = (k + 1) dt`), a sample of a 0.8 Hz, ±8 cm wipe along y at
+/// x = 0.55 m and height `z`, with the 4 `dt` since the previous one.
+#[must_use]
+pub fn wipe_demo(k: usize, dt: f64, z: f64) -> Option<([f64; 3], f64)> {
+    let t = (k + 1) as f64 * dt;
+    k.is_multiple_of(4).then(|| {
+        (
+            [0.55, 0.08 * (std::f64::consts::TAU * 0.8 * t).sin(), z],
+            4.0 * dt,
+        )
+    })
+}
+
+/// One cycle of `c` on `fb` with the demonstration sample `demo` (if any)
+/// and no coach.
+pub fn step_demo(
+    c: &mut Controller,
+    fb: &Feedback,
+    demo: Option<([f64; 3], f64)>,
+    out: &mut Output,
+) {
+    let inputs = Inputs {
+        demo,
+        ..Inputs::default()
+    };
+    c.step(fb, &inputs, out);
 }

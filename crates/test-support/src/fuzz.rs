@@ -119,7 +119,6 @@ pub struct TextEdits {
 
 impl TextEdits {
     /// One random edit.
-    #[must_use]
     pub fn edit(&self) -> BoxedStrategy<Edit> {
         let [
             number,
@@ -173,15 +172,8 @@ impl TextEdits {
     }
 
     /// One to three random edits.
-    #[must_use]
     pub fn edits(&self) -> BoxedStrategy<Vec<Edit>> {
         prop::collection::vec(self.edit(), 1..4).boxed()
-    }
-
-    /// `text` after the edits `e`, in order.
-    #[must_use]
-    pub fn apply_all(&self, text: &str, e: &[Edit]) -> String {
-        e.iter().fold(text.to_string(), |t, x| self.apply(&t, x))
     }
 
     /// `text` after the edit `e` (unchanged if the edit finds nothing to
