@@ -106,7 +106,7 @@ def test_world_config_round_trip_and_options() -> None:
 
 
 def test_world_errors(lwr: perimo.World) -> None:
-    with pytest.raises(perimo.InvalidParameterError, match="unknown robot"):
+    with pytest.raises(perimo.InvalidParameterError, match="not one of kuka-lwr4, armar3, cbi"):
         perimo.World("r2d2")
     with pytest.raises(perimo.InvalidParameterError, match="rate_hz"):
         perimo.World(rate_hz=1.0)
@@ -200,5 +200,5 @@ def test_robot_urdfs_are_compiled_in_and_found() -> None:
         path = Path(perimo.robot_urdf_path(name))
         assert path.is_file() and path.name == file
     assert perimo.Kinematics(perimo.robot_urdf_path("cbi")).dof == 7
-    with pytest.raises(perimo.InvalidParameterError, match="unknown robot"):
+    with pytest.raises(perimo.InvalidParameterError, match="not one of kuka-lwr4, armar3, cbi"):
         perimo.robot_urdf_path("r2d2")
