@@ -12,40 +12,10 @@ use perimo_adapt::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{
-    Array, all_finite, array, config_from_kwargs, f, fixed, out1, py_repr, to_py,
-};
+use crate::convert::{all_finite, array, config_from_kwargs, f, fixed, out1, py_repr, to_py};
 use crate::dmp::{PyDmp, PyIlwr};
 use crate::error::{Error, Result, guard};
 use crate::kinematics::PyKinematics;
-
-/// `(dof,)` or `(N, dof)`: the rows, and whether the input was 1-D.
-fn rows_of(a: &Array, what: &str, dof: usize) -> Result<(usize, bool)> {
-    match a.shape[..] {
-        [d] if d == dof => Ok((1, true)),
-        [n, d] if d == dof => Ok((n, false)),
-        _ => Err(Error::Shape {
-            what: what.to_owned(),
-            expected: format!("({dof},) or (N, {dof})"),
-            got: a.shape.clone(),
-        }),
-    }
-}
-
-/// A result of the input's shape: `(dof,)` or `(N, dof)`.
-fn out_like<'py>(
-    py: Python<'py>,
-    v: Vec<f64>,
-    n: usize,
-    dof: usize,
-    one: bool,
-) -> Bound<'py, PyAny> {
-    if one {
-        out1(py, &v).into_any()
-    } else {
-        crate::convert::out2(py, v, n, dof).into_any()
-    }
-}
 
 fn dof_arg(dof: i128) -> Result<usize> {
     let d: u64 = crate::convert::count(dof, "dof")?;
@@ -86,7 +56,7 @@ impl PyForceCoaching {
     fn error<'py>(&self, py: Python<'py>, force: &Bound<'py, PyAny>) -> Result<Bound<'py, PyAny>> {
         let d = self.inner.selection.len();
         let a = array(force, "force")?;
-        let (n, one) = rows_of(&a, "force", d)?;
+        let (n, one) = crate::convert::vector_or_rows(&a, "force", d)?;
         all_finite(&a.data, "force")?;
         let mut out = vec![0.0; n * d];
         guard(|| {
@@ -95,7 +65,7 @@ impl PyForceCoaching {
             }
             Ok(())
         })?;
-        Ok(out_like(py, out, n, d, one))
+        Ok(crate::convert::out_like(py, out, n, d, one))
     }
 
     /// Number of DOFs.
@@ -160,7 +130,7 @@ impl PyPositionErrorCoaching {
         let d = self.inner.selection.len();
         let a = array(desired, "desired")?;
         let b = array(actual, "actual")?;
-        let (n, one) = rows_of(&a, "desired", d)?;
+        let (n, one) = crate::convert::vector_or_rows(&a, "desired", d)?;
         if b.shape != a.shape {
             return Err(Error::Shape {
                 what: "actual".into(),
@@ -182,7 +152,7 @@ impl PyPositionErrorCoaching {
             }
             Ok(())
         })?;
-        Ok(out_like(py, out, n, d, one))
+        Ok(crate::convert::out_like(py, out, n, d, one))
     }
 
     /// Number of DOFs.

@@ -174,6 +174,34 @@ pub fn rows_or_broadcast(
     })
 }
 
+/// `(dof,)` or `(N, dof)`: the rows, and whether the input was 1-D.
+pub fn vector_or_rows(a: &Array, what: &str, dof: usize) -> Result<(usize, bool)> {
+    match a.shape[..] {
+        [d] if d == dof => Ok((1, true)),
+        [n, d] if d == dof => Ok((n, false)),
+        _ => Err(Error::Shape {
+            what: what.to_owned(),
+            expected: format!("({dof},) or (N, {dof})"),
+            got: a.shape.clone(),
+        }),
+    }
+}
+
+/// A result of the input's shape: `(dof,)` or `(N, dof)`.
+pub fn out_like<'py>(
+    py: Python<'py>,
+    v: Vec<f64>,
+    n: usize,
+    dof: usize,
+    one: bool,
+) -> Bound<'py, PyAny> {
+    if one {
+        out1(py, &v).into_any()
+    } else {
+        out2(py, v, n, dof).into_any()
+    }
+}
+
 /// A new 1-D array.
 pub fn out1<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
