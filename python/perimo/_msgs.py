@@ -1,4 +1,4 @@
-"""ctypes mirrors of perimo's iceoryx2 message structs (``src/msg.rs``).
+"""ctypes mirrors of perimo's iceoryx2 message structs (``crates/ipc/src/msg/``).
 
 Each class has the same fields, in the same order, with the same sizes and
 offsets as the Rust ``#[repr(C)]`` struct; ``tests/python_ctypes_layout.rs``
@@ -7,7 +7,7 @@ port to a Rust port only if payload type name, size and alignment agree: the
 type name comes from the ``type_name()`` static method (``perimo::<Class>``,
 the string of the Rust ``#[type_name(...)]`` attribute).
 
-Conventions (see ``src/msg.rs``): ``version`` must be ``MSG_VERSION``;
+Conventions (see ``crates/ipc/src/msg/``): ``version`` must be ``MSG_VERSION``;
 ``timestamp_ns`` is CLOCK_MONOTONIC in ns, i.e. ``time.monotonic_ns()`` on
 Linux; ``reserved*`` fields stay 0 (ctypes zero-initialises); positions in m,
 base frame; quaternions ``[x, y, z, w]``.

@@ -121,7 +121,7 @@ class Coach:
 
     def _open(self, iox: Any, cls: type) -> Any:
         name = iox.ServiceName.new(service_name(cls, self.prefix))
-        # The daemon's settings (src/transport.rs): safe overflow, so that
+        # The daemon's settings (crates/ipc/src/transport.rs): safe overflow, so that
         # a slow reader here never blocks the daemon's publisher.
         return (
             self._node.service_builder(name)
