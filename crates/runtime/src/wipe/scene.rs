@@ -50,7 +50,8 @@ impl SceneLog {
     pub(crate) fn push_scene(&mut self, tx: &mut Producer<LogRecord>, q: &[f64; 7], t_ns: u64) {
         let mut links = [[0.0; 3]; 10];
         for (i, (ch, ws)) in self.links.iter().zip(self.link_ws.iter_mut()).enumerate() {
-            if let Ok(p) = ch.forward_kinematics(q, ws) {
+            // The chain to link i has the first i joints.
+            if let Ok(p) = ch.forward_kinematics(&q[..ch.dof().min(q.len())], ws) {
                 links[i + 1] = [p.translation.x, p.translation.y, p.translation.z];
             }
         }
@@ -100,5 +101,41 @@ fn surface_record(s: &Surface, c: [f64; 3]) -> SurfaceRecord {
         center: [c[0], c[1], height - 0.005],
         orientation: [half.sin(), 0.0, 0.0, half.cos()],
         size: [0.7, 0.7, 0.01],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use perimo_sim::{RobotModel, SimConfig};
+
+    /// Every link of the arm is drawn where it is: the chain to link i has
+    /// i joints (all 7 angles given to each made every forward kinematics
+    /// but the tool's fail, and 7 of the 9 points stayed at the origin).
+    #[test]
+    fn every_link_point_is_drawn_off_the_origin() {
+        for robot in RobotModel::ALL {
+            let cfg = SimConfig::for_robot(robot);
+            let urdf = cfg.urdf();
+            let tool = Chain::from_urdf_file(&urdf, "base_link", "tool_tip").unwrap();
+            let c = robot.nominal_wiping_center();
+            let mut scene = SceneLog::new(&urdf, &tool, &cfg.surface, c).unwrap();
+            let (mut tx, mut rx) = perimo_controller::rtqueue::channel::<LogRecord>(4);
+            scene.push_scene(&mut tx, &robot.home_configuration(), 0);
+            let Some(LogRecord::Scene(r)) = rx.pop() else {
+                panic!("no scene record");
+            };
+            assert_eq!(r.link_count, 9);
+            assert_eq!(r.links[0], [0.0; 3], "{robot}: the base at the origin");
+            for (i, p) in r.links[1..9].iter().enumerate() {
+                let norm = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+                assert!(norm > 1e-3, "{robot}: link point {} at the origin: {p:?}", i + 1);
+            }
+            // The last point is the tool, where the simulator puts it.
+            let tip = tool
+                .forward_kinematics(&robot.home_configuration(), &mut tool.workspace())
+                .unwrap();
+            assert!((r.links[8][2] - tip.translation.z).abs() < 1e-12);
+        }
     }
 }
