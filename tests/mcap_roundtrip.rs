@@ -70,8 +70,9 @@ fn records() -> Vec<LogRecord> {
             }));
             out.push(LogRecord::Coach(CoachRecord {
                 timestamp_ns: t,
+                source: CoachSource::Gesture,
                 gesture: GestureKind::FistPush,
-                hand: Hand::Right,
+                hand: Some(Hand::Right),
                 target: [0.6, 0.1, 0.3],
                 force: [1.0, 0.0, 0.0],
             }));
@@ -283,6 +284,7 @@ fn finished_log_has_channels_schemas_counts_and_matching_payloads() {
                 );
             }
             "/coach" => {
+                assert_eq!(v["source"], "gesture");
                 assert_eq!(v["gesture"], "fist-push");
                 assert_eq!(v["hand"], "right");
             }

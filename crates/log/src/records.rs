@@ -132,14 +132,39 @@ pub struct AdaptationRecord {
 pub struct CoachRecord {
     /// Log time, ns.
     pub timestamp_ns: u64,
-    /// Recognised gesture.
+    /// What the coach did.
+    pub source: CoachSource,
+    /// Recognised gesture ([`GestureKind::None`] for a push or markers).
     pub gesture: GestureKind,
-    /// Gesturing hand.
-    pub hand: Hand,
-    /// Pointed target or hand position used for coupling, m, base frame.
+    /// Gesturing hand, if the recogniser named one.
+    pub hand: Option<Hand>,
+    /// Pointed target (a gesture) or the first marker, m, base frame.
     pub target: [f64; 3],
-    /// Coaching force (physical push), N, base frame.
+    /// Coaching force (a physical push), N, base frame.
     pub force: [f64; 3],
+}
+
+/// What a coach did, in a [`CoachRecord`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CoachSource {
+    /// A physical push on the arm.
+    Push,
+    /// A gesture.
+    Gesture,
+    /// Motion-capture markers (the marker field (27)).
+    Markers,
+}
+
+impl CoachSource {
+    /// `push`, `gesture` or `markers`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            CoachSource::Push => "push",
+            CoachSource::Gesture => "gesture",
+            CoachSource::Markers => "markers",
+        }
+    }
 }
 
 /// Surface geometry, drawn as a thin box.

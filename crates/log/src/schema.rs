@@ -291,11 +291,12 @@ pub(crate) fn adaptation() -> Value {
 pub(crate) fn coach_input() -> Value {
     object(
         "perimo.CoachInput",
-        "A coach input: gesture or push",
+        "A coach input: a push, a gesture or markers",
         json!({
             "timestamp": time("Timestamp"),
+            "source": {"type": "string", "enum": ["push", "gesture", "markers"]},
             "gesture": {"type": "string"},
-            "hand": {"type": "string"},
+            "hand": {"type": ["string", "null"]},
             "target": numbers("Target [x, y, z], m"),
             "force": numbers("Coaching force [x, y, z], N")
         }),

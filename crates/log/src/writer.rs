@@ -286,13 +286,9 @@ impl McapLogger {
                 self.emit(Topic::Adaptation, t, &v)?;
             }
             LogRecord::Coach(r) => {
-                let hand = match r.hand {
-                    Hand::Left => "left",
-                    Hand::Right => "right",
-                };
                 let v = json!({
-                    "timestamp": ts, "gesture": r.gesture.name(), "hand": hand,
-                    "target": r.target, "force": r.force
+                    "timestamp": ts, "source": r.source.name(), "gesture": r.gesture.name(),
+                    "hand": r.hand.map(Hand::name), "target": r.target, "force": r.force
                 });
                 self.emit(Topic::Coach, t, &v)?;
             }

@@ -1,13 +1,14 @@
 //! The log records of a control cycle, as the `wipe` scenario and the daemon
 //! both write them: pushed into the logger's queue, never blocking.
 
+use perimo_adapt::GestureKind;
 use perimo_controller::rtqueue::Producer;
-use perimo_controller::{Controller, Feedback, Output, Phase, Transition};
+use perimo_controller::{Controller, Feedback, Inputs, Output, Phase, Transition};
 use perimo_dmp::PeriodicDmp;
 use perimo_ipc::msg::xyzw_from_wxyz;
 use perimo_log::{
-    AdaptationRecord, ForceRecord, JointStateRecord, LogLevel, LogRecord, MAX_LOG_WEIGHTS,
-    PhaseRecord, PoseRecord, TransitionRecord, WeightsRecord,
+    AdaptationRecord, CoachRecord, CoachSource, ForceRecord, JointStateRecord, LogLevel, LogRecord,
+    MAX_LOG_WEIGHTS, PhaseRecord, PoseRecord, TransitionRecord, WeightsRecord,
 };
 
 use crate::bridge::phase_estimate;
@@ -103,5 +104,53 @@ pub(crate) fn push_weights(
             count: n as u8,
             weights,
         }));
+    }
+}
+
+/// What the coach gave the controller this cycle → `/coach`: the gesture,
+/// the markers (the first one's position), and a push of `push_n` (N, base
+/// frame; zero when there is none or it is not known).
+pub(crate) fn push_coach(
+    tx: &mut Producer<LogRecord>,
+    t_ns: u64,
+    inputs: &Inputs<'_>,
+    push_n: [f64; 3],
+) {
+    let record = |source, gesture, hand, target, force| {
+        LogRecord::Coach(CoachRecord {
+            timestamp_ns: t_ns,
+            source,
+            gesture,
+            hand,
+            target,
+            force,
+        })
+    };
+    if let Some(g) = inputs.gesture {
+        tx.push(record(
+            CoachSource::Gesture,
+            g.kind,
+            g.hand,
+            g.target,
+            [0.0; 3],
+        ));
+    }
+    if let Some(m) = inputs.markers.and_then(<[[f64; 3]]>::first) {
+        tx.push(record(
+            CoachSource::Markers,
+            GestureKind::None,
+            None,
+            *m,
+            [0.0; 3],
+        ));
+    }
+    if push_n != [0.0; 3] {
+        tx.push(record(
+            CoachSource::Push,
+            GestureKind::None,
+            None,
+            [0.0; 3],
+            push_n,
+        ));
     }
 }

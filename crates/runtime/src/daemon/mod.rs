@@ -70,7 +70,7 @@ use crate::Error;
 use crate::bridge::{phase_estimate, sim_config};
 use crate::clock::{Pacer, node_name, unix_now_ns};
 use crate::config::{DaemonConfig, DemoSource, Driver};
-use crate::cycle_log::{ns_of, push_dense, push_transition, push_weights};
+use crate::cycle_log::{ns_of, push_coach, push_dense, push_transition, push_weights};
 use crate::stats::ForcePeriods;
 use inputs::{CoachFeed, DemoFeed, DemoFrom};
 use robot::{ExternalRobot, Robot};
@@ -319,6 +319,18 @@ impl<'a> Daemon<'a> {
             };
             self.controller.step(&self.fb, &inputs, &mut self.out);
             self.counts.steps += 1;
+            if self
+                .counts
+                .steps
+                .is_multiple_of(u64::from(self.cfg.log.every_n_cycles))
+            {
+                push_coach(
+                    &mut self.threads.log_tx,
+                    ns_of(self.fb.time),
+                    &inputs,
+                    [0.0; 3],
+                );
+            }
             self.force_statistics();
         }
         if let Some(tr) = self.out.transition.take() {

@@ -34,7 +34,7 @@ use perimo_sim::{
 };
 
 use crate::bridge::{feedback_from_sim, sim_command, sim_config};
-use crate::cycle_log::{ns_of, push_dense, push_transition, push_weights};
+use crate::cycle_log::{ns_of, push_coach, push_dense, push_transition, push_weights};
 use crate::{CoachSpec, Error, SurfaceSpec};
 use metrics::Trace;
 use scene::SceneLog;
@@ -351,6 +351,9 @@ impl<'a> WipeRun<'a> {
             markers: with_markers.then_some(&markers[..]),
         };
         self.control(&feedback_from_sim(t, &st), &inputs);
+        if self.step_us.len().is_multiple_of(LOG_EVERY) {
+            push_coach(&mut self.log_tx, ns_of(t), &inputs, ext);
+        }
         let cmd = sim_command(&self.out, self.joints.as_mut(), &st.q);
         self.world.step(&cmd)?;
         let st2 = *self.world.state();
@@ -685,4 +688,43 @@ fn start_log(dir: Option<&Path>) -> Result<(Producer<LogRecord>, Option<LoggerTh
     let l = McapLogger::create_with_options(dir.join("run.mcap"), opts)?;
     let thread = LoggerThread::spawn(l, rx, std::time::Duration::from_millis(20))?;
     Ok((tx, Some(thread)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use perimo_log::reader::{Column, read_columns};
+
+    /// A coached run writes what the coach did on `/coach`: the pushes of
+    /// `--coach force`, with their force, inside the coached part of the run.
+    #[test]
+    fn a_coached_run_logs_the_coach() {
+        let dir = std::env::temp_dir().join(format!("perimo-coach-log-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut sc = Scenario::new(
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Flat,
+            Method::ChangeReference,
+        );
+        sc.periods = 2;
+        sc.coach = CoachSpec::Force;
+        sc.out_dir = Some(dir.clone());
+        let r = run_scenario(&sc, None).unwrap();
+        assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
+        let log = read_columns(&dir.join("run.mcap")).unwrap();
+        let coach = log.get("/coach").expect("a /coach topic with messages");
+        let col = |name: &str| &coach.iter().find(|(k, _)| k == name).unwrap().1;
+        let Column::Texts(source) = col("source") else {
+            panic!("source is not text");
+        };
+        assert!(source.iter().all(|s| s == "push"), "{source:?}");
+        let Column::Vectors(force, 3) = col("force") else {
+            panic!("force is not (N, 3)");
+        };
+        // 15 N half-sine pulses along +x.
+        let peak = force.chunks(3).map(|f| f[0]).fold(0.0, f64::max);
+        assert!((peak - 15.0).abs() < 0.5, "peak push {peak} N");
+        assert!(force.chunks(3).all(|f| f[1] == 0.0 && f[2] == 0.0));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -129,7 +129,11 @@ mod tests {
             assert_eq!(r.links[0], [0.0; 3], "{robot}: the base at the origin");
             for (i, p) in r.links[1..9].iter().enumerate() {
                 let norm = p.iter().map(|v| v * v).sum::<f64>().sqrt();
-                assert!(norm > 1e-3, "{robot}: link point {} at the origin: {p:?}", i + 1);
+                assert!(
+                    norm > 1e-3,
+                    "{robot}: link point {} at the origin: {p:?}",
+                    i + 1
+                );
             }
             // The last point is the tool, where the simulator puts it.
             let tip = tool
