@@ -1204,7 +1204,8 @@ def run_wipe(
     released; returns a ``WipeResult``.
     """
 def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]:
-    """Reads a run's MCAP log (or its directory): ``{topic: {field: array}}``, ``log_time`` in s.
+    """Reads a run's MCAP log (or its directory): ``{topic: {field: array}}``, ``log_time`` in s;
+    integer fields (counts, indices) as int64, other numbers as float64.
     """
 def robot_names() -> list[str]:
     """The robot names ``run_wipe`` accepts."""

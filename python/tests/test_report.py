@@ -53,6 +53,9 @@ def test_read_log_gives_numpy_columns_per_topic(run_dir: Path) -> None:
     phase = log["/phase"]
     assert set(phase["controller_phase"]) <= set(perimo.PHASE_NAMES)
     assert phase["controller_phase"][0] == "demonstrate"
+    # Integers stay integers: the period index is int64, the phase float64.
+    assert phase["period_index"].dtype == np.int64 and phase["phi"].dtype == np.float64
+    assert np.all(np.diff(phase["period_index"]) >= 0)
     # Transitions in /log are the metrics' transitions.
     with open(run_dir / "metrics.json") as f:
         metrics = json.load(f)

@@ -13,6 +13,8 @@ use crate::McapLogError;
 #[derive(Debug, Clone)]
 enum Leaf {
     Scalar(f64),
+    /// A JSON integer (kept as one: counts, indices, DOFs).
+    Int(i64),
     Vector(Vec<f64>),
     Text(String),
     Other(Value),
@@ -41,7 +43,10 @@ fn as_xyzw(m: &serde_json::Map<String, Value>) -> Option<Vec<f64>> {
 
 fn flatten(prefix: &str, v: &Value, out: &mut Fields) {
     let leaf = match v {
-        Value::Number(n) => Leaf::Scalar(n.as_f64().unwrap_or(f64::NAN)),
+        Value::Number(n) => match n.as_i64() {
+            Some(i) => Leaf::Int(i),
+            None => Leaf::Scalar(n.as_f64().unwrap_or(f64::NAN)),
+        },
         Value::Bool(b) => Leaf::Scalar(f64::from(u8::from(*b))),
         Value::String(s) => Leaf::Text(s.clone()),
         Value::Array(items) if items.iter().all(Value::is_number) => Leaf::Vector(
@@ -80,6 +85,8 @@ type Fields = Vec<(String, Leaf)>;
 pub enum Column {
     /// One number per message (times as seconds).
     Scalars(Vec<f64>),
+    /// One integer per message (every message's value a JSON integer).
+    Ints(Vec<i64>),
     /// `width` numbers per message, row-major: (data, width).
     Vectors(Vec<f64>, usize),
     /// One string per message.
@@ -98,6 +105,7 @@ fn leaf_value(l: Option<&Leaf>) -> Value {
         Some(Leaf::Scalar(x)) => {
             serde_json::Number::from_f64(*x).map_or(Value::Null, Value::Number)
         }
+        Some(Leaf::Int(i)) => Value::from(*i),
         Some(Leaf::Vector(v)) => Value::Array(
             v.iter()
                 .map(|x| serde_json::Number::from_f64(*x).map_or(Value::Null, Value::Number))
@@ -109,16 +117,26 @@ fn leaf_value(l: Option<&Leaf>) -> Value {
 }
 
 fn column(cells: &[Option<Leaf>]) -> Column {
-    if cells.iter().all(|c| matches!(c, Some(Leaf::Scalar(_)))) {
-        return Column::Scalars(
+    if cells.iter().all(|c| matches!(c, Some(Leaf::Int(_)))) {
+        return Column::Ints(
             cells
                 .iter()
                 .map(|c| match c {
-                    Some(Leaf::Scalar(x)) => *x,
+                    Some(Leaf::Int(i)) => *i,
                     _ => unreachable!("checked above"),
                 })
                 .collect(),
         );
+    }
+    // Numbers of both kinds (an integral float is written as an integer):
+    // floats.
+    let number = |c: &Option<Leaf>| match c {
+        Some(Leaf::Scalar(x)) => Some(*x),
+        Some(Leaf::Int(i)) => Some(*i as f64),
+        _ => None,
+    };
+    if cells.iter().all(|c| number(c).is_some()) {
+        return Column::Scalars(cells.iter().filter_map(number).collect());
     }
     if let Some(Some(Leaf::Vector(first))) = cells.first() {
         let w = first.len();

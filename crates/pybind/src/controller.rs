@@ -393,7 +393,8 @@ pub fn run_fig2<'py>(
 /// Reads a run's MCAP log (`run.mcap`, or the directory holding it), GIL
 /// released while reading. Returns `{topic: {field: array}}`: `log_time`
 /// (s) and every JSON field of the messages, nested names joined with
-/// dots (`pose.position`). Numbers become float64 arrays (N,); number
+/// dots (`pose.position`). Integers (counts, indices) become int64 arrays
+/// (N,), other numbers float64 arrays (N,); number
 /// lists, Foxglove vectors `{x, y, z}` and quaternions `{x, y, z, w}`
 /// (N, k); `{sec, nsec}` times seconds; strings str arrays; anything else
 /// (lists of entities, ragged lists) object arrays of Python values.
@@ -414,6 +415,7 @@ pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> Result<Bound<'py, PyDict
         for (name, col) in cols {
             let arr: Bound<'py, PyAny> = match col {
                 Column::Scalars(v) => PyArray1::from_vec(py, v).into_any(),
+                Column::Ints(v) => PyArray1::from_vec(py, v).into_any(),
                 Column::Vectors(v, w) => {
                     let n = v.len() / w;
                     out2(py, v, n, w).into_any()
