@@ -1,5 +1,5 @@
 //! Faults injected end to end on the built-in simulator, in process: the
-//! loop of `src/scenario.rs` (a [`World`] stepped by a [`Controller`]) with
+//! loop of the `wipe` scenario (`perimo_runtime::wipe`) (a [`World`] stepped by a [`Controller`]) with
 //! the fault put on the [`Feedback`] between the two, or on the world (the
 //! surface removed, dropped or raised, a push on the sponge).
 //!
@@ -98,18 +98,7 @@ impl Rig {
             self.last_demo = Some(t);
             self.next_demo += 1.0 / 120.0;
         }
-        let mut fb = Feedback {
-            time: t,
-            tool_position: st.tool_position,
-            tool_orientation: st.tool_orientation,
-            tool_velocity: [
-                st.tool_velocity[0],
-                st.tool_velocity[1],
-                st.tool_velocity[2],
-            ],
-            wrench: st.wrench_base,
-            q: st.q,
-        };
+        let mut fb = perimo_runtime::bridge::feedback_from_sim(t, &st);
         inject(&mut fb);
         self.c.step(
             &fb,

@@ -1,4 +1,4 @@
-//! Fuzzing the iceoryx2 messages of `src/msg.rs` at the byte level (the
+//! Fuzzing the iceoryx2 messages of `perimo_ipc::msg` at the byte level (the
 //! field-level rules are `tests/transport_msg_validation.rs`):
 //!
 //! - random bytes reinterpreted as each message struct, and valid messages
@@ -45,7 +45,7 @@ fn from_bytes<T: Message>(bytes: &[u8]) -> T {
 
 fn to_bytes<T: Message>(m: &T) -> Vec<u8> {
     // SAFETY: a message is `size_of::<T>()` initialised bytes (no padding,
-    // pinned by the const assertions in src/msg.rs).
+    // pinned by the const assertions in perimo_ipc::msg).
     unsafe { std::slice::from_raw_parts((m as *const T).cast::<u8>(), size_of::<T>()).to_vec() }
 }
 
