@@ -33,7 +33,7 @@ pub enum MotionSpace {
     #[default]
     Task,
     /// The 7 joint angles, coached through `C_q = J† C_y` (eq. (37)), in free
-    /// space. Needs the arm's kinematics: [`Controller::with_kinematics`].
+    /// space. Needs the arm's kinematics: [`Controller::with_kinematics`](crate::Controller::with_kinematics).
     Joint,
 }
 

@@ -47,7 +47,7 @@ pub enum McapLogError {
     },
 }
 
-/// Settings of an [`McapLogger`]; [`Default`] gives the production values.
+/// Settings of an [`McapLogger`](crate::McapLogger); [`Default`] gives the production values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct McapLoggerOptions {
     /// Close a chunk (and flush it to the OS) once this much log time has

@@ -20,7 +20,7 @@ pub const MAX_PATH_POINTS: usize = 4096;
 /// A tool pose (measured or desired).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseRecord {
-    /// Log time, ns (see [`McapLoggerOptions::time_offset_ns`]).
+    /// Log time, ns (see [`McapLoggerOptions::time_offset_ns`](crate::McapLoggerOptions::time_offset_ns)).
     pub timestamp_ns: u64,
     /// Position, m, in frame `world` (the robot base).
     pub position: [f64; 3],

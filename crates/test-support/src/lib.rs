@@ -2,7 +2,7 @@
 //! published):
 //!
 //! - [`alloc`]: a counting global allocator, to prove a step allocation-free;
-//! - [`fixtures`] (feature `controller`): a point robot on an elastic table;
+//! - `fixtures` (feature `controller`): a point robot on an elastic table;
 //! - [`fuzz`]: a seeded proptest configuration and random edits of text files.
 //!
 //! The process helpers (spawning the `perimo` binary) stay in the root

@@ -10,7 +10,7 @@
 //! advances one `dt` per cycle).
 //!
 //! Each cycle:
-//! 1. the robot's state: the built-in [`World`](perimo_sim::World) (driver =
+//! 1. the robot's state: the built-in [`World`] (driver =
 //!    simulator), or the newest valid `RobotStateMsg` (driver = external).
 //!    Without a valid state for `transport.robot_timeout_ms` after the first
 //!    one, the controller goes to hold ("robot driver timed out") and the
