@@ -5,14 +5,17 @@ use perimo_adapt::Method;
 use perimo_controller::ConfigError;
 use perimo_runtime::config::DaemonConfig;
 use perimo_runtime::daemon::{RunOptions, run_daemon, summary_text};
+use perimo_runtime::exit::{self, REFUSED};
 use perimo_runtime::sim_server::{SimServerOptions, run_sim_server};
+use perimo_runtime::wipe::Ending;
 use perimo_runtime::wipe::{Scenario, run_scenario, summary_table};
 use perimo_runtime::{CoachSpec, SurfaceSpec};
+use perimo_runtime::{esay, say};
 use perimo_sim::RobotModel;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 /// perimo: learn a periodic motion from a person, keep a tool in contact with a
 /// surface through force feedback, and be coached by pushes and gestures.
@@ -140,9 +143,15 @@ struct WipeArgs {
     /// Output directory (default runs/<timestamp>/).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Start from a saved skill instead of a demonstration.
+    /// Start from a saved skill instead of a demonstration. It must have
+    /// been learned on this arm, in task space, to the end (see
+    /// --allow-foreign-skill), and stay in the workspace when replayed.
     #[arg(long)]
     skill: Option<PathBuf>,
+    /// Start from --skill even if it was learned on another arm, its file
+    /// does not say, or its learning did not finish.
+    #[arg(long, requires = "skill")]
+    allow_foreign_skill: bool,
     /// Print nothing but the summary.
     #[arg(long)]
     quiet: bool,
@@ -153,9 +162,6 @@ struct WipeArgs {
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
 }
-
-/// Exit code of input refused before anything ran.
-const REFUSED: u8 = 2;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -170,8 +176,14 @@ fn main() -> ExitCode {
 
 /// Prints `error: {e}` and returns the exit code of refused input.
 fn refuse(e: impl std::fmt::Display) -> ExitCode {
-    eprintln!("error: {e}");
+    esay!("error: {e}");
     ExitCode::from(REFUSED)
+}
+
+/// Prints `error: {e}` and returns the exit code the error stands for.
+fn fail(e: &perimo_runtime::Error) -> ExitCode {
+    esay!("error: {e}");
+    ExitCode::from(e.exit_code())
 }
 
 fn gesture_probe(a: ProbeArgs) -> ExitCode {
@@ -185,7 +197,7 @@ fn gesture_probe(a: ProbeArgs) -> ExitCode {
     let t = match Transport::new(&node, TransportConfig::with_prefix(a.prefix.clone())) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!("error: {e}");
+            esay!("error: {e}");
             return ExitCode::FAILURE;
         }
     };
@@ -193,7 +205,7 @@ fn gesture_probe(a: ProbeArgs) -> ExitCode {
     let mut sub = match t.subscriber::<GestureMsg>(u64::MAX / 2) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            esay!("error: {e}");
             return ExitCode::FAILURE;
         }
     };
@@ -222,7 +234,7 @@ fn gesture_probe(a: ProbeArgs) -> ExitCode {
         "rejected": reasons,
         "latency_us": hist.summary(),
     });
-    println!("{out}");
+    say!("{out}");
     ExitCode::SUCCESS
 }
 
@@ -260,6 +272,7 @@ fn scenario_of(a: &WipeArgs) -> Result<Scenario, String> {
     if let Some(p) = &a.skill {
         sc.skill = Some(perimo_dmp::Skill::load(p).map_err(|e| e.to_string())?);
     }
+    sc.allow_foreign_skill = a.allow_foreign_skill;
     sc.validate()
         .map_err(|e| flag_error(&e, a.config.is_some()))?;
     Ok(sc)
@@ -272,6 +285,7 @@ fn flag_error(e: &ConfigError, from_file: bool) -> String {
         "rate_hz" => Some("--rate"),
         "force_target_n" => Some("--force"),
         "periods" => Some("--periods"),
+        "skill" => Some("--skill"),
         _ => None,
     };
     match (flag, from_file) {
@@ -296,19 +310,32 @@ fn wipe(a: WipeArgs) -> ExitCode {
     sc.out_dir = Some(out.clone());
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handler(stop.clone());
+    exit::stop_when_output_closes(stop.clone());
     match run_scenario(&sc, Some(stop.clone())) {
         Ok(r) => {
-            println!("{}", summary_table(&r.metrics, Some(&out)));
-            if stop.load(Ordering::Relaxed) {
-                ExitCode::from(130)
-            } else {
-                ExitCode::SUCCESS
+            say!("{}", summary_table(&r.metrics, Some(&out)));
+            for (e, saved) in &r.write_failures {
+                match saved {
+                    Some(p) => esay!("error: {e} (written to {} instead)", p.display()),
+                    None => esay!("error: {e} (it could not be written anywhere)"),
+                }
             }
+            ExitCode::from(wipe_exit_code(&r.ending, !r.write_failures.is_empty()))
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => fail(&e),
+    }
+}
+
+/// The exit code of a finished `perimo wipe` (README "Exit codes").
+fn wipe_exit_code(ending: &Ending, write_failed: bool) -> u8 {
+    match ending {
+        _ if write_failed => exit::IO_FAILED,
+        Ending::Completed => exit::OK,
+        Ending::TimeLimit => exit::ENDED_EARLY,
+        Ending::Held(_) => exit::HELD,
+        Ending::Stopped if exit::output_closed() => exit::OUTPUT_CLOSED,
+        Ending::Stopped => exit::stopped_by_signal(signal_hook::consts::SIGINT),
+        Ending::Failed(_) => exit::FAILED,
     }
 }
 
@@ -320,15 +347,19 @@ fn install_signal_handler(stop: Arc<AtomicBool>) {
 
 fn config_cmd(a: ConfigArgs) -> ExitCode {
     if a.default {
-        print!("{}", perimo_runtime::config::default_toml());
-        return ExitCode::SUCCESS;
+        exit::out(format_args!("{}", perimo_runtime::config::default_toml()));
+        return if exit::output_closed() {
+            ExitCode::from(exit::IO_FAILED)
+        } else {
+            ExitCode::SUCCESS
+        };
     }
     let Some(path) = a.check else {
         return ExitCode::from(REFUSED);
     };
     match DaemonConfig::load(&path) {
         Ok(_) => {
-            println!("ok");
+            say!("ok");
             ExitCode::SUCCESS
         }
         Err(e) => refuse(format_args!("{}: {e}", path.display())),
@@ -358,6 +389,7 @@ fn run_cmd(a: RunArgs) -> ExitCode {
     };
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handler(stop.clone());
+    exit::stop_when_output_closes(stop.clone());
     let opts = RunOptions {
         duration,
         stop: stop.clone(),
@@ -366,13 +398,21 @@ fn run_cmd(a: RunArgs) -> ExitCode {
     };
     match run_daemon(&cfg, &opts) {
         Ok(s) => {
-            println!("{}", summary_text(&s));
-            ExitCode::SUCCESS
+            say!("{}", summary_text(&s));
+            // A daemon runs until it is stopped: a signal or --duration is
+            // its normal end.
+            let code = if !s.write_failures.is_empty() {
+                exit::IO_FAILED
+            } else if s.final_phase == perimo_controller::Phase::Hold.name() {
+                exit::HELD
+            } else if exit::output_closed() {
+                exit::OUTPUT_CLOSED
+            } else {
+                exit::OK
+            };
+            ExitCode::from(code)
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => fail(&e),
     }
 }
 
@@ -397,23 +437,23 @@ fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
     if let Err(e) = opts.validate() {
         return refuse(e);
     }
-    install_signal_handler(stop);
-    eprintln!(
+    install_signal_handler(stop.clone());
+    exit::stop_when_output_closes(stop);
+    esay!(
         "perimo sim-server: {} at {} Hz on {}/robot/{{state,command}}",
-        opts.robot, opts.rate_hz, opts.prefix
+        opts.robot,
+        opts.rate_hz,
+        opts.prefix
     );
     match run_sim_server(&opts) {
         Ok(s) => {
-            println!(
+            say!(
                 "{}",
                 serde_json::to_string(&s).expect("the summary is plain data")
             );
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => fail(&e),
     }
 }
 

@@ -15,6 +15,36 @@ pub const RATE_RANGE_HZ: RangeInclusive<f64> = 100.0..=2000.0;
 /// The largest desired contact force the controller accepts, N.
 pub const MAX_FORCE_TARGET_N: f64 = 50.0;
 
+/// The largest translational stiffness the controller commands, N/m (the
+/// built-in simulator's impedance law accepts up to this, and a stiffer
+/// wrist than 20 kN/m is beyond the torque-controlled arms it models).
+pub const MAX_STIFFNESS_N_PER_M: f64 = 2.0e4;
+
+/// The largest rotational stiffness the controller commands, N m/rad.
+pub const MAX_STIFFNESS_NM_PER_RAD: f64 = 500.0;
+
+/// How much a kernel of eq. (4) may overlap its neighbour: the value
+/// `Γ_i(c_{i+1}) = exp(h (cos(2π/N) − 1))` of a kernel at the next kernel's
+/// centre must lie in this range. Above it the kernels are so wide that
+/// their normalised mixture (3) is nearly flat and cannot hold the shape of
+/// the motion (`kernel_width = 1e-300` made the arm wipe 0.5 mm instead of
+/// 122 mm); below it they are so narrow that the phase between two centres
+/// is covered by no kernel. The default `h = 2.5 N` gives 0.29 for any N ≥ 10.
+pub const KERNEL_NEIGHBOUR_OVERLAP: RangeInclusive<f64> = 1.0e-6..=0.95;
+
+/// The range of kernel widths `h` that [`KERNEL_NEIGHBOUR_OVERLAP`] allows
+/// for `n` kernels (any width for a single kernel).
+#[must_use]
+pub fn kernel_width_range(n: usize) -> RangeInclusive<f64> {
+    if n < 2 {
+        return f64::MIN_POSITIVE..=f64::MAX;
+    }
+    let gap = 1.0 - (std::f64::consts::TAU / n as f64).cos();
+    let lo = -KERNEL_NEIGHBOUR_OVERLAP.end().ln() / gap;
+    let hi = -KERNEL_NEIGHBOUR_OVERLAP.start().ln() / gap;
+    lo..=hi
+}
+
 /// How the coach's physical push is turned into a coaching error.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -188,6 +218,28 @@ impl ControllerConfig {
         learner
             .validate()
             .map_err(|e| ConfigError::new("learner", e.to_string()))?;
+        let widths = kernel_width_range(self.n_kernels);
+        let h = learner.dmp.width();
+        if !widths.contains(&h) {
+            return Err(ConfigError::new(
+                "learner.dmp.kernel_width",
+                format!(
+                    "{h} is outside [{:.3}, {:.1}] for {} kernels: the kernels of eq. (4) would \
+                     overlap their neighbours {} (allowed: a kernel's value at the next \
+                     kernel's centre in [{}, {}])",
+                    widths.start(),
+                    widths.end(),
+                    self.n_kernels,
+                    if h < *widths.start() {
+                        "almost completely, so the forcing term is flat"
+                    } else {
+                        "too little, leaving gaps between them"
+                    },
+                    KERNEL_NEIGHBOUR_OVERLAP.start(),
+                    KERNEL_NEIGHBOUR_OVERLAP.end(),
+                ),
+            ));
+        }
         let lam = self.adaptation_forgetting_factor;
         if !(lam > 0.0 && lam <= 1.0) {
             return Err(ConfigError::new(
@@ -234,10 +286,26 @@ impl ControllerConfig {
                 ));
             }
         }
-        for &s in &self.stiffness {
-            pos("stiffness", s)?;
+        for (k, &s) in self.stiffness.iter().enumerate() {
+            let (max, unit) = if k < 3 {
+                (MAX_STIFFNESS_N_PER_M, "N/m")
+            } else {
+                (MAX_STIFFNESS_NM_PER_RAD, "N m/rad")
+            };
+            if !(s.is_finite() && s > 0.0 && s <= max) {
+                return Err(ConfigError::new(
+                    &format!("stiffness[{k}]"),
+                    format!("must be in (0, {max}] {unit}, got {s}"),
+                ));
+            }
         }
-        pos("compliant_stiffness", self.compliant_stiffness)?;
+        let c = self.compliant_stiffness;
+        if !(c.is_finite() && c > 0.0 && c <= MAX_STIFFNESS_N_PER_M) {
+            return Err(ConfigError::new(
+                "compliant_stiffness",
+                format!("must be in (0, {MAX_STIFFNESS_N_PER_M}] N/m, got {c}"),
+            ));
+        }
         pos("damping_ratio", self.damping_ratio)?;
         self.force_coaching
             .validate(3)

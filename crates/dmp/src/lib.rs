@@ -34,4 +34,4 @@ pub use learn::{
     learn_offline,
 };
 pub use oscillator::{AdaptiveOscillator, OscillatorConfig};
-pub use skill::{SKILL_FORMAT, SKILL_VERSION, Skill};
+pub use skill::{Origin, SKILL_FORMAT, SKILL_VERSION, Skill};

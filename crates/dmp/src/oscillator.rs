@@ -78,10 +78,12 @@ impl OscillatorConfig {
         positive("max_frequency", self.max_frequency)?;
         positive("max_substep", self.max_substep)?;
         positive("convergence_tolerance", self.convergence_tolerance)?;
-        if self.order > 64 {
+        if self.order == 0 || self.order > 64 {
+            // Order 0 leaves only the mean a_0 of (9): no harmonic whose
+            // phase the oscillator could lock to.
             return Err(DmpError::InvalidParameter {
                 name: "order",
-                reason: format!("at most 64 harmonics, got {}", self.order),
+                reason: format!("must be 1 to 64 harmonics, got {}", self.order),
             });
         }
         if self.min_frequency >= self.max_frequency {

@@ -44,6 +44,28 @@ pub struct Skill {
     /// Optional DOF names (empty, or one per DOF).
     #[serde(default)]
     pub labels: Vec<String>,
+    /// What the skill was learned for, as the program that learned it
+    /// recorded it (absent in files that do not say).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<Origin>,
+}
+
+/// What a skill was learned for: the arm, what its DOFs are, and whether
+/// learning finished. A controller refuses a skill of another arm or space,
+/// or one whose learning did not finish, unless told otherwise: replayed on
+/// the wrong arm, its positions mean something else (an ARMAR-III skill on
+/// the LWR-4 pressed with 33 N within 0.14 s).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Origin {
+    /// The arm, by the name its program gives it (e.g. `kuka-lwr4`).
+    pub robot: String,
+    /// What the DOFs are, by name (e.g. `task`: the tool position x, y, z
+    /// in the arm's base frame; `joint`: its joint angles).
+    pub space: String,
+    /// Whether learning finished (the demonstration converged). False for
+    /// a skill saved because a run ended before that.
+    pub learned: bool,
 }
 
 impl Skill {
@@ -73,6 +95,7 @@ impl Skill {
             start_y,
             start_z,
             labels: Vec::new(),
+            origin: None,
         }
     }
 

@@ -1,8 +1,8 @@
 //! [`LoggerThread`]: the non-real-time thread that drains the control
 //! loop's queue into an [`McapLogger`].
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -30,7 +30,16 @@ use crate::{LogRecord, McapLogError, McapLogStats, McapLogger};
 #[derive(Debug)]
 pub struct LoggerThread {
     stop: Arc<AtomicBool>,
+    failed: Arc<Failure>,
     handle: JoinHandle<Result<McapLogStats, McapLogError>>,
+}
+
+/// Set by the thread when a write fails, so that the loop can say so at
+/// once rather than at [`LoggerThread::finish`].
+#[derive(Debug, Default)]
+struct Failure {
+    flag: AtomicBool,
+    message: Mutex<Option<String>>,
 }
 
 impl LoggerThread {
@@ -42,10 +51,12 @@ impl LoggerThread {
     ) -> Result<LoggerThread, McapLogError> {
         let stop = Arc::new(AtomicBool::new(false));
         let stop_flag = Arc::clone(&stop);
+        let failed = Arc::new(Failure::default());
+        let report = Arc::clone(&failed);
         let handle = std::thread::Builder::new()
             .name("perimo-mcap".to_owned())
             .spawn(move || {
-                loop {
+                let result = (|| loop {
                     let stopping = stop_flag.load(Ordering::Acquire) || queue.is_abandoned();
                     logger.drain(&mut queue)?;
                     if stopping {
@@ -54,10 +65,35 @@ impl LoggerThread {
                         return logger.finish();
                     }
                     std::thread::sleep(poll_period);
+                })();
+                if let Err(e) = &result {
+                    if let Ok(mut m) = report.message.lock() {
+                        *m = Some(e.to_string());
+                    }
+                    report.flag.store(true, Ordering::Release);
                 }
+                result
             })
             .map_err(McapLogError::Spawn)?;
-        Ok(LoggerThread { stop, handle })
+        Ok(LoggerThread {
+            stop,
+            failed,
+            handle,
+        })
+    }
+
+    /// Whether writing has failed (a full disk, a removed directory): the
+    /// thread has stopped and what is queued from then on is dropped. Cheap
+    /// (an atomic load) and allocation-free: a control loop may poll it.
+    #[must_use]
+    pub fn has_failed(&self) -> bool {
+        self.failed.flag.load(Ordering::Acquire)
+    }
+
+    /// What failed, once [`LoggerThread::has_failed`] is true.
+    #[must_use]
+    pub fn failure(&self) -> Option<String> {
+        self.failed.message.lock().ok().and_then(|m| m.clone())
     }
 
     /// Asks the thread to write what is queued, finish the file and exit;

@@ -52,9 +52,14 @@ pub fn joints_of(q: &[f64; MAX_JOINTS], dof: u32) -> [f64; MAX_JOINTS] {
     out
 }
 
+/// The cut-off of the simulated sensor's low-pass filter, Hz.
+pub const SENSOR_LOWPASS_HZ: f64 = 100.0;
+
 /// The simulator of a scenario (and of the daemon's built-in simulator and
 /// the sim-server): `robot` at `rate_hz` with the surface under its wiping
-/// centre, 0.05 N of sensor noise and a 100 Hz low-pass on the sensor.
+/// centre, 0.05 N of sensor noise and a low-pass on the sensor at 100 Hz, or
+/// at a quarter of the rate below 400 Hz (a cut-off must stay below the
+/// Nyquist frequency, half the rate: 100 Hz refused every rate under 200 Hz).
 #[must_use]
 pub fn sim_config(robot: RobotModel, surface: SurfaceSpec, rate_hz: f64, seed: u64) -> SimConfig {
     let mut c = SimConfig::for_robot(robot);
@@ -62,7 +67,7 @@ pub fn sim_config(robot: RobotModel, surface: SurfaceSpec, rate_hz: f64, seed: u
     c.seed = seed;
     c.surface = surface.sim_surface(robot);
     c.sensor.noise_std_n = 0.05;
-    c.sensor.lowpass_cutoff_hz = 100.0;
+    c.sensor.lowpass_cutoff_hz = SENSOR_LOWPASS_HZ.min(rate_hz / 4.0);
     c
 }
 

@@ -37,6 +37,10 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// Input refused before the first step (a skill for another arm, a
+    /// robot prefix or an output directory in use, ...): the reason.
+    #[error("{0}")]
+    Refused(String),
     /// The demonstration did not converge in time.
     #[error("the demonstration did not converge within {0} s")]
     NoConvergence(f64),

@@ -9,6 +9,8 @@
 //! - [`sim_server`]: `perimo sim-server`, the simulator as a robot driver,
 //! - [`config`]: the daemon's TOML configuration file,
 //! - [`spec`]: the surfaces and coaches a scenario names,
+//! - [`skills`]: the checks before a run starts from a skill, saving with a fallback,
+//! - [`exit`]: exit codes, and output that never panics,
 //! - [`stats`]: allocation-free force-error and latency statistics of the loop,
 //! - [`Error`]: what can stop any of them.
 #![warn(missing_docs)]
@@ -19,7 +21,9 @@ pub mod config;
 mod cycle_log;
 pub mod daemon;
 mod error;
+pub mod exit;
 pub mod sim_server;
+pub mod skills;
 pub mod spec;
 pub mod stats;
 pub mod wipe;

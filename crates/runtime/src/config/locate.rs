@@ -171,3 +171,36 @@ pub(super) fn non_finite_value(v: &toml::Value, path: &mut String) -> Option<(St
         _ => None,
     }
 }
+
+/// The first array of `given` (the file as written) whose length differs
+/// from the same key's array in `parsed` (the file as the configuration
+/// read it, serialised again): serde fills a fixed-size array from the
+/// first entries of a longer one and ignores the rest, so a `stiffness` of
+/// 7 entries would pass unnoticed. Returns the key, the given and the
+/// expected length.
+pub(super) fn find_length_mismatch(
+    given: &toml::Table,
+    parsed: &toml::Table,
+    path: &mut String,
+) -> Option<(String, usize, usize)> {
+    for (k, v) in given {
+        let Some(p) = parsed.get(k) else { continue };
+        let len = path.len();
+        if !path.is_empty() {
+            path.push('.');
+        }
+        path.push_str(k);
+        let hit = match (v, p) {
+            (toml::Value::Table(a), toml::Value::Table(b)) => find_length_mismatch(a, b, path),
+            (toml::Value::Array(a), toml::Value::Array(b)) if a.len() != b.len() => {
+                Some((path.clone(), a.len(), b.len()))
+            }
+            _ => None,
+        };
+        if hit.is_some() {
+            return hit;
+        }
+        path.truncate(len);
+    }
+    None
+}

@@ -13,7 +13,7 @@
 //! beside this module): every key, each with a
 //! comment saying what it is and its unit. Parsing ([`DaemonConfig::from_toml_str`])
 //! is strict: every key must be present (except the optional `skill.load`,
-//! `skill.save` and `controller.learner.dmp.kernel_width`), unknown keys,
+//! `skill.save`, `skill.allow_foreign` and `controller.learner.dmp.kernel_width`), unknown keys,
 //! wrong types, values out of range and non-finite numbers (`nan`, `inf`) are
 //! errors, and every error names the dotted key and, where it can be found,
 //! the line.
@@ -21,7 +21,7 @@
 mod locate;
 
 use crate::SurfaceSpec;
-use locate::{de_error, find_non_finite, line_of_key};
+use locate::{de_error, find_length_mismatch, find_non_finite, line_of_key};
 use perimo_adapt::Method;
 use perimo_controller::{ConfigError, ControllerConfig};
 use perimo_sim::RobotModel;
@@ -136,6 +136,10 @@ pub struct SkillSection {
     /// Save the skill here (atomically) when the daemon stops.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub save: Option<PathBuf>,
+    /// Start from `load` even if it was learned on another arm or in
+    /// another space, does not say, or its learning did not finish.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_foreign: bool,
 }
 
 /// The whole file.
@@ -255,6 +259,7 @@ impl Default for DaemonConfig {
             skill: SkillSection {
                 load: None,
                 save: Some(PathBuf::from("runs/daemon/skill.json")),
+                allow_foreign: false,
             },
             controller: ControllerConfig::new(Method::ChangeReference, 500.0),
         }
@@ -287,7 +292,19 @@ impl DaemonConfig {
         }
         // 2. Structure: unknown and missing keys, types.
         let cfg: DaemonConfig = toml::from_str(src).map_err(|e| de_error(src, &e))?;
-        // 3. Ranges.
+        // Arrays of the wrong length (serde reads a prefix of a longer one).
+        let reread: toml::Table =
+            toml::from_str(&cfg.to_toml()).expect("a configuration serialises to valid TOML");
+        path.clear();
+        if let Some((key, given, expected)) = find_length_mismatch(&table, &reread, &mut path) {
+            let line = line_of_key(src, &key);
+            return Err(ConfigFileError::Invalid {
+                key,
+                line,
+                reason: format!("must have {expected} entries, got {given}"),
+            });
+        }
+        // 3. Ranges, and what the run would refuse (the simulator's set-up).
         cfg.validate().map_err(|e| {
             let line = line_of_key(src, &e.key);
             ConfigFileError::Invalid {
@@ -376,6 +393,13 @@ impl DaemonConfig {
         self.controller
             .validate()
             .map_err(|e| ConfigError::new(&format!("controller.{}", e.key), e.reason))?;
+        if self.robot.driver == Driver::Simulator {
+            // What `perimo run` would refuse when it builds the simulator.
+            let r = &self.robot;
+            crate::bridge::sim_config(r.model, r.surface, self.controller.rate_hz, r.seed)
+                .validate()
+                .map_err(|e| ConfigError::new("robot", format!("the simulator refuses it: {e}")))?;
+        }
         Ok(())
     }
 
@@ -456,6 +480,7 @@ mod tests {
         let optional = [
             "skill.load",
             "skill.save",
+            "skill.allow_foreign",
             "controller.learner.dmp.kernel_width",
         ];
         for (key, _) in &documented {

@@ -29,7 +29,7 @@
 //!
 //! The loop stops when the `stop` flag is set (SIGINT, SIGTERM) or after
 //! `--duration`; then the log is finished, the skill saved atomically
-//! ([`Skill::save`]) and `summary.json` written — also when the loop ended
+//! ([`Skill::save`](perimo_dmp::Skill::save)) and `summary.json` written — also when the loop ended
 //! with an error.
 //!
 //! # Allocation
@@ -60,7 +60,6 @@ use perimo_controller::rtqueue::{self, Producer};
 use perimo_controller::{
     Controller, Feedback, Inputs, JointCommander, MAX_JOINTS, Output, Phase, Transition,
 };
-use perimo_dmp::Skill;
 use perimo_ipc::msg::{StateMsg, codes, monotonic_now_ns};
 use perimo_ipc::transport::{Publisher, Transport, TransportConfig};
 use perimo_log::{LogRecord, LoggerThread, McapLogStats, McapLogger, McapLoggerOptions};
@@ -158,7 +157,19 @@ impl<'a> Daemon<'a> {
         let out_dir = &cfg.log.out_dir;
         std::fs::create_dir_all(out_dir).map_err(Error::io(out_dir))?;
         // The controller, from a skill or learning.
-        let loaded = cfg.skill.load.as_ref().map(Skill::load).transpose()?;
+        let loaded = cfg
+            .skill
+            .load
+            .as_deref()
+            .map(|p| {
+                crate::skills::load_checked(
+                    p,
+                    cfg.robot.model,
+                    &cfg.controller,
+                    cfg.skill.allow_foreign,
+                )
+            })
+            .transpose()?;
         let controller = match &loaded {
             Some(s) => Controller::from_skill(cfg.controller.clone(), s)?,
             None => Controller::new(cfg.controller.clone())?,
@@ -424,18 +435,40 @@ impl<'a> Daemon<'a> {
         let _ = th.printer.join();
         let log_records_dropped = th.log_tx.dropped();
         drop(th.log_tx);
-        let stats: McapLogStats = match th.logger {
-            Some(l) => l.finish()?,
+        // Every file is attempted whatever happened to the others: a failed
+        // log does not lose the skill or the summary.
+        let mut write_failures: Vec<String> = Vec::new();
+        let stats: McapLogStats = match th.logger.map(LoggerThread::finish) {
+            Some(Ok(s)) => s,
+            Some(Err(e)) => {
+                write_failures.push(format!("log: {e}"));
+                McapLogStats::default()
+            }
             None => McapLogStats::default(),
         };
         // Learned: loaded, or the demonstration converged (the controller left
         // Demonstrate for Reproduce).
         let skill_learned = self.loaded || self.learned;
-        let skill_saved = save_skill(
-            &self.controller.skill(),
-            cfg.skill.save.as_deref(),
+        let mut skill = self.controller.skill();
+        skill.origin = Some(crate::skills::origin(
+            cfg.robot.model,
+            cfg.controller.space,
             skill_learned,
-        )?;
+        ));
+        let skill_saved = match cfg.skill.save.as_deref() {
+            None => None,
+            Some(p) => {
+                let (saved, err) =
+                    crate::skills::save_with_fallback(&skill, &skill_path(p, skill_learned));
+                if let Some(e) = err {
+                    write_failures.push(match &saved {
+                        Some(f) => format!("{e} (the skill was saved to {} instead)", f.display()),
+                        None => format!("{e} (the skill could not be saved anywhere)"),
+                    });
+                }
+                saved
+            }
+        };
         let transitions = self
             .transition_log
             .iter()
@@ -484,33 +517,36 @@ impl<'a> Daemon<'a> {
             skill_saved,
             skill_learned,
             stopped_by,
+            write_failures: Vec::new(),
         };
         let path = cfg.log.out_dir.join("summary.json");
         let json = serde_json::to_string_pretty(&summary).expect("the summary is plain data");
-        std::fs::write(&path, json + "\n").map_err(Error::io(&path))?;
+        let (saved, err) = crate::skills::write_with_fallback(&(json + "\n"), &path);
+        if let Some(e) = err {
+            write_failures.push(match saved {
+                Some(f) => format!("{e} (the summary was written to {} instead)", f.display()),
+                None => format!("{e} (the summary could not be written anywhere)"),
+            });
+        }
+        let mut summary = summary;
+        summary.write_failures = write_failures;
+        for w in &summary.write_failures {
+            crate::esay!("error: {w}");
+        }
         result.map(|()| summary)
     }
 }
 
-/// Saves the skill to `save` (creating its directory). A skill that was
-/// never learned must not overwrite a good one: it goes beside it, as
-/// `<name>.partial`.
-fn save_skill(skill: &Skill, save: Option<&Path>, learned: bool) -> Result<Option<PathBuf>, Error> {
-    let Some(p) = save else {
-        return Ok(None);
-    };
-    let p = if learned {
-        p.to_path_buf()
+/// Where the skill goes: `save`, or beside it as `<name>.partial` for a
+/// skill that was never learned (it must not overwrite a good one).
+fn skill_path(save: &Path, learned: bool) -> PathBuf {
+    if learned {
+        save.to_path_buf()
     } else {
-        let mut name = p.file_name().unwrap_or_default().to_os_string();
+        let mut name = save.file_name().unwrap_or_default().to_os_string();
         name.push(".partial");
-        p.with_file_name(name)
-    };
-    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
+        save.with_file_name(name)
     }
-    skill.save(&p)?;
-    Ok(Some(p))
 }
 
 /// The state publisher, the MCAP logger and the transition printer.
@@ -547,9 +583,12 @@ fn start_threads(
                 let done = events_rx.is_abandoned();
                 while let Some(tr) = events_rx.pop() {
                     if progress {
-                        eprintln!(
+                        crate::esay!(
                             "[{:8.3} s] {} -> {}: {}",
-                            tr.time, tr.from, tr.to, tr.reason
+                            tr.time,
+                            tr.from,
+                            tr.to,
+                            tr.reason
                         );
                     }
                 }

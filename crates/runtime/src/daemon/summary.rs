@@ -70,6 +70,10 @@ pub struct DaemonSummary {
     pub skill_learned: bool,
     /// `signal`, `duration` or `error: …`.
     pub stopped_by: String,
+    /// Writes that failed at the end (the log, the skill, the summary:
+    /// this file then lies in the system's temporary directory), each with
+    /// where its content went instead. Empty when every write succeeded.
+    pub write_failures: Vec<String>,
 }
 
 /// The summary as a person reads it at the end of `perimo run`.

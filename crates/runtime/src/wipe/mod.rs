@@ -67,6 +67,9 @@ pub struct Scenario {
     pub progress: bool,
     /// Start from this skill instead of a demonstration.
     pub skill: Option<perimo_dmp::Skill>,
+    /// Start from `skill` even if it was learned on another arm, does not
+    /// say, or its learning did not finish ([`crate::skills::check`]).
+    pub allow_foreign_skill: bool,
     /// The robot's URDF, if not the one in the source tree's `robots/`
     /// (e.g. a copy installed with the Python package); same frame names.
     pub urdf_path: Option<PathBuf>,
@@ -89,6 +92,7 @@ impl Scenario {
             demo_frequency_hz: 0.8,
             progress: false,
             skill: None,
+            allow_foreign_skill: false,
             urdf_path: None,
         }
     }
@@ -111,8 +115,9 @@ impl Scenario {
         self.controller.rate_hz
     }
 
-    /// Checks the scenario's own values and the controller's configuration;
-    /// the error names the key.
+    /// Checks the scenario's own values, the controller's configuration,
+    /// the simulator's set-up and the skill: everything the run would
+    /// refuse; the error names the key.
     pub fn validate(&self) -> Result<(), perimo_controller::ConfigError> {
         if !PERIODS_RANGE.contains(&self.periods) {
             return Err(perimo_controller::ConfigError::new(
@@ -125,7 +130,70 @@ impl Scenario {
                 ),
             ));
         }
-        self.controller.validate()
+        self.controller.validate()?;
+        sim_config(self.robot, self.surface, self.rate_hz(), self.seed)
+            .validate()
+            .map_err(|e| {
+                perimo_controller::ConfigError::new(
+                    "robot",
+                    format!("the simulator refuses it: {e}"),
+                )
+            })?;
+        if let Some(skill) = &self.skill {
+            crate::skills::check(
+                skill,
+                self.robot,
+                &self.controller,
+                self.allow_foreign_skill,
+            )
+            .map_err(|r| perimo_controller::ConfigError::new("skill", r))?;
+        }
+        Ok(())
+    }
+
+    /// The longest a run may take, simulated s: the demonstration, then
+    /// every period of the schedule twice over (a slowed-down or
+    /// re-seeking period takes longer), and a minute to find the surface.
+    #[must_use]
+    pub fn time_limit_s(&self) -> f64 {
+        let periods = (self.periods as u64 + 1 + COACH_PERIODS + SETTLE_AFTER_COACH) as f64;
+        let f = match &self.skill {
+            Some(s) => (s.frequency / TAU).min(self.demo_frequency_hz),
+            None => self.demo_frequency_hz,
+        };
+        MAX_DEMO_S + 60.0 + 2.0 * periods / f
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    /// It did all it was asked: the adaptation, the feed-forward check,
+    /// and the coaching if there was a coach.
+    Completed,
+    /// It hit [`Scenario::time_limit_s`] before that.
+    TimeLimit,
+    /// The controller held for safety: the reason.
+    Held(String),
+    /// `stop` was set (a signal, or a closed output).
+    Stopped,
+    /// An error ended it (the simulation diverged, the demonstration did
+    /// not converge): the error. The log, the skill and the metrics are
+    /// written all the same, and [`run_scenario`] returns the error.
+    Failed(String),
+}
+
+impl Ending {
+    /// What `metrics.json` says in `aborted` (`None` when completed).
+    #[must_use]
+    pub fn aborted(&self) -> Option<String> {
+        match self {
+            Ending::Completed => None,
+            Ending::TimeLimit => Some("time limit".into()),
+            Ending::Held(r) => Some(format!("hold: {r}")),
+            Ending::Stopped => Some("stopped by signal".into()),
+            Ending::Failed(e) => Some(format!("error: {e}")),
+        }
     }
 }
 
@@ -150,6 +218,12 @@ pub struct RunResult {
     pub phi: Vec<f64>,
     /// Per step: DMP frequency, Hz.
     pub frequency_hz: Vec<f64>,
+    /// How the run ended.
+    pub ending: Ending,
+    /// Files that could not be written where they belong (`skill.json`,
+    /// `metrics.json`, `run.mcap`): the error, and where the content went
+    /// instead (`None`: nowhere). Empty when every write succeeded.
+    pub write_failures: Vec<(String, Option<PathBuf>)>,
 }
 
 /// The full-scale duration of the demonstration before giving up, s.
@@ -168,16 +242,26 @@ pub fn run_scenario(sc: &Scenario, stop: Option<Arc<AtomicBool>>) -> Result<RunR
     let wall = Instant::now();
     sc.validate()?;
     let mut run = WipeRun::new(sc)?;
-    loop {
+    let failure = loop {
         if stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
-            run.aborted = Some("stopped by signal".into());
-            break;
+            run.ending = Some(Ending::Stopped);
+            break None;
         }
-        if run.cycle()? == Flow::Stop {
-            break;
+        match run.cycle() {
+            Ok(Flow::Continue) => {}
+            Ok(Flow::Stop) => break None,
+            Err(e) => break Some(e),
         }
+    };
+    match failure {
+        // The log is finished, the skill and the metrics written all the same.
+        Some(e) => {
+            run.ending = Some(Ending::Failed(e.to_string()));
+            let _ = run.finish(wall);
+            Err(e)
+        }
+        None => run.finish(wall),
     }
-    run.finish(wall)
 }
 
 /// Whether the run goes on after a cycle.
@@ -242,7 +326,9 @@ struct WipeRun<'a> {
     deadline_misses: u64,
     transitions: Vec<(f64, String, String, String)>,
     trace: Trace,
-    aborted: Option<String>,
+    ending: Option<Ending>,
+    time_limit_s: f64,
+    log_failure_said: bool,
     contact_time: Option<f64>,
     first_contact_peak: f64,
     learned_omega: f64,
@@ -311,7 +397,9 @@ impl<'a> WipeRun<'a> {
             deadline_misses: 0,
             transitions: Vec::new(),
             trace: Trace::default(),
-            aborted: None,
+            ending: None,
+            time_limit_s: sc.time_limit_s(),
+            log_failure_said: false,
             contact_time: None,
             first_contact_peak: 0.0,
             learned_omega,
@@ -366,8 +454,8 @@ impl<'a> WipeRun<'a> {
         if flow == Flow::Stop || self.controller.phase() == Phase::Hold {
             return Ok(Flow::Stop);
         }
-        if st2.time > MAX_DEMO_S + 200.0 {
-            self.aborted = Some("time limit".into());
+        if st2.time > self.time_limit_s {
+            self.ending = Some(Ending::TimeLimit);
             return Ok(Flow::Stop);
         }
         Ok(Flow::Continue)
@@ -458,9 +546,12 @@ impl<'a> WipeRun<'a> {
         ));
         push_transition(&mut self.log_tx, tr);
         if self.sc.progress {
-            eprintln!(
+            crate::esay!(
                 "[{:7.2} s] {} -> {}: {}",
-                tr.time, tr.from, tr.to, tr.reason
+                tr.time,
+                tr.from,
+                tr.to,
+                tr.reason
             );
         }
         if tr.to == Phase::Reproduce {
@@ -470,7 +561,7 @@ impl<'a> WipeRun<'a> {
             self.contact_time = Some(tr.time);
         }
         if tr.to == Phase::Hold {
-            self.aborted = Some(format!("hold: {}", tr.reason));
+            self.ending = Some(Ending::Held(tr.reason.to_string()));
         }
     }
 
@@ -510,6 +601,17 @@ impl<'a> WipeRun<'a> {
         }
         if k.is_multiple_of(SCENE_EVERY) {
             self.scene.push_scene(&mut self.log_tx, &st.q, t_ns);
+            // A failed log write (a full disk) is said when it happens.
+            if !self.log_failure_said
+                && let Some(l) = self.logger.as_ref().filter(|l| l.has_failed())
+            {
+                self.log_failure_said = true;
+                crate::esay!(
+                    "error: log: {} (at t = {:.2} s; the run goes on, run.mcap ends here)",
+                    l.failure().unwrap_or_default(),
+                    st.time
+                );
+            }
         }
     }
 
@@ -546,7 +648,7 @@ impl<'a> WipeRun<'a> {
         let total = self.sc.periods.max(1) as u64;
         let width = 20;
         let k = (adapted.min(total) * width / total) as usize;
-        eprintln!(
+        crate::esay!(
             "[{}{}] period {:3}  {:>12}  |F-F0| mean {:5.2} N  rms {:5.2} N  contact {:5.1} %",
             "#".repeat(k),
             ".".repeat(width as usize - k),
@@ -608,6 +710,7 @@ impl<'a> WipeRun<'a> {
     /// The metrics, the skill, and the files of the run.
     fn finish(mut self, wall: Instant) -> Result<RunResult, Error> {
         let sc = self.sc;
+        let ending = self.ending.take().unwrap_or(Ending::Completed);
         if sc.coach == CoachSpec::Gesture {
             self.schedule.coaching.slow_down_ratio = self.schedule.min_freq_ratio;
         }
@@ -640,18 +743,34 @@ impl<'a> WipeRun<'a> {
             log_records_dropped: self.log_tx.dropped(),
             simulated_s: self.world.time(),
             wall_s: wall.elapsed().as_secs_f64(),
-            aborted: self.aborted,
+            aborted: ending.aborted(),
         };
-        let skill = self.controller.skill();
+        let mut skill = self.controller.skill();
+        // Learned: from a demonstration that converged, or from a skill.
+        skill.origin = Some(crate::skills::origin(
+            sc.robot,
+            sc.controller.space,
+            self.learned_omega > 0.0,
+        ));
+        // Every file is attempted whatever happened to the others.
+        let mut write_failures = Vec::new();
         drop(self.log_tx);
-        if let Some(lt) = self.logger {
-            lt.finish()?;
+        if let Some(lt) = self.logger
+            && let Err(e) = lt.finish()
+        {
+            write_failures.push((format!("log: {e}"), None));
         }
         if let Some(dir) = &sc.out_dir {
-            skill.save(dir.join("skill.json"))?;
+            let (saved, err) = crate::skills::save_with_fallback(&skill, &dir.join("skill.json"));
+            if let Some(e) = err {
+                write_failures.push((e.to_string(), saved));
+            }
             let json = serde_json::to_string_pretty(&metrics).expect("metrics are plain data");
-            let path = dir.join("metrics.json");
-            std::fs::write(&path, json + "\n").map_err(Error::io(&path))?;
+            let (saved, err) =
+                crate::skills::write_with_fallback(&(json + "\n"), &dir.join("metrics.json"));
+            if let Some(e) = err {
+                write_failures.push((e.to_string(), saved));
+            }
         }
         let t = self.trace;
         Ok(RunResult {
@@ -664,6 +783,8 @@ impl<'a> WipeRun<'a> {
             phase: t.phase,
             phi: t.phi,
             frequency_hz: t.freq,
+            ending,
+            write_failures,
         })
     }
 }
