@@ -125,7 +125,7 @@ struct WipeArgs {
     /// [default: change-reference, or the --config file's].
     #[arg(long)]
     method: Option<Method>,
-    /// Desired contact force, N, in (0, 50] [default: 6, or the --config file's].
+    /// Desired contact force, N, in [1, 35] (at least the contact threshold) [default: 6, or the --config file's].
     #[arg(long)]
     force: Option<f64>,
     /// Periods of adaptation after contact, 1..=1000.

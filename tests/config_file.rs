@@ -387,3 +387,92 @@ fn wipe_takes_the_controller_from_a_config_file() {
     assert!(peak > 7.5, "peak {peak} N with 40 % modulation");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// What `perimo run` would refuse, `config --check` refuses, naming the key
+/// and its line: the semantic bounds (kernel width, oscillator order,
+/// stiffness), the length of every array, and the simulator's set-up.
+#[test]
+fn check_refuses_what_run_would_refuse() {
+    for (table, from, to, key, why) in [
+        (
+            "controller",
+            "stiffness",
+            "stiffness = [1e300, 2000.0, 2000.0, 150.0, 150.0, 150.0]",
+            "controller.stiffness[0]",
+            "20000",
+        ),
+        (
+            "controller",
+            "stiffness",
+            "stiffness = [2000.0, 2000.0, 2000.0, 150.0, 150.0, 1e4]",
+            "controller.stiffness[5]",
+            "500",
+        ),
+        (
+            "controller",
+            "stiffness",
+            "stiffness = [2000.0, 2000.0, 2000.0, 150.0, 150.0, 150.0, 1.0]",
+            "controller.stiffness",
+            "must have 6 entries, got 7",
+        ),
+        (
+            "controller",
+            "workspace_min",
+            "workspace_min = [-1.5, -1.5, -1.5, 1, 2, 3, 4, 5]",
+            "controller.workspace_min",
+            "must have 3 entries, got 8",
+        ),
+        (
+            "controller",
+            "workspace_max",
+            &format!("workspace_max = [{}]", vec!["1.0"; 100].join(", ")),
+            "controller.workspace_max",
+            "must have 3 entries, got 100",
+        ),
+        (
+            "controller.learner.dmp",
+            "# kernel_width",
+            "kernel_width = 1e-300",
+            "controller.learner.dmp.kernel_width",
+            "flat",
+        ),
+        (
+            "controller.learner.dmp",
+            "# kernel_width",
+            "kernel_width = 1e6",
+            "controller.learner.dmp.kernel_width",
+            "gaps",
+        ),
+        (
+            "controller.learner.oscillator",
+            "order",
+            "order = 0",
+            "controller.learner",
+            "order",
+        ),
+        (
+            "controller",
+            "compliant_stiffness",
+            "compliant_stiffness = 1e9",
+            "controller.compliant_stiffness",
+            "20000",
+        ),
+    ] {
+        let text = edit(table, from, to);
+        let (k, line, reason) = invalid(&text);
+        assert_eq!(k, key, "{to}: {reason}");
+        assert!(reason.contains(why), "{to}: {reason}");
+        if k != "controller.learner" {
+            assert_eq!(line, Some(line_of(&text, to)), "{to}");
+        }
+        let (code, out, err) = check_cli("semantic", &text);
+        assert_eq!(code, 2, "{to}: {out}{err}");
+        assert!(err.contains(key), "{to}: {err}");
+    }
+    // Every documented rate runs: the sensor's low-pass follows the rate
+    // (100 Hz would be above the Nyquist frequency of 150 Hz).
+    for rate in ["100.0", "150.0", "199.0", "2000.0"] {
+        let text = edit("controller", "rate_hz", &format!("rate_hz = {rate}"));
+        DaemonConfig::from_toml_str(&text).unwrap_or_else(|e| panic!("{rate}: {e}"));
+    }
+}

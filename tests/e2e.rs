@@ -12,6 +12,7 @@ static A: perimo_test_support::alloc::Counting = perimo_test_support::alloc::Cou
 
 mod support;
 
+mod cli_exits;
 mod config_file;
 mod controller_alloc;
 mod controller_safety;

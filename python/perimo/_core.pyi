@@ -1199,9 +1199,11 @@ def run_wipe(
     seed: int = 1,
     out_dir: Optional[_Path] = None,
     skill: Union[Skill, _Path, None] = None,
+    allow_foreign_skill: bool = False,
 ) -> WipeResult:
     """Runs the ``perimo wipe`` scenario with the CLI's defaults (``force`` N, ``rate`` Hz), GIL
-    released; returns a ``WipeResult``.
+    released; returns a ``WipeResult``. ``skill`` must have been learned on this arm to the end,
+    unless ``allow_foreign_skill``. A file that cannot be written gives a RuntimeWarning.
     """
 def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]:
     """Reads a run's MCAP log (or its directory): ``{topic: {field: array}}``, ``log_time`` in s;

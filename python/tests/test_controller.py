@@ -182,6 +182,8 @@ def test_starting_from_a_skill_skips_the_demonstration(short_run: perimo.WipeRes
         ({"force": 0.0}, "force"),
         ({"force": -1.0}, "force"),
         ({"force": 51.0}, "force"),
+        ({"force": 36.0}, "force"),
+        ({"force": 0.5}, "force"),
         ({"force": float("nan")}, "force"),
         ({"rate": 50.0}, "rate"),
         ({"rate": float("inf")}, "rate"),
@@ -205,6 +207,14 @@ def test_an_unwritable_out_dir_raises_file_error(tmp_path: Path) -> None:
     with pytest.raises(perimo.FileError) as e:
         perimo.run_wipe(periods=1, coach="none", out_dir=blocker / "run")
     assert e.value.path is not None and "a-file" in e.value.path
+
+
+def test_a_skill_that_does_not_say_its_arm_is_refused_unless_allowed() -> None:
+    """A skill from the Python API records no arm: run_wipe refuses it up
+    front, as `perimo wipe --skill` does, unless allow_foreign_skill."""
+    learned = perimo.Skill.from_dmp(perimo.PeriodicDmp(3, 40))
+    with pytest.raises(perimo.InvalidParameterError, match="does not say which arm"):
+        perimo.run_wipe(periods=1, coach="none", skill=learned)
 
 
 def test_a_missing_skill_file_raises_file_error(tmp_path: Path) -> None:

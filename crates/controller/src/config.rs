@@ -12,8 +12,11 @@ use std::ops::RangeInclusive;
 /// rate, for the CLI, the configuration file and Python alike.
 pub const RATE_RANGE_HZ: RangeInclusive<f64> = 100.0..=2000.0;
 
-/// The largest desired contact force the controller accepts, N.
-pub const MAX_FORCE_TARGET_N: f64 = 50.0;
+/// The largest desired contact force the controller accepts, N. At 50 N
+/// every preset arm ended in a hold (the sponge bottoms out and the force
+/// passes 3 F_0 on impact); 35 N runs to the end on all three
+/// (`benches/option_grid.py`).
+pub const MAX_FORCE_TARGET_N: f64 = 35.0;
 
 /// The largest translational stiffness the controller commands, N/m (the
 /// built-in simulator's impedance law accepts up to this, and a stiffer
@@ -261,6 +264,19 @@ impl ControllerConfig {
             return Err(ConfigError::new(
                 "force_modulation",
                 format!("must be in [0, 1), got {}", self.force_modulation),
+            ));
+        }
+        // A desired force the contact detection cannot see is a contact
+        // the controller keeps losing (1e-9 N re-sought it every period).
+        let lowest = self.force_target_n * (1.0 - self.force_modulation);
+        let threshold = self.adaptation.contact_threshold_n;
+        if lowest < threshold {
+            return Err(ConfigError::new(
+                "force_target_n",
+                format!(
+                    "the desired force ({lowest} N at its lowest) must be at least the contact \
+                     threshold adaptation.contact_threshold_n = {threshold} N"
+                ),
             ));
         }
         self.adaptation

@@ -150,7 +150,10 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
 /// The defaults are those of `perimo wipe`, except `out_dir`: None writes
 /// nothing; a directory gets run.mcap, metrics.json and skill.json, as the
 /// CLI's `--out`. `skill` (a Skill or a skill file) starts from a learned
-/// skill instead of a demonstration, as `--skill`. Ctrl-C stops the run
+/// skill instead of a demonstration, as `--skill`; it must have been
+/// learned on this arm to the end, unless `allow_foreign_skill` (as
+/// `--allow-foreign-skill`). A file that cannot be written gives a
+/// RuntimeWarning naming where its content went instead. Ctrl-C stops the run
 /// (the log is finished) and raises KeyboardInterrupt.
 #[pyfunction]
 #[pyo3(signature = (
@@ -164,6 +167,7 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
     seed=1,
     out_dir=None,
     skill=None,
+    allow_foreign_skill=false,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run_wipe(
@@ -178,6 +182,7 @@ pub fn run_wipe(
     seed: i128,
     out_dir: Option<PathBuf>,
     skill: Option<&Bound<'_, PyAny>>,
+    allow_foreign_skill: bool,
 ) -> Result<PyWipeResult> {
     let robot = parsed(robot.parse::<perimo_sim::RobotModel>(), "robot")?;
     let surface = parsed(surface.parse::<SurfaceSpec>(), "surface")?;
@@ -213,6 +218,7 @@ pub fn run_wipe(
     sc.seed = seed;
     sc.out_dir = out_dir.clone();
     sc.skill = start_skill;
+    sc.allow_foreign_skill = allow_foreign_skill;
     // The checks of `perimo wipe`: the scenario's own, with the argument's name.
     sc.validate().map_err(|e| {
         let arg = match e.key.as_str() {
@@ -223,6 +229,17 @@ pub fn run_wipe(
         Error::Param(format!("`{arg}` {}", e.reason))
     })?;
     let run = run_interruptible(py, sc)?;
+    // A file that could not be written is not worth the result: warn, and
+    // say where its content went.
+    for (e, saved) in &run.write_failures {
+        let msg = match saved {
+            Some(p) => format!("{e} (written to {} instead)", p.display()),
+            None => format!("{e} (it could not be written anywhere)"),
+        };
+        let cat = py.get_type::<pyo3::exceptions::PyRuntimeWarning>();
+        let msg = std::ffi::CString::new(msg).unwrap_or_default();
+        PyErr::warn(py, &cat, &msg, 1)?;
+    }
     let metrics = serde_json::to_value(&run.metrics)
         .map_err(|e| Error::Param(format!("cannot convert the metrics: {e}")))?;
     Ok(PyWipeResult {

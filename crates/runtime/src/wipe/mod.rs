@@ -130,7 +130,7 @@ impl Scenario {
                 ),
             ));
         }
-        self.controller.validate()?;
+        self.effective_controller().validate()?;
         sim_config(self.robot, self.surface, self.rate_hz(), self.seed)
             .validate()
             .map_err(|e| {
@@ -149,6 +149,17 @@ impl Scenario {
             .map_err(|r| perimo_controller::ConfigError::new("skill", r))?;
         }
         Ok(())
+    }
+
+    /// The controller the run uses: [`Scenario::controller`] with the force
+    /// limit raised to at least 3 F_0, so that a large desired force is not
+    /// refused for the default limit of 30 N (the limit guards against an
+    /// impact, well above what the contact is asked to hold).
+    #[must_use]
+    pub fn effective_controller(&self) -> ControllerConfig {
+        let mut c = self.controller.clone();
+        c.force_limit_n = c.force_limit_n.max(3.0 * c.force_target_n);
+        c
     }
 
     /// The longest a run may take, simulated s: the demonstration, then
@@ -338,8 +349,7 @@ struct WipeRun<'a> {
 impl<'a> WipeRun<'a> {
     /// The simulator, the controller, the person and the log of `sc`.
     fn new(sc: &'a Scenario) -> Result<Self, Error> {
-        let mut ccfg = sc.controller.clone();
-        ccfg.force_limit_n = ccfg.force_limit_n.max(3.0 * sc.force_n());
+        let ccfg = sc.effective_controller();
         let mut sim_cfg = sim_config(sc.robot, sc.surface, sc.rate_hz(), sc.seed);
         if let Some(p) = &sc.urdf_path {
             sim_cfg.urdf_path = Some(p.clone());
@@ -493,7 +503,7 @@ impl<'a> WipeRun<'a> {
         markers: &mut [[f64; 3]; 2],
     ) -> ([f64; 3], Option<GestureFrame>, bool) {
         let k = match self.schedule.stage {
-            Stage::Coaching { start } => self.controller.adapted_periods().saturating_sub(start),
+            Stage::Coaching { start } => self.controller.dmp().periods().saturating_sub(start),
             _ => 0,
         };
         let frac = self.controller.dmp().phase() / TAU;
@@ -662,6 +672,11 @@ impl<'a> WipeRun<'a> {
 
     fn advance_schedule(&mut self, time: f64) -> Flow {
         let adapted = self.controller.adapted_periods();
+        // The stages after adaptation count DMP periods, not adapted ones:
+        // a period that loses contact (the feed-forward check after too
+        // few periods) starts the adaptation's count again, and the stage
+        // would then never end.
+        let period = self.controller.dmp().periods();
         let omega = self.controller.dmp().frequency();
         let s = &mut self.schedule;
         match s.stage {
@@ -671,11 +686,11 @@ impl<'a> WipeRun<'a> {
                 self.trace.mark_final(self.sc.rate_hz(), omega);
                 self.controller.set_feedback(false);
                 s.stage = Stage::FeedForward {
-                    start: adapted,
+                    start: period,
                     time,
                 };
             }
-            Stage::FeedForward { start, time } if adapted > start => {
+            Stage::FeedForward { start, time } if period > start => {
                 s.ff_rms = self.trace.rms_after(time);
                 self.controller.set_feedback(true);
                 if self.sc.coach == CoachSpec::None {
@@ -684,12 +699,12 @@ impl<'a> WipeRun<'a> {
                 let dmp = self.controller.dmp();
                 s.before_coach = coach::limit_cycle(dmp);
                 s.goal_before = [dmp.goal()[0], dmp.goal()[1], dmp.goal()[2]];
-                s.stage = Stage::Coaching { start: adapted };
+                s.stage = Stage::Coaching { start: period };
             }
-            Stage::Coaching { start } if adapted >= start + COACH_PERIODS => {
-                s.stage = Stage::Settling { start: adapted };
+            Stage::Coaching { start } if period >= start + COACH_PERIODS => {
+                s.stage = Stage::Settling { start: period };
             }
-            Stage::Settling { start } if adapted >= start + SETTLE_AFTER_COACH => {
+            Stage::Settling { start } if period >= start + SETTLE_AFTER_COACH => {
                 let dmp = self.controller.dmp();
                 let after = coach::limit_cycle(dmp);
                 coach::fill_coaching(
