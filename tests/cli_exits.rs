@@ -212,3 +212,32 @@ fn exit_codes_tell_how_the_run_ended() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A log that cannot grow (the file-size limit of `ulimit -f`, as a full
+/// disk: writes fail with EFBIG) is reported while the run goes on; the
+/// skill and the metrics are still written, and the exit code is 5.
+#[test]
+fn a_log_write_that_fails_mid_run_is_said_at_once_and_the_rest_is_kept() {
+    let dir = scratch("fsize");
+    // SIGXFSZ ignored (so the write fails instead of killing the process),
+    // files capped at 300 KiB: run.mcap reaches it within seconds.
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 300; exec {BIN} wipe --coach none --surface flat \
+         --periods 2 --out {}",
+        dir.display()
+    );
+    let o = Command::new("bash").args(["-c", &script]).output().unwrap();
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(5), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let lines: Vec<&str> = err.lines().collect();
+    let said = lines
+        .iter()
+        .position(|l| l.starts_with("error: log:") && l.contains("the run goes on"))
+        .unwrap_or_else(|| panic!("the failure was not said while running:\n{err}"));
+    // Said before the run's last period line, not at the end.
+    let last_period = lines.iter().rposition(|l| l.contains(" period ")).unwrap();
+    assert!(said < last_period, "{err}");
+    assert!(dir.join("skill.json").exists() && dir.join("metrics.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -187,7 +187,8 @@ fn killing_the_sim_server_makes_the_daemon_hold_within_the_timeout() {
     );
     run.signal(libc::SIGTERM);
     let status = run.wait_for(Duration::from_secs(15));
-    assert!(status.success(), "{status:?}\n{}", outputs(&dir));
+    // Exit code 4: it ended holding for safety.
+    assert_eq!(status.code(), Some(4), "{status:?}\n{}", outputs(&dir));
     let sm = summary(&dir);
     assert_eq!(sm["final_phase"], "hold");
     assert_eq!(sm["hold_reason"], "robot driver timed out");

@@ -143,7 +143,25 @@ fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
     // by reproducing it.
     let dir2 = scratch(TAG, "sigint-load");
     let p2 = prefix(TAG, "sigint-load");
-    let load = format!("load = {:?}", saved_path.display().to_string());
+    let mut load = format!("load = {:?}", saved_path.display().to_string());
+    let learned = saved
+        .origin
+        .as_ref()
+        .expect("the daemon records the origin")
+        .learned;
+    assert_eq!(learned, sm["skill_learned"] == true, "{sm}");
+    if !learned {
+        // A partial skill is refused before the first step, unless allowed.
+        let cfg2 = write_config(&dir2, &p2, &[("save", load.clone())]);
+        let status = spawn_run(&dir2, &cfg2, Some(1.5)).wait_for(Duration::from_secs(30));
+        assert_eq!(status.code(), Some(2), "{}", outputs(&dir2));
+        assert!(
+            outputs(&dir2).contains("did not finish"),
+            "{}",
+            outputs(&dir2)
+        );
+        load += "\nallow_foreign = true";
+    }
     let cfg2 = write_config(&dir2, &p2, &[("save", load)]);
     let (_t2, mut sub2) = state_subscriber(TAG, "sigint-load", &p2);
     let mut run2 = spawn_run(&dir2, &cfg2, Some(1.5));
@@ -157,11 +175,14 @@ fn sigint_finishes_the_log_and_saves_a_skill_that_a_second_run_loads() {
         saved.frequency
     );
     let status = run2.wait_for(Duration::from_secs(30));
-    assert!(status.success(), "{status:?}\n{}", outputs(&dir2));
+    // A partial skill, allowed, may well end in a hold (exit 4): the
+    // reason it is refused by default.
+    let ok = status.success() || (!learned && status.code() == Some(4));
+    assert!(ok, "{status:?}\n{}", outputs(&dir2));
     let sm2 = summary(&dir2);
     assert_eq!(sm2["demo_source"], "skill");
     assert_eq!(sm2["demo_samples"], 0);
-    assert_eq!(sm2["skill_learned"], true);
+    assert_eq!(sm2["skill_learned"], true); // loaded
     assert_eq!(
         sm2["skill_saved"],
         Value::Null,

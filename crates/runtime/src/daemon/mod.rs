@@ -144,6 +144,7 @@ struct Daemon<'a> {
     counts: Counts,
     wall: Instant,
     stopped_by: String,
+    log_failure_said: bool,
 }
 
 /// ms to ns.
@@ -256,6 +257,7 @@ impl<'a> Daemon<'a> {
             counts: Counts::default(),
             wall: Instant::now(),
             stopped_by: "signal".into(),
+            log_failure_said: false,
         })
     }
 
@@ -415,6 +417,17 @@ impl<'a> Daemon<'a> {
         if dmp.periods() != self.last_period && self.controller.phase() != Phase::Demonstrate {
             self.last_period = dmp.periods();
             push_weights(&mut th.log_tx, dmp, self.last_period, t_ns);
+            // A failed log write (a full disk) is said when it happens, once.
+            if !self.log_failure_said
+                && let Some(l) = th.logger.as_ref().filter(|l| l.has_failed())
+            {
+                self.log_failure_said = true;
+                crate::esay!(
+                    "error: log: {} (at t = {:.2} s; the daemon goes on, run.mcap ends here)",
+                    l.failure().unwrap_or_default(),
+                    fb.time
+                );
+            }
         }
     }
 
