@@ -5,7 +5,9 @@
 //! The services, under a prefix (default `perimo`):
 //! - the robot protocol: `{prefix}/robot/state` ([`msg::RobotStateMsg`],
 //!   from the driver) and `{prefix}/robot/command` ([`msg::RobotCommandMsg`],
-//!   from the controller);
+//!   from the controller), each with one publisher at most: one driver
+//!   serves a robot and one controller commands it
+//!   ([`msg::Message::SINGLE_PUBLISHER`]);
 //! - the coach and demonstrator: `{prefix}/coach/gesture`,
 //!   `{prefix}/coach/markers`, `{prefix}/demo/pose`;
 //! - the controller's state: `{prefix}/state`.

@@ -29,6 +29,28 @@
 //! runs or several daemons on one machine use distinct prefixes such as
 //! `perimo/<instance>`.
 //!
+//! # One publisher: who owns a robot
+//!
+//! The robot protocol's services ([`Message::SINGLE_PUBLISHER`]:
+//! `{prefix}/robot/command` and `{prefix}/robot/state`) are opened, by
+//! publishers and subscribers alike, with `max_publishers(1)`: iceoryx2
+//! itself then refuses a second publisher, so one controller commands a
+//! robot and one driver serves it. [`Transport::publisher`] turns that
+//! refusal into [`TransportError::Owned`], naming the node (and pid) that
+//! holds the slot. Two facts of iceoryx2 0.10 this relies on:
+//!
+//! - `max_publishers` is fixed when a service is created; opening it asks
+//!   for *at least* that many (`DoesNotSupportRequestedAmountOfPublishers`
+//!   if the service has fewer). A robot service that another tool created
+//!   with more slots would therefore open fine and admit two publishers: it
+//!   is refused ([`TransportError::NotSinglePublisher`]).
+//! - A dead owner's slot is no lock-out: iceoryx2 removes dead nodes' ports
+//!   when a node is created and when a service is opened
+//!   (`cleanup_dead_nodes_on_creation`, `cleanup_dead_nodes_on_open`), and
+//!   [`Transport::publisher`] cleans the service up once more and retries
+//!   before it reports the slot as owned. A node counts as dead as soon as
+//!   its process is gone (its monitoring token is a file lock).
+//!
 //! # Threads
 //!
 //! The ports use iceoryx2's `ipc_threadsafe` service variant: it shares the
@@ -59,8 +81,11 @@ use core::marker::PhantomData;
 
 use iceoryx2::node::{Node, NodeBuilder, NodeState, NodeView};
 use iceoryx2::port::backpressure_strategy::BackpressureStrategy;
+use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::{LoanError, SendError};
 use iceoryx2::prelude::{CallbackProgression, NodeName, ServiceName, SignalHandlingMode};
+use iceoryx2::service::port_factory::PortFactory as _;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 
 use crate::msg::{Message, RejectReason};
 
@@ -108,6 +133,30 @@ pub enum TransportError {
         #[source]
         source: iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
     },
+    /// The service takes one publisher and has one: another process owns
+    /// it (a second controller for one robot, or a second driver).
+    #[error("{service} already has its one publisher{}", owner_text(owner))]
+    Owned {
+        /// The service name.
+        service: String,
+        /// Who holds the slot, e.g. `node "perimo-daemon-4242" (pid 4242)`,
+        /// if iceoryx2 could tell.
+        owner: Option<String>,
+    },
+    /// A single-publisher service ([`Message::SINGLE_PUBLISHER`]) exists
+    /// with more publisher slots (another tool created it): it cannot
+    /// guarantee one owner, so it is not used.
+    #[error(
+        "{service} exists with {max_publishers} publisher slots, not 1 (created by another \
+         tool or an older perimo): it cannot guarantee one owner; stop the processes using \
+         it, or use another prefix"
+    )]
+    NotSinglePublisher {
+        /// The service name.
+        service: String,
+        /// Its publisher slots.
+        max_publishers: usize,
+    },
     /// The publisher port could not be created.
     #[error("cannot create a publisher on {service:?}: {source}")]
     Publisher {
@@ -135,6 +184,13 @@ pub enum TransportError {
     Send(SendError),
 }
 
+fn owner_text(owner: &Option<String>) -> String {
+    owner
+        .as_ref()
+        .map(|o| format!(", held by {o}"))
+        .unwrap_or_default()
+}
+
 /// Settings of a [`Transport`]; [`Default`] gives the production values.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TransportConfig {
@@ -147,7 +203,9 @@ pub struct TransportConfig {
     pub subscriber_buffer_size: usize,
     /// Samples a late-joining subscriber receives from the past; default 0.
     pub history_size: usize,
-    /// Publishers per service; default 2 (iceoryx2's default).
+    /// Publishers per service; default 2 (iceoryx2's default). Not for the
+    /// robot protocol's services, which always take one
+    /// ([`Message::SINGLE_PUBLISHER`]).
     pub max_publishers: usize,
     /// Subscribers per service; default 8.
     pub max_subscribers: usize,
@@ -249,13 +307,7 @@ impl Transport {
 
     fn open_service<T: Message>(
         &self,
-    ) -> Result<
-        (
-            String,
-            iceoryx2::service::port_factory::publish_subscribe::PortFactory<IpcService, T, ()>,
-        ),
-        TransportError,
-    > {
+    ) -> Result<(String, PortFactory<IpcService, T, ()>), TransportError> {
         let service = self.service_name::<T>();
         let name =
             ServiceName::new(&service).map_err(|source| TransportError::InvalidServiceName {
@@ -263,6 +315,11 @@ impl Transport {
                 source,
             })?;
         let c = &self.config;
+        let max_publishers = if T::SINGLE_PUBLISHER {
+            1
+        } else {
+            c.max_publishers.max(1)
+        };
         let factory = self
             .node
             .service_builder(&name)
@@ -270,7 +327,7 @@ impl Transport {
             .enable_safe_overflow(true)
             .subscriber_max_buffer_size(c.subscriber_buffer_size.max(1))
             .history_size(c.history_size)
-            .max_publishers(c.max_publishers.max(1))
+            .max_publishers(max_publishers)
             .max_subscribers(c.max_subscribers.max(1))
             .max_nodes(c.max_nodes.max(1))
             .open_or_create()
@@ -278,20 +335,55 @@ impl Transport {
                 service: service.clone(),
                 source,
             })?;
+        // Opening asks for at least one slot: a service created with more
+        // would admit a second owner.
+        let slots = factory.static_config().max_publishers();
+        if T::SINGLE_PUBLISHER && slots != 1 {
+            return Err(TransportError::NotSinglePublisher {
+                service,
+                max_publishers: slots,
+            });
+        }
         Ok((service, factory))
     }
 
     /// Creates a publisher for `T` on `{prefix}/{T::SERVICE}`.
+    ///
+    /// When the service's publisher slots are taken, the dead nodes of the
+    /// service are removed and the creation retried once: a process that
+    /// died holding a slot does not keep it. A single-publisher service
+    /// ([`Message::SINGLE_PUBLISHER`]) whose slot a live process holds gives
+    /// [`TransportError::Owned`], naming that process.
     pub fn publisher<T: Message>(&self) -> Result<Publisher<T>, TransportError> {
         let (service, factory) = self.open_service::<T>()?;
-        let port = factory
-            .publisher_builder()
-            .backpressure_strategy(BackpressureStrategy::DiscardData)
-            .create()
-            .map_err(|source| TransportError::Publisher {
-                service: service.clone(),
-                source,
-            })?;
+        let create = || {
+            factory
+                .publisher_builder()
+                .backpressure_strategy(BackpressureStrategy::DiscardData)
+                .create()
+        };
+        let port = match create() {
+            Err(PublisherCreateError::ExceedsMaxSupportedPublishers) => {
+                let _ = factory.try_cleanup_dead_nodes();
+                create()
+            }
+            other => other,
+        };
+        let port = match port {
+            Ok(p) => p,
+            Err(PublisherCreateError::ExceedsMaxSupportedPublishers) if T::SINGLE_PUBLISHER => {
+                return Err(TransportError::Owned {
+                    owner: publisher_owners(&factory),
+                    service,
+                });
+            }
+            Err(source) => {
+                return Err(TransportError::Publisher {
+                    service: service.clone(),
+                    source,
+                });
+            }
+        };
         Ok(Publisher {
             port,
             service,
@@ -351,6 +443,39 @@ impl Transport {
         });
         n
     }
+}
+
+/// The nodes of the publishers of a service, e.g. `node
+/// "perimo-daemon-4242" (pid 4242)`; `None` if iceoryx2 cannot tell.
+fn publisher_owners<T: Message>(factory: &PortFactory<IpcService, T, ()>) -> Option<String> {
+    let mut ids = Vec::new();
+    factory.dynamic_config().list_publishers(|d| {
+        ids.push(d.node_id);
+        CallbackProgression::Continue
+    });
+    let mut owners = Vec::new();
+    let describe = |view: &dyn NodeView, state: &str| match view.details() {
+        Some(d) => format!(
+            "node {:?} (pid {}{state})",
+            d.name().as_str(),
+            d.process_id().value()
+        ),
+        None => format!("a node{state}"),
+    };
+    let _ = factory.nodes(|node| {
+        match &node {
+            NodeState::Alive(v) if ids.contains(v.id()) => owners.push(describe(v, "")),
+            NodeState::Dead(v) if ids.contains(v.id()) => {
+                owners.push(describe(v, ", dead, its port not yet removed"));
+            }
+            NodeState::Inaccessible(id) if ids.contains(id) => {
+                owners.push("a node of another user".to_owned());
+            }
+            _ => {}
+        }
+        CallbackProgression::Continue
+    });
+    (!owners.is_empty()).then(|| owners.join(", "))
 }
 
 /// Counters of a [`Publisher`].
@@ -527,5 +652,118 @@ impl<T: Message> Subscriber<T> {
     #[must_use]
     pub fn max_age_ns(&self) -> u64 {
         self.max_age_ns
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::{GestureMsg, RobotCommandMsg, RobotStateMsg};
+
+    fn transport(prefix: &str, node: &str) -> Transport {
+        let name = format!("perimo-test-{node}-{}", std::process::id());
+        Transport::new(&name, TransportConfig::with_prefix(prefix)).unwrap()
+    }
+
+    fn prefix(test: &str) -> String {
+        format!("perimo/test-ipc-{}-{test}", std::process::id())
+    }
+
+    /// The robot protocol's services take one publisher: a second one, from
+    /// another node, is refused naming the first node and its pid; once the
+    /// first is gone the slot is free. Other services take several.
+    #[test]
+    fn a_robot_service_takes_one_publisher_and_names_the_owner() {
+        let p = prefix("owned");
+        let a = transport(&p, "owner");
+        let b = transport(&p, "second");
+        let first = a.publisher::<RobotCommandMsg>().unwrap();
+        // A subscriber opens the service all the same.
+        let _sub = b.subscriber::<RobotCommandMsg>(1_000_000).unwrap();
+        match b.publisher::<RobotCommandMsg>() {
+            Err(TransportError::Owned { service, owner }) => {
+                assert_eq!(service, format!("{p}/robot/command"));
+                let owner = owner.expect("the owner is known");
+                let expected = format!(
+                    "node \"perimo-test-owner-{0}\" (pid {0})",
+                    std::process::id()
+                );
+                assert_eq!(owner, expected);
+            }
+            other => panic!("{other:?}"),
+        }
+        let e = b.publisher::<RobotCommandMsg>().unwrap_err().to_string();
+        assert!(e.contains("already has its one publisher"), "{e}");
+        drop(first);
+        b.publisher::<RobotCommandMsg>().unwrap();
+        // Independent services: the state has its own slot.
+        let _state = a.publisher::<RobotStateMsg>().unwrap();
+        assert!(b.publisher::<RobotStateMsg>().is_err());
+        // Not the robot protocol: two publishers.
+        let _g1 = a.publisher::<GestureMsg>().unwrap();
+        let _g2 = b.publisher::<GestureMsg>().unwrap();
+    }
+
+    /// iceoryx2 fixes max_publishers at creation and checks only "at least"
+    /// on open: asking for 2 where 1 exists fails, asking for 1 where 2
+    /// exist succeeds (and would admit two owners), so a robot service
+    /// created elsewhere with more slots is refused.
+    #[test]
+    fn a_robot_service_with_more_publisher_slots_is_refused() {
+        // Created by us (1 slot), opened by a tool that wants 2: iceoryx2 refuses.
+        let p = prefix("slots-ours");
+        let ours = transport(&p, "ours");
+        let _pub = ours.publisher::<RobotStateMsg>().unwrap();
+        let name = ServiceName::new(&format!("{p}/robot/state")).unwrap();
+        let opened = ours
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<RobotStateMsg>()
+            .max_publishers(2)
+            .open_or_create();
+        assert!(
+            matches!(
+                opened,
+                Err(iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::DoesNotSupportRequestedAmountOfPublishers
+                ))
+            ),
+            "{:?}",
+            opened.err()
+        );
+
+        // Created by another tool with 2 slots (and room for all else perimo
+        // asks for): opening it
+        // for 1 would succeed in iceoryx2, so perimo checks and refuses.
+        let p = prefix("slots-foreign");
+        let foreign = transport(&p, "foreign");
+        let name = ServiceName::new(&format!("{p}/robot/command")).unwrap();
+        let _service = foreign
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<RobotCommandMsg>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(8)
+            .max_subscribers(16)
+            .max_nodes(32)
+            .max_publishers(2)
+            .create()
+            .unwrap();
+        let t = transport(&p, "perimo");
+        for e in [
+            t.publisher::<RobotCommandMsg>().unwrap_err(),
+            t.subscriber::<RobotCommandMsg>(1_000_000).unwrap_err(),
+        ] {
+            assert!(
+                matches!(
+                    e,
+                    TransportError::NotSinglePublisher {
+                        max_publishers: 2,
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
+        }
     }
 }

@@ -252,6 +252,13 @@ pub trait Message: Copy + Debug + ZeroCopySend + Send + 'static {
     /// The iceoryx2 type name (equal to the `#[type_name]` attribute); a
     /// Python ctypes mirror returns it from its `type_name()` static method.
     const TYPE_NAME: &'static str;
+    /// Whether the service takes one publisher at most: true for the robot
+    /// protocol, whose `robot/command` has one controller and whose
+    /// `robot/state` has one driver. The [`transport`](crate::transport)
+    /// opens such a service with `max_publishers(1)` (whatever
+    /// `TransportConfig::max_publishers`), refuses one that exists with more
+    /// publisher slots, and refuses a second publisher, naming the first.
+    const SINGLE_PUBLISHER: bool = false;
 
     /// The sender's CLOCK_MONOTONIC sampling time in ns.
     fn timestamp_ns(&self) -> u64;

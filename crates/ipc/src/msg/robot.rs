@@ -137,6 +137,7 @@ impl Default for RobotStateMsg {
 impl Message for RobotStateMsg {
     const SERVICE: &'static str = "robot/state";
     const TYPE_NAME: &'static str = "perimo::RobotStateMsg";
+    const SINGLE_PUBLISHER: bool = true;
 
     fn timestamp_ns(&self) -> u64 {
         self.timestamp_ns
@@ -210,6 +211,7 @@ impl Default for RobotCommandMsg {
 impl Message for RobotCommandMsg {
     const SERVICE: &'static str = "robot/command";
     const TYPE_NAME: &'static str = "perimo::RobotCommandMsg";
+    const SINGLE_PUBLISHER: bool = true;
 
     fn timestamp_ns(&self) -> u64 {
         self.timestamp_ns
