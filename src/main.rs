@@ -65,7 +65,8 @@ struct RunArgs {
     /// The configuration file (see `perimo config --default`).
     #[arg(long, value_name = "FILE")]
     config: PathBuf,
-    /// Stop cleanly after this many seconds (default: run until SIGINT/SIGTERM).
+    /// Stop cleanly after this many seconds (default: run until SIGINT,
+    /// SIGTERM, SIGHUP or SIGQUIT).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
     /// Print only the summary, no phase transitions.
@@ -105,7 +106,8 @@ struct SimServerArgs {
     /// position-controlled ones at their joint angles), ms.
     #[arg(long, default_value_t = 200.0)]
     watchdog_ms: f64,
-    /// Stop cleanly after this many seconds (default: run until SIGINT/SIGTERM).
+    /// Stop cleanly after this many seconds (default: run until SIGINT,
+    /// SIGTERM, SIGHUP or SIGQUIT).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
 }
@@ -137,9 +139,13 @@ struct WipeArgs {
     /// Seed of the simulated noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output directory (default runs/<timestamp>/).
+    /// Output directory (default runs/<timestamp>/). Refused if another
+    /// running process writes into it, or if it holds an earlier run.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the earlier run in --out (its run.mcap, metrics.json, summary.json).
+    #[arg(long)]
+    overwrite: bool,
     /// Start from a saved skill instead of a demonstration.
     #[arg(long)]
     skill: Option<PathBuf>,
@@ -294,6 +300,7 @@ fn wipe(a: WipeArgs) -> ExitCode {
         PathBuf::from("runs").join(format!("{secs}"))
     });
     sc.out_dir = Some(out.clone());
+    sc.overwrite = a.overwrite;
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handler(stop.clone());
     match run_scenario(&sc, Some(stop.clone())) {
@@ -305,17 +312,30 @@ fn wipe(a: WipeArgs) -> ExitCode {
                 ExitCode::SUCCESS
             }
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => failed(&e),
     }
 }
 
-/// SIGINT and SIGTERM set `stop`; the scenario then finishes its log and saves the skill.
+/// Prints `error: {e}` and returns the exit code: that of refused input
+/// when the run was refused before it started (the robot or the output
+/// directory is another process's), else failure.
+fn failed(e: &perimo_runtime::Error) -> ExitCode {
+    eprintln!("error: {e}");
+    if e.is_refusal() {
+        ExitCode::from(REFUSED)
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+/// SIGINT, SIGTERM, SIGHUP (the terminal closed) and SIGQUIT (Ctrl-\) set
+/// `stop`: the run then finishes its log, saves the skill and writes its
+/// summary, whichever ended it.
 fn install_signal_handler(stop: Arc<AtomicBool>) {
-    let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, stop.clone());
-    let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, stop);
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+    for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
+        let _ = signal_hook::flag::register(sig, stop.clone());
+    }
 }
 
 fn config_cmd(a: ConfigArgs) -> ExitCode {
@@ -369,10 +389,7 @@ fn run_cmd(a: RunArgs) -> ExitCode {
             println!("{}", summary_text(&s));
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => failed(&e),
     }
 }
 
@@ -410,10 +427,7 @@ fn sim_server_cmd(a: SimServerArgs) -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+        Err(e) => failed(&e),
     }
 }
 

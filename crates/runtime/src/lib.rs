@@ -8,6 +8,8 @@
 //! - [`daemon`]: `perimo run`, the fixed-rate daemon,
 //! - [`sim_server`]: `perimo sim-server`, the simulator as a robot driver,
 //! - [`config`]: the daemon's TOML configuration file,
+//! - [`out_dir`]: a run's output directory, held by one process and never
+//!   overwritten silently,
 //! - [`spec`]: the surfaces and coaches a scenario names,
 //! - [`stats`]: allocation-free force-error and latency statistics of the loop,
 //! - [`Error`]: what can stop any of them.
@@ -19,10 +21,11 @@ pub mod config;
 mod cycle_log;
 pub mod daemon;
 mod error;
+pub mod out_dir;
 pub mod sim_server;
 pub mod spec;
 pub mod stats;
 pub mod wipe;
 
-pub use error::Error;
+pub use error::{Error, Role};
 pub use spec::{CoachSpec, SurfaceSpec};

@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::bridge::sim_config;
 use crate::clock::{Pacer, node_name};
-use crate::{Error, SurfaceSpec};
+use crate::{Error, Role, SurfaceSpec};
 
 /// Settings of `perimo sim-server`.
 #[derive(Debug, Clone)]
@@ -39,7 +39,7 @@ pub struct SimServerOptions {
     pub watchdog_ms: f64,
     /// Stop after this long; `None` runs until `stop`.
     pub duration: Option<Duration>,
-    /// Set by SIGINT/SIGTERM.
+    /// Set by SIGINT, SIGTERM, SIGHUP, SIGQUIT.
     pub stop: Arc<AtomicBool>,
 }
 
@@ -109,7 +109,12 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, Error> {
         &node_name("sim-server"),
         TransportConfig::with_prefix(o.prefix.clone()),
     )?;
-    let mut state_pub = transport.publisher::<RobotStateMsg>()?;
+    // One driver per robot: the state service's one publisher slot, claimed
+    // before any other port (a second sim-server on the prefix is refused
+    // here, and the first one's daemon never sees its states).
+    let mut state_pub = transport
+        .publisher::<RobotStateMsg>()
+        .map_err(Error::claim(&o.prefix, Role::Driver))?;
     let mut cmd_sub =
         transport.subscriber::<RobotCommandMsg>((o.command_max_age_ms * 1e6) as u64)?;
     let s0 = *world.state();

@@ -124,6 +124,11 @@ pub struct LogSection {
     pub every_n_cycles: u32,
     /// Capacity of the queue from the control loop to the logger thread, records.
     pub queue_capacity: usize,
+    /// Replace an earlier run's files in `out_dir` (`run.mcap`,
+    /// `summary.json`, `metrics.json`); without it such a directory is
+    /// refused. Optional, default false.
+    #[serde(default)]
+    pub overwrite: bool,
 }
 
 /// `[skill]`.
@@ -251,6 +256,7 @@ impl Default for DaemonConfig {
                 mcap: true,
                 every_n_cycles: 4,
                 queue_capacity: 1 << 14,
+                overwrite: false,
             },
             skill: SkillSection {
                 load: None,

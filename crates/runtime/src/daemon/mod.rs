@@ -27,7 +27,14 @@
 //!    thread (never blocking; a full queue drops and counts). Phase
 //!    transitions go through a third queue to a thread that prints them.
 //!
-//! The loop stops when the `stop` flag is set (SIGINT, SIGTERM) or after
+//! # Ownership
+//!
+//! Before anything else the daemon claims its robot: the one publisher slot
+//! of `{prefix}/robot/command` (held unused with the built-in simulator),
+//! so a second daemon on the prefix is refused ([`Error::Owned`]) without
+//! disturbing the first; then its `log.out_dir` ([`OutDir`]).
+//!
+//! The loop stops when the `stop` flag is set (SIGINT, SIGTERM, SIGHUP, SIGQUIT) or after
 //! `--duration`; then the log is finished, the skill saved atomically
 //! ([`Skill::save`]) and `summary.json` written — also when the loop ended
 //! with an error.
@@ -61,17 +68,18 @@ use perimo_controller::{
     Controller, Feedback, Inputs, JointCommander, MAX_JOINTS, Output, Phase, Transition,
 };
 use perimo_dmp::Skill;
-use perimo_ipc::msg::{StateMsg, codes, monotonic_now_ns};
+use perimo_ipc::msg::{RobotCommandMsg, StateMsg, codes, monotonic_now_ns};
 use perimo_ipc::transport::{Publisher, Transport, TransportConfig};
 use perimo_log::{LogRecord, LoggerThread, McapLogStats, McapLogger, McapLoggerOptions};
 use perimo_sim::{ControlMode, Demonstrator, WipingPattern, World};
 
-use crate::Error;
 use crate::bridge::{phase_estimate, sim_config};
 use crate::clock::{Pacer, node_name, unix_now_ns};
 use crate::config::{DaemonConfig, DemoSource, Driver};
 use crate::cycle_log::{ns_of, push_coach, push_dense, push_transition, push_weights};
+use crate::out_dir::OutDir;
 use crate::stats::ForcePeriods;
+use crate::{Error, Role};
 use inputs::{CoachFeed, DemoFeed, DemoFrom};
 use robot::{ExternalRobot, Robot};
 
@@ -80,7 +88,8 @@ use robot::{ExternalRobot, Robot};
 pub struct RunOptions {
     /// Stop after this much wall-clock time (`--duration`); `None` runs until `stop`.
     pub duration: Option<Duration>,
-    /// Set by the signal handler (SIGINT, SIGTERM): the loop stops at the next cycle.
+    /// Set by the signal handler (SIGINT, SIGTERM, SIGHUP, SIGQUIT): the
+    /// loop stops at the next cycle.
     pub stop: Arc<AtomicBool>,
     /// Print phase transitions to stderr (from a non-real-time thread).
     pub progress: bool,
@@ -134,6 +143,12 @@ struct Daemon<'a> {
     threads: Threads,
     /// The iceoryx2 node of the ports above (kept alive with them).
     _transport: Transport,
+    /// With the built-in simulator: the robot's command service's one
+    /// publisher slot, held (never published on) so that no second
+    /// controller runs on this prefix. (An external robot's `cmd` holds it.)
+    _robot_claim: Option<Publisher<RobotCommandMsg>>,
+    /// `log.out_dir`, held until the summary is written.
+    _out_dir: OutDir,
     out: Output,
     fb: Feedback,
     qd: [f64; MAX_JOINTS],
@@ -155,8 +170,25 @@ fn ms(v: f64) -> u64 {
 impl<'a> Daemon<'a> {
     /// The controller, the robot, the ports and the threads of `cfg`.
     fn start(cfg: &'a DaemonConfig, opts: &RunOptions) -> Result<Self, Error> {
-        let out_dir = &cfg.log.out_dir;
-        std::fs::create_dir_all(out_dir).map_err(Error::io(out_dir))?;
+        // First the robot: one controller per robot. The command service's
+        // one publisher slot is claimed before any other port exists, with
+        // the built-in simulator too; a second daemon on this prefix is
+        // refused here, before it has touched anything.
+        let transport = Transport::new(
+            &node_name("daemon"),
+            TransportConfig::with_prefix(cfg.transport.prefix.clone()),
+        )?;
+        let cmd = transport
+            .publisher::<RobotCommandMsg>()
+            .map_err(Error::claim(&cfg.transport.prefix, Role::Controller))?;
+        // Then the output directory: one process at a time, no finished run
+        // overwritten unless log.overwrite.
+        let out_dir = OutDir::claim(
+            &cfg.log.out_dir,
+            cfg.log.overwrite,
+            "set log.overwrite = true",
+            "perimo run",
+        )?;
         // The controller, from a skill or learning.
         let loaded = cfg.skill.load.as_ref().map(Skill::load).transpose()?;
         let controller = match &loaded {
@@ -180,10 +212,6 @@ impl<'a> Daemon<'a> {
             None
         };
 
-        let transport = Transport::new(
-            &node_name("daemon"),
-            TransportConfig::with_prefix(cfg.transport.prefix.clone()),
-        )?;
         let t = &cfg.transport;
         let coach = CoachFeed::new(
             transport.subscriber(ms(t.gesture_max_age_ms))?,
@@ -192,14 +220,20 @@ impl<'a> Daemon<'a> {
             ms(t.markers_max_age_ms),
         );
         let robot_timeout_ns = ms(t.robot_timeout_ms);
-        let robot = match cfg.robot.driver {
-            Driver::Simulator => Robot::Sim(Box::new(World::new(sim_cfg.clone())?)),
-            Driver::External => Robot::External(Box::new(ExternalRobot::new(
-                transport.publisher()?,
-                // A state older than the timeout is as good as none.
-                transport.subscriber(robot_timeout_ns)?,
-                &chain,
-            ))),
+        let (robot, robot_claim) = match cfg.robot.driver {
+            Driver::Simulator => (
+                Robot::Sim(Box::new(World::new(sim_cfg.clone())?)),
+                Some(cmd),
+            ),
+            Driver::External => (
+                Robot::External(Box::new(ExternalRobot::new(
+                    cmd,
+                    // A state older than the timeout is as good as none.
+                    transport.subscriber(robot_timeout_ns)?,
+                    &chain,
+                ))),
+                None,
+            ),
         };
         // The built-in demonstrator: a left–right wipe 3 cm above the wiping centre.
         let c = model.nominal_wiping_center();
@@ -233,6 +267,8 @@ impl<'a> Daemon<'a> {
             demo,
             threads,
             _transport: transport,
+            _robot_claim: robot_claim,
+            _out_dir: out_dir,
             out: Output::default(),
             fb: Feedback::default(),
             qd: [0.0; MAX_JOINTS],

@@ -35,6 +35,7 @@ use perimo_sim::{
 
 use crate::bridge::{feedback_from_sim, sim_command, sim_config};
 use crate::cycle_log::{ns_of, push_coach, push_dense, push_transition, push_weights};
+use crate::out_dir::OutDir;
 use crate::{CoachSpec, Error, SurfaceSpec};
 use metrics::Trace;
 use scene::SceneLog;
@@ -56,8 +57,12 @@ pub struct Scenario {
     pub coach: CoachSpec,
     /// Seed of the demonstrator's and the sensor's noise.
     pub seed: u64,
-    /// Output directory (run.mcap, metrics.json, skill.json); `None` writes nothing.
+    /// Output directory (run.mcap, metrics.json, skill.json); `None` writes
+    /// nothing. Held by this run alone, and refused if it holds an earlier
+    /// run (see [`crate::out_dir`]) unless `overwrite`.
     pub out_dir: Option<PathBuf>,
+    /// Replace an earlier run's files in `out_dir` (`perimo wipe --overwrite`).
+    pub overwrite: bool,
     /// The controller's configuration: the method (`adaptation.method`),
     /// the desired force (`force_target_n`) and the rate (`rate_hz`) too.
     pub controller: ControllerConfig,
@@ -85,6 +90,7 @@ impl Scenario {
             coach: CoachSpec::None,
             seed: 1,
             out_dir: None,
+            overwrite: false,
             controller: ControllerConfig::new(method, 500.0),
             demo_frequency_hz: 0.8,
             progress: false,
@@ -236,6 +242,8 @@ struct WipeRun<'a> {
     coaches: Coaches,
     log_tx: Producer<LogRecord>,
     logger: Option<LoggerThread>,
+    /// `out_dir`, held until the last file is written.
+    _out_dir: Option<OutDir>,
     scene: SceneLog,
     out: Output,
     step_us: Vec<f64>,
@@ -280,7 +288,7 @@ impl<'a> WipeRun<'a> {
             sc.demo_frequency_hz,
         )?
         .with_imperfections(0.03, 20.0, 0.001, 120.0, sc.seed)?;
-        let (log_tx, logger) = start_log(sc.out_dir.as_deref())?;
+        let (log_tx, logger, out_dir) = start_log(sc.out_dir.as_deref(), sc.overwrite)?;
         let scene = SceneLog::new(&sim_cfg.urdf(), &chain, &sim_cfg.surface, c)?;
         // From a skill the controller starts in Reproduce: the skill's frequency.
         let learned_omega = if sc.skill.is_some() {
@@ -305,6 +313,7 @@ impl<'a> WipeRun<'a> {
             },
             log_tx,
             logger,
+            _out_dir: out_dir,
             scene,
             out: Output::default(),
             step_us: Vec::with_capacity(200_000),
@@ -668,16 +677,21 @@ impl<'a> WipeRun<'a> {
     }
 }
 
-/// The log queue, and its logger thread writing `dir/run.mcap` (none
-/// without a directory: the queue then only counts what it drops).
-fn start_log(dir: Option<&Path>) -> Result<(Producer<LogRecord>, Option<LoggerThread>), Error> {
+/// The log queue, its logger thread writing `dir/run.mcap` and `dir` held
+/// for this run (none without a directory: the queue then only counts what
+/// it drops).
+#[allow(clippy::type_complexity)]
+fn start_log(
+    dir: Option<&Path>,
+    overwrite: bool,
+) -> Result<(Producer<LogRecord>, Option<LoggerThread>, Option<OutDir>), Error> {
     let (tx, rx) = rtqueue::channel::<LogRecord>(1 << 14);
     let Some(dir) = dir else {
         // Nobody reads: the queue fills and counts what it drops.
         drop(rx);
-        return Ok((tx, None));
+        return Ok((tx, None, None));
     };
-    std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
+    let held = OutDir::claim(dir, overwrite, "pass --overwrite", "perimo wipe")?;
     let opts = McapLoggerOptions {
         joint_names: perimo_sim::JOINT_NAMES
             .iter()
@@ -687,7 +701,7 @@ fn start_log(dir: Option<&Path>) -> Result<(Producer<LogRecord>, Option<LoggerTh
     };
     let l = McapLogger::create_with_options(dir.join("run.mcap"), opts)?;
     let thread = LoggerThread::spawn(l, rx, std::time::Duration::from_millis(20))?;
-    Ok((tx, Some(thread)))
+    Ok((tx, Some(thread), Some(held)))
 }
 
 #[cfg(test)]
