@@ -11,4 +11,5 @@ mod support;
 mod daemon_external;
 mod daemon_sim;
 mod fault_daemon;
+mod ownership;
 mod soak;
