@@ -68,7 +68,8 @@ struct RunArgs {
     /// The configuration file (see `perimo config --default`).
     #[arg(long, value_name = "FILE")]
     config: PathBuf,
-    /// Stop cleanly after this many seconds (default: run until SIGINT/SIGTERM).
+    /// Stop cleanly after this many seconds (default: run until SIGINT,
+    /// SIGTERM, SIGHUP or SIGQUIT).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
     /// Print only the summary, no phase transitions.
@@ -108,7 +109,8 @@ struct SimServerArgs {
     /// position-controlled ones at their joint angles), ms.
     #[arg(long, default_value_t = 200.0)]
     watchdog_ms: f64,
-    /// Stop cleanly after this many seconds (default: run until SIGINT/SIGTERM).
+    /// Stop cleanly after this many seconds (default: run until SIGINT,
+    /// SIGTERM, SIGHUP or SIGQUIT).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
 }
@@ -140,9 +142,13 @@ struct WipeArgs {
     /// Seed of the simulated noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output directory (default runs/<timestamp>/).
+    /// Output directory (default runs/<timestamp>/). Refused if another
+    /// running process writes into it, or if it holds an earlier run.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the earlier run in --out (its run.mcap, metrics.json, summary.json).
+    #[arg(long)]
+    overwrite: bool,
     /// Start from a saved skill instead of a demonstration. It must have
     /// been learned on this arm, in task space, to the end (see
     /// --allow-foreign-skill), and stay in the workspace when replayed.
@@ -308,6 +314,7 @@ fn wipe(a: WipeArgs) -> ExitCode {
         PathBuf::from("runs").join(format!("{secs}"))
     });
     sc.out_dir = Some(out.clone());
+    sc.overwrite = a.overwrite;
     let stop = Arc::new(AtomicBool::new(false));
     install_signal_handler(stop.clone());
     exit::stop_when_output_closes(stop.clone());
@@ -334,16 +341,32 @@ fn wipe_exit_code(ending: &Ending, write_failed: bool) -> u8 {
         Ending::TimeLimit => exit::ENDED_EARLY,
         Ending::Held(_) => exit::HELD,
         Ending::Stopped if exit::output_closed() => exit::OUTPUT_CLOSED,
-        Ending::Stopped => exit::stopped_by_signal(signal_hook::consts::SIGINT),
+        Ending::Stopped => match LAST_SIGNAL.load(std::sync::atomic::Ordering::Relaxed) {
+            0 => exit::stopped_by_signal(signal_hook::consts::SIGINT),
+            sig => exit::stopped_by_signal(sig as i32),
+        },
         Ending::Failed(_) => exit::FAILED,
     }
 }
 
-/// SIGINT and SIGTERM set `stop`; the scenario then finishes its log and saves the skill.
+/// Prints `error: {e}` and returns the exit code: that of refused input
+/// when the run was refused before it started (the robot or the output
+/// directory is another process's), else failure.
+/// SIGINT, SIGTERM, SIGHUP (the terminal closed) and SIGQUIT (Ctrl-\) set
+/// `stop`: the run then finishes its log, saves the skill and writes its
+/// summary, whichever ended it.
 fn install_signal_handler(stop: Arc<AtomicBool>) {
-    let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, stop.clone());
-    let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, stop);
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+    for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
+        let _ = signal_hook::flag::register(sig, stop.clone());
+        // Which one, for the exit code (128 + its number).
+        let _ = signal_hook::flag::register_usize(sig, LAST_SIGNAL.clone(), sig as usize);
+    }
 }
+
+/// The last signal that stopped the run (0: none).
+static LAST_SIGNAL: std::sync::LazyLock<Arc<std::sync::atomic::AtomicUsize>> =
+    std::sync::LazyLock::new(|| Arc::new(std::sync::atomic::AtomicUsize::new(0)));
 
 fn config_cmd(a: ConfigArgs) -> ExitCode {
     if a.default {

@@ -43,6 +43,9 @@ impl crate::Error {
     #[must_use]
     pub fn exit_code(&self) -> u8 {
         use crate::Error as E;
+        if self.is_refusal() {
+            return REFUSED;
+        }
         match self {
             E::Config(_) | E::ConfigFile(_) | E::Refused(_) => REFUSED,
             E::Io { .. } | E::Log(_) => IO_FAILED,

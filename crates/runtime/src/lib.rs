@@ -8,6 +8,8 @@
 //! - [`daemon`]: `perimo run`, the fixed-rate daemon,
 //! - [`sim_server`]: `perimo sim-server`, the simulator as a robot driver,
 //! - [`config`]: the daemon's TOML configuration file,
+//! - [`out_dir`]: a run's output directory, held by one process and never
+//!   overwritten silently,
 //! - [`spec`]: the surfaces and coaches a scenario names,
 //! - [`skills`]: the checks before a run starts from a skill, saving with a fallback,
 //! - [`exit`]: exit codes, and output that never panics,
@@ -22,11 +24,12 @@ mod cycle_log;
 pub mod daemon;
 mod error;
 pub mod exit;
+pub mod out_dir;
 pub mod sim_server;
 pub mod skills;
 pub mod spec;
 pub mod stats;
 pub mod wipe;
 
-pub use error::Error;
+pub use error::{Error, Role};
 pub use spec::{CoachSpec, SurfaceSpec};
