@@ -157,3 +157,15 @@ fn bad_input_is_rejected_and_changes_nothing() {
         assert!(AdaptiveOscillator::new(bad).is_err());
     }
 }
+
+/// Order 0 leaves only the mean of the Fourier series (9): refused, not a
+/// run in which the arm barely moves.
+#[test]
+fn order_zero_is_refused() {
+    let cfg = OscillatorConfig {
+        order: 0,
+        ..OscillatorConfig::default()
+    };
+    let e = AdaptiveOscillator::new(cfg).unwrap_err().to_string();
+    assert!(e.contains("order"), "{e}");
+}

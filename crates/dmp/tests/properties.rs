@@ -70,7 +70,7 @@ fn oscillator_outputs_stay_finite_for_any_finite_input() {
     let strategy = (
         0.0f64..50.0,
         0.0f64..20.0,
-        0usize..16,
+        1usize..16, // order 0 is refused: no harmonic to lock to
         proptest::collection::vec(-1e6f64..1e6, 50),
         0.0001f64..0.05,
     );
