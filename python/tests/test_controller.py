@@ -212,7 +212,7 @@ def test_an_unwritable_out_dir_raises_file_error(tmp_path: Path) -> None:
 def test_a_skill_that_does_not_say_its_arm_is_refused_unless_allowed() -> None:
     """A skill from the Python API records no arm: run_wipe refuses it up
     front, as `perimo wipe --skill` does, unless allow_foreign_skill."""
-    learned = perimo.Skill.from_dmp(perimo.PeriodicDmp(3, 40))
+    learned = perimo.Skill.from_dmp(perimo.PeriodicDmp(3, 40, 5.0))
     with pytest.raises(perimo.InvalidParameterError, match="does not say which arm"):
         perimo.run_wipe(periods=1, coach="none", skill=learned)
 
