@@ -16,3 +16,4 @@ mod fk_matches_adapt;
 mod human;
 mod kinematics;
 mod step_allocates_nothing;
+mod surfaces;

@@ -1,6 +1,7 @@
 //! Building the world: the URDF's arm as one rapier multibody with a
 //! compliant sponge, the physics parameters, the joint drives, the surface.
 
+use super::footprint::Footprint;
 use super::*;
 
 /// The arm's handles in the physics world.
@@ -238,6 +239,9 @@ impl World {
         };
         let mut colliders = Vec::new();
         let mut moving = false;
+        // (centre, cos/sin of the first axis) of a square footprint to clip
+        // an unbounded collider to.
+        let mut clip: Option<([f64; 2], [f64; 2])> = None;
         let [cx, cy, _] = self.config.robot.nominal_wiping_center();
         match *surface {
             Surface::None => {}
@@ -266,8 +270,11 @@ impl World {
                     ColliderBuilder::cylinder(hx, radius as f32)
                         .position(rapier_pose(&Isometry3::from_parts(c.into(), rot)))
                         .friction(friction)
+                        .active_hooks(Footprint::HOOKS)
                         .build(),
                 );
+                let (s, c) = axis_yaw_rad.sin_cos();
+                clip = Some(([center[0], center[1]], [c, s]));
             }
             Surface::Sphere {
                 radius,
@@ -279,25 +286,33 @@ impl World {
                     ColliderBuilder::ball(radius as f32)
                         .position(rapier_pose(&c))
                         .friction(friction)
+                        .active_hooks(Footprint::HOOKS)
                         .build(),
                 );
+                clip = Some(([center[0], center[1]], [1.0, 0.0]));
             }
             Surface::Step {
                 height,
                 step_height,
                 edge_x,
             } => {
+                // The table is the square around the wiping centre, cut at
+                // the edge: each side a slab of its own (none if the edge
+                // lies beyond the square). Slabs of a full square each, on
+                // either side of the edge, reached 0.7 m back from it:
+                // under the LWR-4's base, through its link_1.
                 let h = SLAB_HALF_EXTENT;
-                colliders.push(slab(
-                    Isometry3::translation(edge_x - h, cy, height - ht),
-                    hx,
-                    hx,
-                ));
-                colliders.push(slab(
-                    Isometry3::translation(edge_x + h, cy, height + step_height - ht),
-                    hx,
-                    hx,
-                ));
+                let (x0, x1) = (cx - h, cx + h);
+                let e = edge_x.clamp(x0, x1);
+                for (a, b, top) in [(x0, e, height), (e, x1, height + step_height)] {
+                    if b - a > 1e-6 {
+                        colliders.push(slab(
+                            Isometry3::translation(0.5 * (a + b), cy, top - ht),
+                            (0.5 * (b - a)) as f32,
+                            hx,
+                        ));
+                    }
+                }
             }
             Surface::Moving { .. } => {
                 moving = true;
@@ -317,9 +332,18 @@ impl World {
         };
         let h = self.physics.bodies.insert(body);
         for c in colliders {
-            self.physics
+            let handle = self
+                .physics
                 .colliders
                 .insert_with_parent(c, h, &mut self.physics.bodies);
+            if let Some((center, axis)) = clip {
+                self.footprints.push(Footprint {
+                    collider: handle,
+                    center: [center[0] as f32, center[1] as f32],
+                    axis: [axis[0] as f32, axis[1] as f32],
+                    half: [hx, hx],
+                });
+            }
         }
         self.surface_bodies.push(h);
         if moving {

@@ -23,6 +23,7 @@ use crate::robot::{ArmKinematics, DOF, JOINT_NAMES, read_urdf, validate_robot};
 use crate::surface::{SLAB_HALF_EXTENT, SLAB_HALF_THICKNESS, Surface};
 
 mod build;
+mod footprint;
 mod physics;
 
 use build::{
@@ -140,6 +141,8 @@ pub struct World {
     sponge_collider: ColliderHandle,
     sponge_to_tip: Isometry3<f64>,
     surface_bodies: Vec<RigidBodyHandle>,
+    /// The square pieces of the unbounded surface colliders (sphere, cylinder).
+    footprints: Vec<footprint::Footprint>,
     moving_surface: Option<RigidBodyHandle>,
     external_force: Vector3<f64>,
     home: [f64; DOF],
@@ -221,6 +224,7 @@ impl World {
             sponge_collider: arm.sponge_collider,
             sponge_to_tip: Isometry3::identity(),
             surface_bodies: Vec::new(),
+            footprints: Vec::new(),
             moving_surface: None,
             external_force: Vector3::zeros(),
             home,
@@ -359,6 +363,7 @@ impl World {
             );
         }
         self.moving_surface = None;
+        self.footprints.clear();
         self.insert_surface(&surface);
         self.config.surface = surface;
         Ok(())
@@ -412,7 +417,8 @@ impl World {
                     rb.set_next_kinematic_translation(Vector::new(0.0, 0.0, z as f32));
                 }
             }
-            self.physics.step();
+            self.physics
+                .step_with_events(&footprint::FootprintHooks(&self.footprints), &());
             self.time = t_next;
         }
         let previous = self.state;
