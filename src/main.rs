@@ -82,7 +82,9 @@ struct SimServerArgs {
     /// The arm: kuka-lwr4, armar3, cbi.
     #[arg(long)]
     robot: RobotModel,
-    /// The surface: flat, tilted:DEG, curved:RADIUS_M, step:HEIGHT_M.
+    /// The surface: flat, tilted:DEG (|DEG| <= 15), curved:RADIUS_M (0.2-10 m),
+    /// step:HEIGHT_M (-0.05 to 0.02 m; the edge under the wiping centre,
+    /// along the wipe, the far side higher by HEIGHT_M).
     #[arg(long, default_value = "tilted:10")]
     surface: SurfaceSpec,
     /// Simulation steps per second, Hz.
@@ -115,7 +117,9 @@ struct WipeArgs {
     /// The arm: kuka-lwr4, armar3, cbi.
     #[arg(long, default_value = "kuka-lwr4")]
     robot: RobotModel,
-    /// The surface: flat, tilted:DEG, curved:RADIUS_M, step:HEIGHT_M.
+    /// The surface: flat, tilted:DEG (|DEG| <= 15), curved:RADIUS_M (0.2-10 m),
+    /// step:HEIGHT_M (-0.05 to 0.02 m; the edge under the wiping centre,
+    /// along the wipe, the far side higher by HEIGHT_M).
     #[arg(long, default_value = "tilted:10")]
     surface: SurfaceSpec,
     /// The adaptation law: change-reference, direct, derived

@@ -84,6 +84,37 @@ fn lwr4_holds_6n_on_flat_tilted_and_curved_surfaces() {
     }
 }
 
+/// Issue 13: `step:H` diverged at t = 0.002 s and `curved:5`…`curved:10`
+/// at 20.3 s on the LWR-4 (the simulated table reached through `link_1`).
+/// Two adaptation periods only (~25 s simulated each, the demonstration
+/// included): every run ends on its own and holds the force targets.
+#[test]
+fn lwr4_runs_steps_and_large_radii() {
+    for surface in [
+        SurfaceSpec::Step { height_m: 0.02 },
+        SurfaceSpec::Step { height_m: -0.02 },
+        SurfaceSpec::Curved { radius_m: 10.0 },
+    ] {
+        let mut sc = Scenario::new(RobotModel::KukaLwr4, surface, Method::ChangeReference);
+        sc.periods = 2;
+        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{surface}: {e}"));
+        let m = &r.metrics;
+        let f = &m.final_;
+        assert!(m.aborted.is_none(), "{surface}: {:?}", m.aborted);
+        assert!(
+            f.force_mean_error_n <= 0.5 && f.force_rms_error_n <= 1.0,
+            "{surface}: mean |F-F0| {:.3} N, RMS {:.3} N",
+            f.force_mean_error_n,
+            f.force_rms_error_n
+        );
+        assert!(
+            f.contact_fraction >= 0.99,
+            "{surface}: contact {:.3}",
+            f.contact_fraction
+        );
+    }
+}
+
 #[test]
 fn the_three_methods_on_the_tilted_surface() {
     let tilted = SurfaceSpec::Tilted { degrees: 10.0 };

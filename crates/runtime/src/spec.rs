@@ -4,6 +4,24 @@
 use perimo_sim::{RobotModel, Surface};
 use serde::Serialize;
 
+/// Largest tilt of `tilted:DEG`, degrees. The demonstration passes 3 cm
+/// above the surface's centre with strokes of ±8 cm along the tilt, so the
+/// uphill end of the learned stroke comes within 3 cm − 8 cm · tan(tilt) of
+/// the table while the robot reproduces it in free space, and lies inside
+/// it beyond atan(3/8) ≈ 20.6°. Position-controlled ARMAR-III pressed past
+/// its force limit (18 N, 3 × 6 N) and held: at ±30° while reproducing
+/// (500 Hz), at 20° during the adaptation (250 Hz). At ±15° every arm
+/// runs to the end at 250, 500 and 1000 Hz (`benches/surface_grid.sh`).
+pub const MAX_TILT_DEG: f64 = 15.0;
+/// Radii of `curved:RADIUS_M`, m.
+pub const CURVED_RADIUS_M: std::ops::RangeInclusive<f64> = 0.2..=10.0;
+/// Heights of `step:HEIGHT_M`, m. A step down (away from the robot) may be
+/// 5 cm deep. A step up must stay below the demonstration, 3 cm above the
+/// centre: the sponge straddles the edge, and at +5 cm its far half ran
+/// into the higher side while ARMAR-III reproduced the stroke in free
+/// space, past the force limit; +3 cm touches it. +2 cm leaves 1 cm.
+pub const STEP_HEIGHT_M: std::ops::RangeInclusive<f64> = -0.05..=0.02;
+
 /// The surface of a scenario, as on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case", tag = "kind")]
@@ -12,18 +30,20 @@ pub enum SurfaceSpec {
     Flat,
     /// A table tilted about the x axis (its height changes along the left–right wipe), degrees.
     Tilted {
-        /// Tilt, degrees.
+        /// Tilt, degrees, within ±[`MAX_TILT_DEG`].
         degrees: f64,
     },
     /// A curved surface under the wiping motion (a sphere whose top is at the
     /// wiping centre), radius in m.
     Curved {
-        /// Radius, m.
+        /// Radius, m, in [`CURVED_RADIUS_M`].
         radius_m: f64,
     },
-    /// A step across the motion at the centre, height in m.
+    /// A step under the wiping centre, height in m: the edge runs along the
+    /// left–right wipe (x = the centre's), the sponge straddling it, and the
+    /// table beyond the edge (away from the robot) is `height_m` higher.
     Step {
-        /// Step height, m.
+        /// Step height, m, in [`STEP_HEIGHT_M`].
         height_m: f64,
     },
 }
@@ -41,22 +61,35 @@ impl std::str::FromStr for SurfaceSpec {
             None if s == "flat" => Ok(SurfaceSpec::Flat),
             Some(("tilted", v)) => {
                 let d = num(v, "degrees")?;
-                if d.abs() > 30.0 {
-                    return Err(format!("tilt {d}° is outside ±30°"));
+                if d.abs() > MAX_TILT_DEG {
+                    return Err(format!(
+                        "tilt {d}° is outside ±{MAX_TILT_DEG}° (steeper, the uphill end \
+                         of the stroke, demonstrated 3 cm above the centre over ±8 cm, \
+                         runs into the table)"
+                    ));
                 }
                 Ok(SurfaceSpec::Tilted { degrees: d })
             }
             Some(("curved", v)) => {
                 let r = num(v, "radius in m")?;
-                if !(0.2..=10.0).contains(&r) {
-                    return Err(format!("radius {r} m is outside 0.2–10 m"));
+                if !CURVED_RADIUS_M.contains(&r) {
+                    return Err(format!(
+                        "radius {r} m is outside {}–{} m",
+                        CURVED_RADIUS_M.start(),
+                        CURVED_RADIUS_M.end()
+                    ));
                 }
                 Ok(SurfaceSpec::Curved { radius_m: r })
             }
             Some(("step", v)) => {
                 let h = num(v, "height in m")?;
-                if h.abs() > 0.05 {
-                    return Err(format!("step {h} m is outside ±0.05 m"));
+                if !STEP_HEIGHT_M.contains(&h) {
+                    return Err(format!(
+                        "step {h} m is outside {}..={} m (a step up must stay below \
+                         the stroke demonstrated 3 cm above the centre)",
+                        STEP_HEIGHT_M.start(),
+                        STEP_HEIGHT_M.end()
+                    ));
                 }
                 Ok(SurfaceSpec::Step { height_m: h })
             }
@@ -153,6 +186,39 @@ impl std::str::FromStr for CoachSpec {
             "gesture" => Ok(CoachSpec::Gesture),
             "markers" => Ok(CoachSpec::Markers),
             _ => Err(format!("`{s}` is not one of none, force, gesture, markers")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The edges of each documented range parse; just beyond them the
+    /// surface is refused, naming the range (`perimo wipe` exits with 2).
+    #[test]
+    fn surface_ranges_are_refused_beyond_their_edges() {
+        for (ok, want) in [
+            ("tilted:15", SurfaceSpec::Tilted { degrees: 15.0 }),
+            ("tilted:-15", SurfaceSpec::Tilted { degrees: -15.0 }),
+            ("curved:0.2", SurfaceSpec::Curved { radius_m: 0.2 }),
+            ("curved:10", SurfaceSpec::Curved { radius_m: 10.0 }),
+            ("step:0.02", SurfaceSpec::Step { height_m: 0.02 }),
+            ("step:-0.05", SurfaceSpec::Step { height_m: -0.05 }),
+        ] {
+            assert_eq!(ok.parse::<SurfaceSpec>(), Ok(want), "{ok}");
+        }
+        for (bad, says) in [
+            ("tilted:15.5", "±15°"),
+            ("tilted:-30", "±15°"),
+            ("curved:0.19", "0.2–10 m"),
+            ("curved:10.5", "0.2–10 m"),
+            ("step:0.021", "-0.05..=0.02 m"),
+            ("step:0.05", "-0.05..=0.02 m"),
+            ("step:-0.051", "-0.05..=0.02 m"),
+        ] {
+            let e = bad.parse::<SurfaceSpec>().unwrap_err();
+            assert!(e.contains(says), "{bad}: {e}");
         }
     }
 }
