@@ -21,8 +21,9 @@ pub(crate) const SLAB_HALF_EXTENT: f64 = 0.35;
 /// [`crate::RobotModel::nominal_wiping_center`]. Cylinders are 0.7 m long.
 /// A step's two sides are slabs cut at the edge inside that square (one
 /// slab if the edge is outside it). A sphere or a cylinder is a whole rapier
-/// ball or cylinder, whose contacts outside the square are dropped: so
-/// that a large one does not reach under the robot's base.
+/// ball or cylinder, whose contacts with the arm's links outside the square
+/// are dropped, so that a large one does not reach under the robot's base
+/// (the sponge's are kept: it wipes at the centre).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
 pub enum Surface {

@@ -103,6 +103,18 @@ pub(super) fn load_arm(
         .ok_or_else(|| SimError::MalformedChain {
             reason: "link `sponge` has no collision shape".into(),
         })?;
+    // The arm's links, all but the sponge, carry the footprint hook, so that
+    // their contacts with a sphere or a cylinder count only inside the
+    // surface's square (footprint.rs). The sponge's pair stays without
+    // hooks: rapier recycles the contacts only of pairs without them, and
+    // the sponge's contact on a curved surface is as before.
+    for c in handles.links.iter().flat_map(|l| &l.colliders) {
+        if c.handle != sponge_collider
+            && let Some(co) = physics.colliders.get_mut(c.handle)
+        {
+            co.set_active_hooks(Footprint::HOOKS);
+        }
+    }
     if !joint_names.iter().any(|n| n == "sponge_joint") {
         return Err(SimError::MalformedChain {
             reason: "sponge_joint was not loaded".into(),
@@ -270,7 +282,6 @@ impl World {
                     ColliderBuilder::cylinder(hx, radius as f32)
                         .position(rapier_pose(&Isometry3::from_parts(c.into(), rot)))
                         .friction(friction)
-                        .active_hooks(Footprint::HOOKS)
                         .build(),
                 );
                 let (s, c) = axis_yaw_rad.sin_cos();
@@ -286,7 +297,6 @@ impl World {
                     ColliderBuilder::ball(radius as f32)
                         .position(rapier_pose(&c))
                         .friction(friction)
-                        .active_hooks(Footprint::HOOKS)
                         .build(),
                 );
                 clip = Some(([center[0], center[1]], [1.0, 0.0]));

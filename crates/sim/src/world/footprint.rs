@@ -1,6 +1,6 @@
-//! The piece of an unbounded surface that is the table: contacts with a
-//! sphere or cylinder collider count only inside the surface's square
-//! footprint (0.7 m × 0.7 m, as [`crate::Surface`] documents).
+//! The piece of an unbounded surface that is the table: the arm's contacts
+//! with a sphere or cylinder collider count only inside the surface's
+//! square footprint (0.7 m × 0.7 m, as [`crate::Surface`] documents).
 //!
 //! A ball of 5 m radius whose top is at the LWR-4's wiping centre reaches
 //! under the robot's base: its top at x = 0 is 1–3 cm above the bottom of
@@ -11,6 +11,13 @@
 //! diverges as soon as joint 1 turns. rapier has no intersection of
 //! shapes, so the ball stays a ball (one smooth contact point for the
 //! sponge) and this hook drops the solver contacts outside the footprint.
+//!
+//! The hook flag is on the arm's link colliders, not on the surface's nor
+//! the sponge's: rapier recycles a pair's contacts between full updates
+//! only when no hook is involved, and the sponge's contact keeps that (a
+//! flag on the sphere made every step a full update and changed the
+//! checked-in metrics of a `curved:0.5` run by ~0.5 %). The sponge wipes
+//! at the centre of the square, so it is not clipped.
 
 use rapier3d::prelude::{ActiveHooks, ColliderHandle, ContactModificationContext, PhysicsHooks};
 
@@ -27,7 +34,7 @@ pub(super) struct Footprint {
 }
 
 impl Footprint {
-    /// The hook flag a clipped collider carries.
+    /// The hook flag the arm's link colliders carry.
     pub(super) const HOOKS: ActiveHooks = ActiveHooks::MODIFY_SOLVER_CONTACTS;
 
     /// Whether the world point (x, y) is inside (the boundary included).
