@@ -29,10 +29,10 @@ import time
 
 # (flag, values that must run, values that must be refused up front)
 GRID = [
-    ("--surface", ["flat", "tilted:-30", "tilted:10", "tilted:30", "curved:0.2",
+    ("--surface", ["flat", "tilted:-15", "tilted:10", "tilted:15", "curved:0.2",
                    "curved:1", "curved:5", "curved:10", "step:0.01", "step:-0.01",
-                   "step:0.02", "step:-0.02"],
-     ["tilted:31", "curved:0.1", "curved:11", "bumpy"]),
+                   "step:0.02", "step:-0.02", "step:-0.05"],
+     ["tilted:16", "tilted:-30", "curved:0.1", "curved:11", "step:0.03", "step:-0.06", "bumpy"]),
     ("--method", ["change-reference", "direct", "derived"], ["pid"]),
     ("--force", ["1", "3", "6", "12", "20", "35"], ["0", "0.5", "1e-9", "36", "50", "nan"]),
     ("--periods", ["1", "2", "5", "15", "40"], ["0", "1001"]),
