@@ -278,3 +278,33 @@ fn demonstration_and_coach_inputs_arrive_over_shared_memory() {
     // Passed: remove the scratch files (kept when a test fails).
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `skill.save` cannot be written (a directory stands where the file
+/// should be): the daemon still writes its summary, saves the skill to a
+/// fallback file that the summary and stderr name, and exits with 5.
+#[test]
+fn an_unwritable_skill_path_leaves_a_recovered_skill_and_a_summary() {
+    let _group = group(TAG);
+    let dir = scratch(TAG, "unwritable");
+    let p = prefix(TAG, "unwritable");
+    let blocked = dir.join("blocked");
+    std::fs::create_dir_all(blocked.join("skill.json.partial")).unwrap();
+    std::fs::create_dir_all(blocked.join("skill.json")).unwrap();
+    let save = format!(
+        "save = {:?}",
+        blocked.join("skill.json").display().to_string()
+    );
+    let cfg = write_config(&dir, &p, &[("save", save)]);
+    let status = spawn_run(&dir, &cfg, Some(1.5)).wait_for(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(5), "{}", outputs(&dir));
+    let sm = summary(&dir);
+    let failures = sm["write_failures"].as_array().unwrap();
+    assert_eq!(failures.len(), 1, "{sm}");
+    let saved = sm["skill_saved"].as_str().expect("saved somewhere");
+    assert!(!saved.starts_with(blocked.to_str().unwrap()), "{saved}");
+    let skill = perimo_dmp::Skill::load(saved).unwrap();
+    assert_eq!(skill.origin.unwrap().robot, "kuka-lwr4");
+    assert!(outputs(&dir).contains(saved), "{}", outputs(&dir));
+    let _ = std::fs::remove_file(saved);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -566,7 +566,9 @@ impl<'a> Daemon<'a> {
             skill_saved,
             skill_learned,
             stopped_by,
-            write_failures: Vec::new(),
+            // The log's and the skill's; the summary's own, if it fails,
+            // can only be said on stderr and by the exit code.
+            write_failures: write_failures.clone(),
         };
         let path = cfg.log.out_dir.join("summary.json");
         let json = serde_json::to_string_pretty(&summary).expect("the summary is plain data");
