@@ -235,7 +235,8 @@ def test_ctrl_c_stops_run_wipe_and_finishes_the_log(tmp_path: Path) -> None:
         "threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
         "t = time.perf_counter()\n"
         "try:\n"
-        "    perimo.run_wipe(periods=1000, coach='none', out_dir=sys.argv[1])\n"
+        "    r = perimo.run_wipe(periods=1000, coach='none', out_dir=sys.argv[1])\n"
+        "    print('returned', repr(r.metrics['aborted']).replace(' ', '_'))\n"
         "except KeyboardInterrupt:\n"
         "    print('interrupted', time.perf_counter() - t)\n"
     )
@@ -244,7 +245,7 @@ def test_ctrl_c_stops_run_wipe_and_finishes_the_log(tmp_path: Path) -> None:
     )
     assert r.returncode == 0, r.stderr
     word, seconds = r.stdout.split()
-    assert word == "interrupted"
+    assert word == "interrupted", (r.stdout, r.stderr)
     assert float(seconds) < 3.0  # 1000 periods would take minutes
     log = perimo.read_log(tmp_path / "run.mcap")
     assert len(log["/force"]["log_time"]) > 10
