@@ -232,6 +232,9 @@ def test_ctrl_c_stops_run_wipe_and_finishes_the_log(tmp_path: Path) -> None:
     second (the Rust loop is told to stop), and the log it wrote is whole."""
     code = (
         "import os, signal, sys, threading, time, perimo\n"
+        # A shell's background job starts with SIGINT ignored, and Python
+        # then installs no handler: restore the default one.
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
         "t = time.perf_counter()\n"
         "try:\n"
