@@ -154,3 +154,23 @@ pub(crate) fn push_coach(
         ));
     }
 }
+
+/// Says on stderr, once, that the logger thread failed to write (a full
+/// disk): the run goes on without its log. Polled by the loops; an atomic
+/// load while nothing has failed.
+pub(crate) fn say_log_failure_once(
+    logger: Option<&perimo_log::LoggerThread>,
+    said: &mut bool,
+    time: f64,
+) {
+    if *said {
+        return;
+    }
+    if let Some(l) = logger.filter(|l| l.has_failed()) {
+        *said = true;
+        crate::esay!(
+            "error: log: {} (at t = {time:.2} s; the run goes on, run.mcap ends here)",
+            l.failure().unwrap_or_default()
+        );
+    }
+}

@@ -146,16 +146,7 @@ pub fn save_with_fallback(skill: &Skill, path: &Path) -> (Option<PathBuf>, Optio
     let Err(e) = first else {
         return (Some(path.to_path_buf()), None);
     };
-    let stamp = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_millis())
-        .unwrap_or(0);
-    let name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "skill".into());
-    let fallback =
-        std::env::temp_dir().join(format!("perimo-{name}-{}-{stamp}.json", std::process::id()));
+    let fallback = fallback_path(path);
     match skill.save(&fallback) {
         Ok(()) => (Some(fallback), Some(e)),
         Err(_) => (None, Some(e)),
@@ -174,15 +165,26 @@ pub fn write_with_fallback(text: &str, path: &Path) -> (Option<PathBuf>, Option<
     let Err(e) = first else {
         return (Some(path.to_path_buf()), None);
     };
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "output".into());
-    let fallback = std::env::temp_dir().join(format!("perimo-{}-{name}", std::process::id()));
+    let fallback = fallback_path(path);
     match std::fs::write(&fallback, text) {
         Ok(()) => (Some(fallback), Some(e)),
         Err(_) => (None, Some(e)),
     }
+}
+
+/// Where the content of `path` goes when `path` cannot be written: the
+/// system's temporary directory, named for the file, this process and the
+/// time (ms), so that no two runs' fallbacks collide.
+fn fallback_path(path: &Path) -> PathBuf {
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis())
+        .unwrap_or(0);
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "output".into());
+    std::env::temp_dir().join(format!("perimo-{}-{stamp}-{name}", std::process::id()))
 }
 
 #[cfg(test)]

@@ -75,7 +75,9 @@ use perimo_sim::{ControlMode, Demonstrator, WipingPattern, World};
 use crate::bridge::{phase_estimate, sim_config};
 use crate::clock::{Pacer, node_name, unix_now_ns};
 use crate::config::{DaemonConfig, DemoSource, Driver};
-use crate::cycle_log::{ns_of, push_coach, push_dense, push_transition, push_weights};
+use crate::cycle_log::{
+    ns_of, push_coach, push_dense, push_transition, push_weights, say_log_failure_once,
+};
 use crate::out_dir::OutDir;
 use crate::stats::ForcePeriods;
 use crate::{Error, Role};
@@ -453,17 +455,7 @@ impl<'a> Daemon<'a> {
         if dmp.periods() != self.last_period && self.controller.phase() != Phase::Demonstrate {
             self.last_period = dmp.periods();
             push_weights(&mut th.log_tx, dmp, self.last_period, t_ns);
-            // A failed log write (a full disk) is said when it happens, once.
-            if !self.log_failure_said
-                && let Some(l) = th.logger.as_ref().filter(|l| l.has_failed())
-            {
-                self.log_failure_said = true;
-                crate::esay!(
-                    "error: log: {} (at t = {:.2} s; the daemon goes on, run.mcap ends here)",
-                    l.failure().unwrap_or_default(),
-                    fb.time
-                );
-            }
+            say_log_failure_once(th.logger.as_ref(), &mut self.log_failure_said, fb.time);
         }
     }
 

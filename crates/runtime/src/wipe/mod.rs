@@ -34,7 +34,9 @@ use perimo_sim::{
 };
 
 use crate::bridge::{feedback_from_sim, sim_command, sim_config};
-use crate::cycle_log::{ns_of, push_coach, push_dense, push_transition, push_weights};
+use crate::cycle_log::{
+    ns_of, push_coach, push_dense, push_transition, push_weights, say_log_failure_once,
+};
 use crate::out_dir::OutDir;
 use crate::{CoachSpec, Error, SurfaceSpec};
 use metrics::Trace;
@@ -620,17 +622,7 @@ impl<'a> WipeRun<'a> {
         }
         if k.is_multiple_of(SCENE_EVERY) {
             self.scene.push_scene(&mut self.log_tx, &st.q, t_ns);
-            // A failed log write (a full disk) is said when it happens.
-            if !self.log_failure_said
-                && let Some(l) = self.logger.as_ref().filter(|l| l.has_failed())
-            {
-                self.log_failure_said = true;
-                crate::esay!(
-                    "error: log: {} (at t = {:.2} s; the run goes on, run.mcap ends here)",
-                    l.failure().unwrap_or_default(),
-                    st.time
-                );
-            }
+            say_log_failure_once(self.logger.as_ref(), &mut self.log_failure_said, st.time);
         }
     }
 
