@@ -117,15 +117,26 @@ fn p_follows_the_weighted_rls_recursion() {
     let mut p: f64 = 1.0;
     let mut w: f64 = 0.0;
     for j in 0..50 {
+        // A demonstrated position that changes every sample, so the forcing
+        // target f_targ = −α_z β_z (g − y) (12) changes too and w moves.
         let target = 1.0 + 0.1 * j as f64;
-        ilwr.update_imitation(&mut dmp, &[0.0], &[0.0], &[0.0]).ok();
-        let _ = target;
+        ilwr.update_imitation(&mut dmp, &[target], &[0.0], &[0.0])
+            .unwrap();
         p /= lambda + p;
-        let f_targ = Ilwr::forcing_target(&dmp, 0, 0.0, 0.0, 0.0);
+        let f_targ = Ilwr::forcing_target(&dmp, 0, target, 0.0, 0.0);
+        let c = dmp.config();
+        assert!((f_targ - c.alpha_z * c.beta_z * target).abs() < 1e-9 * f_targ.abs());
         w += p * (f_targ - w);
         assert!((ilwr.p()[0] - p).abs() < 1e-12);
-        assert!((dmp.weights()[0] - w).abs() < 1e-12);
+        assert!(
+            (dmp.weights()[0] - w).abs() < 1e-9 * w.abs(),
+            "sample {j}: w = {} vs {w}",
+            dmp.weights()[0]
+        );
     }
+    // The weight followed the targets: far from its start, near the latest.
+    let last = Ilwr::forcing_target(&dmp, 0, 5.9, 0.0, 0.0);
+    assert!(w > 0.5 * last, "w = {w}, latest target {last}");
 }
 
 #[test]
