@@ -679,7 +679,7 @@ class MarkerField:
 
 @final
 class GestureKind:
-    """The coach's gesture (section 5.4, Fig. 11)."""
+    """The coach's gesture (section 5.4, Fig. 11). ``NONE``: no gesture recognised, no coaching."""
 
     NONE: ClassVar[GestureKind]
     ONE_FINGER_POINT: ClassVar[GestureKind]
@@ -758,7 +758,9 @@ class GestureConfig:
         goal_selection: list[bool] = ...,
     ) -> GestureConfig:
         """Parameters for a ``dof``-DOF DMP (>= 3, positions first); keyword arguments as ``config``
-        (``eta`` 1/m, ``r_m`` and ``xi_*`` m).
+        (``eta`` 1/m, ``r_m`` and ``xi_*`` m). ``max_coupling`` is a safety limit on ``||C_y||``
+        (default 10 = ``gamma``); the normalised field stays below ``gamma s(0) < gamma``, so the
+        default never binds.
         """
     @property
     def dof(self) -> int:
@@ -773,7 +775,7 @@ class GestureCoupling:
 
     @property
     def c_y(self) -> _F64:
-        """C_y of eq. (29) after the norm clamp, shape (3,)."""
+        """C_y of eq. (29), normalised (see ``gesture_coupling``), shape (3,)."""
     @property
     def hand(self) -> Hand:
         """The active hand."""
@@ -791,7 +793,10 @@ def gesture_coupling(
     config: GestureConfig, frame: GestureFrame, x: ArrayLike, xdot: ArrayLike
 ) -> Optional[GestureCoupling]:
     """The coupling of eqs. (29)-(31), (33)-(36) for the tool at ``x`` (3,) m moving at ``xdot`` (3,)
-    m/s; None for gestures that are no field.
+    m/s: ``gamma s(||o - x||) exp(-beta phi) / exp(max(0, -beta pi)) d``, the printed field divided
+    by the angle term's largest value over phi in [0, pi] (e^10 for beta = -10/pi), so every ratio
+    of (29)-(31) is kept and ``||C_y|| <= gamma s(0) < gamma``. None without a recognised gesture
+    (``NONE``), for gestures that are no field, and when the active forearm has no direction.
     """
 
 @final

@@ -283,7 +283,8 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GestureKind {
-    /// No gesture: the hand decides (left pulls, right pushes, §5.3).
+    /// No gesture recognised: no coaching, whatever the hands do (a body
+    /// tracker sees people who are not coaching).
     #[default]
     None,
     /// One finger pointing: the pointed target becomes the new goal (centre of wiping).
@@ -358,8 +359,7 @@ pub struct GestureFrame {
     pub target: [f64; 3],
     /// The hand making the gesture, when the recogniser says which one (as
     /// a camera's gesture recogniser does). `None`: the hand whose wrist is
-    /// nearer the tool is the active one, the paper's rule (§5.3), which is
-    /// also what a gesture of [`GestureKind::None`] always uses.
+    /// nearer the tool is the active one, the paper's rule (§5.3).
     pub hand: Option<Hand>,
 }
 
@@ -418,12 +418,11 @@ pub struct GestureConfig {
     pub xi_left: f64,
     /// `ξ_R` of (35), m.
     pub xi_right: f64,
-    /// Largest `‖C_y‖`. With the paper's `β = −10/π`, `exp(−βϕ)` reaches
-    /// `e^10 ≈ 22 000` when the tool moves away from the field centre; the
-    /// coupling is clamped to this norm so it stays within what the robot can
-    /// do. With the default DMP gains (`α_z β_z = 576`) a coupling of 5 holds
-    /// the motion about 9 mm off its path and, learned as the coaching error,
-    /// moves it by about a centimetre per period.
+    /// Safety limit of `‖C_y‖`. The field itself is bounded by its
+    /// normalisation (see [`gesture_coupling`]): `‖C_y‖ ≤ γ s(0) < γ`, so
+    /// the default, `γ = 10`, never binds with the paper's constants; a
+    /// smaller value caps the coupling (the direction is kept) and then
+    /// flattens the field's shape where it binds.
     pub max_coupling: f64,
     /// Frequency factor while the open hand is shown (§5.4), in (0, 1].
     pub slow_down_factor: f64,
@@ -433,7 +432,8 @@ pub struct GestureConfig {
 
 impl GestureConfig {
     /// Paper defaults for a `dof`-DOF task-space DMP: `γ = 10`, `η = 10`,
-    /// `r_m = 0.15`, `β = −10/π`, `ξ = 0.1 m`, `‖C_y‖ ≤ 5`, slow-down to 50 %,
+    /// `r_m = 0.15`, `β = −10/π`, `ξ = 0.1 m`, the safety limit `‖C_y‖ ≤ 10`
+    /// (= γ, not reached by the normalised field), slow-down to 50 %,
     /// pointing moves `x` and `y` of the goal.
     #[must_use]
     pub fn new(dof: usize) -> Self {
@@ -444,7 +444,7 @@ impl GestureConfig {
             beta: -10.0 / PI,
             xi_left: 0.1,
             xi_right: 0.1,
-            max_coupling: 5.0,
+            max_coupling: 10.0,
             slow_down_factor: 0.5,
             goal_selection: (0..dof).map(|j| j < 2).collect(),
         }
@@ -490,7 +490,7 @@ impl GestureConfig {
 /// What the gesture coupling computed this cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GestureCoupling {
-    /// The coupling term `C_y` of (29) (after the norm clamp).
+    /// The coupling term `C_y` of (29), normalised (see [`gesture_coupling`]).
     pub c_y: [f64; 3],
     /// The active hand: the gesturing hand if the frame names it, else the
     /// one nearer the tool.
@@ -506,21 +506,32 @@ pub struct GestureCoupling {
 /// The coupling term of eqs. (29)–(31) for the tool at `x` moving at `xdot`:
 ///
 /// ```text
-/// C_y = γ s(‖o − x‖) exp(−β ϕ) d                           (29)
+/// C_y = γ s(‖o − x‖) exp(−β ϕ) / exp(max(0, −β π)) d       (29), normalised
 /// ϕ   = arccos((o − x)ᵀ ẋ / (‖o − x‖ ‖ẋ‖))                 (30)
 /// s(r) = 1 / (1 + exp(η (r − r_m)))                        (31)
 /// d_R = (x_w,R − x_e,R)/‖·‖,  o_R = x_w,R + ξ_R d_R         (33), (35)  push
 /// d_L = −(x_w,L − x_e,L)/‖·‖, o_L = x_w,L − ξ_L d_L         (34), (36)  pull
 /// ```
 ///
-/// The active hand is the one that makes the gesture when the frame names
-/// it ([`GestureFrame::hand`]), and otherwise the one whose wrist is nearer
-/// the tool (§5.3), as always without a gesture. A fist makes the active hand
-/// push and two fingers make it pull, whichever hand it is (§5.4); without a
-/// gesture the left hand pulls and the right pushes (§5.3).
-/// When the tool is (nearly) at rest the angle is taken as π/2. Returns
-/// `None` for the gestures that are not a field (one finger, open hand) or
-/// when a hand's wrist and elbow coincide (no direction).
+/// The normalisation divides the angle term by its largest value over
+/// `ϕ ∈ [0, π]` (`e^{−βπ}` for `β < 0`, 1 for `β ≥ 0`): a constant factor,
+/// so the field keeps the shape of (29)–(31) exactly (the ratio of `‖C_y‖`
+/// between any two distances and angles is the printed one) and
+/// `‖C_y‖ ≤ γ s(0) < γ`. With the paper's `β = −10/π` the printed field
+/// reaches `γ e^{10} ≈ 220 000` (150–1560 along the wipe where the earlier
+/// scripted coach of `perimo wipe` held its hand), far beyond what the DMP can follow (`α_z β_z = 576` per metre); the
+/// normalised one is strongest (≈ γ s(r)) when the tool moves straight away
+/// from the field centre and `e^{−10}` of that when it moves towards it.
+/// [`GestureConfig::max_coupling`] is only a safety limit on top.
+///
+/// A fist makes the active hand push and two fingers make it pull, whichever
+/// hand it is (§5.4). The active hand is the one that makes the gesture when
+/// the frame names it ([`GestureFrame::hand`]), and otherwise the one whose
+/// wrist is nearer the tool (§5.3). When the tool is (nearly) at rest the
+/// angle is taken as π/2. Returns `None` without a recognised gesture
+/// ([`GestureKind::None`]: tracked hands alone do not coach), for the
+/// gestures that are not a field (one finger, open hand), and when the
+/// active hand's wrist and elbow coincide (no direction).
 pub fn gesture_coupling(
     cfg: &GestureConfig,
     frame: &GestureFrame,
@@ -541,11 +552,14 @@ pub fn gesture_coupling(
             what: "gesture frame or tool state",
         });
     }
-    let named = match frame.kind {
-        GestureKind::None => None,
-        _ => frame.hand,
+    let pull = match frame.kind {
+        GestureKind::TwoFingerPull => true,
+        GestureKind::FistPush => false,
+        GestureKind::None | GestureKind::OneFingerPoint | GestureKind::OpenHand => {
+            return Ok(None);
+        }
     };
-    let hand = named.unwrap_or(
+    let hand = frame.hand.unwrap_or(
         if dist(&frame.left_wrist, x) <= dist(&frame.right_wrist, x) {
             Hand::Left
         } else {
@@ -555,12 +569,6 @@ pub fn gesture_coupling(
     let (wrist, elbow) = match hand {
         Hand::Left => (frame.left_wrist, frame.left_elbow),
         Hand::Right => (frame.right_wrist, frame.right_elbow),
-    };
-    let pull = match frame.kind {
-        GestureKind::TwoFingerPull => true,
-        GestureKind::FistPush => false,
-        GestureKind::None => hand == Hand::Left,
-        GestureKind::OneFingerPoint | GestureKind::OpenHand => return Ok(None),
     };
     let arm = sub(&wrist, &elbow);
     let len = norm(&arm);
@@ -590,12 +598,9 @@ pub fn gesture_coupling(
         (dot(&ox, xdot) / (r * speed)).clamp(-1.0, 1.0).acos()
     };
     let s = 1.0 / (1.0 + (cfg.eta * (r - cfg.r_m)).exp());
-    let mag = cfg.gamma * s * (-cfg.beta * angle).exp();
-    let mag = if mag.is_finite() {
-        mag.min(cfg.max_coupling)
-    } else {
-        cfg.max_coupling
-    };
+    // exp(−βϕ) / max over ϕ ∈ [0, π] of exp(−βϕ), in one exponent: ≤ 1.
+    let angle_term = (-cfg.beta * angle - (-cfg.beta * PI).max(0.0)).exp();
+    let mag = (cfg.gamma * s * angle_term).min(cfg.max_coupling);
     Ok(Some(GestureCoupling {
         c_y: scale(&d, mag),
         hand,

@@ -159,33 +159,55 @@ fn frame(kind: GestureKind, left: bool) -> GestureFrame {
     }
 }
 
+/// `γ s(r) exp(−βϕ)` of (29), (31) with the paper's constants, before the
+/// normalisation (a constant factor, `e^{10}` for `β = −10/π`).
+fn printed_magnitude(r: f64, phi: f64) -> f64 {
+    10.0 / (1.0 + (10.0 * (r - 0.15)).exp()) * (10.0 / PI * phi).exp()
+}
+
 #[test]
 fn gesture_coupling_matches_eqs_29_to_36() {
     let cfg = GestureConfig::new(3);
     let x = [0.5, 0.0, 0.1];
-    // Right hand, no gesture: push along the forearm, d_R = (0, −1, 0) (33),
+    let norm_by = (10.0f64).exp(); // the angle term's largest value, e^{−βπ}
+    // Right hand, a fist: push along the forearm, d_R = (0, −1, 0) (33),
     // centre o_R = x_w + ξ d_R = (0.5, 0.25, 0.1) (35).
-    let c = gesture_coupling(&cfg, &frame(GestureKind::None, false), &x, &[0.0, 0.1, 0.0])
-        .unwrap()
-        .unwrap();
+    let c = gesture_coupling(
+        &cfg,
+        &frame(GestureKind::FistPush, false),
+        &x,
+        &[0.0, 0.1, 0.0],
+    )
+    .unwrap()
+    .unwrap();
     assert_eq!(c.hand, Hand::Right);
     assert!(!c.pull);
     assert!((c.distance - 0.25).abs() < 1e-12);
-    // Moving straight at the centre: ϕ = 0 (30), so C = γ s(r) d with s from (31).
+    // Moving straight at the centre: ϕ = 0 (30), so C = γ s(r) d / e^{10}.
     assert!(c.angle.abs() < 1e-9);
-    let s = 1.0 / (1.0 + (10.0f64 * (0.25 - 0.15)).exp());
-    assert!((c.c_y[1] + 10.0 * s).abs() < 1e-9, "{:?}", c.c_y);
+    let want = printed_magnitude(0.25, 0.0) / norm_by;
+    assert!(
+        (c.c_y[1] + want).abs() < 1e-12 * want.max(1.0),
+        "{:?}",
+        c.c_y
+    );
     assert!(c.c_y[0].abs() < 1e-12 && c.c_y[2].abs() < 1e-12);
-    // Left hand: pull towards the coach, d_L = −(x_w − x_e)/‖·‖ = (0, +1, 0) (34),
-    // o_L = x_w − ξ d_L = (0.5, 0.25, 0.1) (36); moving sideways: ϕ = π/2.
-    let c = gesture_coupling(&cfg, &frame(GestureKind::None, true), &x, &[0.1, 0.0, 0.0])
-        .unwrap()
-        .unwrap();
+    // Left hand, two fingers: pull towards the coach, d_L = −(x_w − x_e)/‖·‖
+    // = (0, +1, 0) (34), o_L = x_w − ξ d_L = (0.5, 0.25, 0.1) (36); moving
+    // sideways: ϕ = π/2.
+    let c = gesture_coupling(
+        &cfg,
+        &frame(GestureKind::TwoFingerPull, true),
+        &x,
+        &[0.1, 0.0, 0.0],
+    )
+    .unwrap()
+    .unwrap();
     assert_eq!(c.hand, Hand::Left);
     assert!(c.pull && c.c_y[1] > 0.0);
     assert!((c.angle - PI / 2.0).abs() < 1e-9);
-    let expect = (10.0 * s * (10.0 / PI * PI / 2.0).exp()).min(cfg.max_coupling);
-    assert!((c.c_y[1] - expect).abs() < 1e-9, "{:?} vs {expect}", c.c_y);
+    let want = printed_magnitude(0.25, PI / 2.0) / norm_by;
+    assert!((c.c_y[1] - want).abs() < 1e-12, "{:?} vs {want}", c.c_y);
     // §5.4: a fist pushes and two fingers pull, whatever the hand.
     let fist = gesture_coupling(&cfg, &frame(GestureKind::FistPush, true), &x, &[0.0; 3])
         .unwrap()
@@ -201,33 +223,165 @@ fn gesture_coupling_matches_eqs_29_to_36() {
     .unwrap();
     assert!(two.pull && two.c_y[1] > 0.0);
     // Pointing and the open hand are not fields.
-    assert!(
-        gesture_coupling(
-            &cfg,
-            &frame(GestureKind::OneFingerPoint, true),
-            &x,
-            &[0.0; 3]
-        )
-        .unwrap()
-        .is_none()
-    );
+    for kind in [GestureKind::OneFingerPoint, GestureKind::OpenHand] {
+        assert!(
+            gesture_coupling(&cfg, &frame(kind, true), &x, &[0.0; 3])
+                .unwrap()
+                .is_none()
+        );
+    }
     // Far away the field vanishes (s → 0).
-    let mut far = frame(GestureKind::None, false);
+    let mut far = frame(GestureKind::FistPush, false);
     far.right_wrist = [3.0, 3.0, 0.1];
     far.right_elbow = [3.0, 3.3, 0.1];
     let c = gesture_coupling(&cfg, &far, &x, &[0.0, 0.0, 0.0])
         .unwrap()
         .unwrap();
     assert!(c.c_y.iter().map(|v| v.abs()).sum::<f64>() < 1e-6);
-    let mut bad = frame(GestureKind::None, false);
+    let mut bad = frame(GestureKind::TwoFingerPull, false);
     bad.left_wrist[0] = f64::NAN;
     assert!(gesture_coupling(&cfg, &bad, &x, &[0.0; 3]).is_err());
+}
+
+/// A two-finger pull whose field centre lies `r` from the tool along +y
+/// (the left forearm points along −y: d_L = +y, o_L = x_w − 0.1 d_L).
+fn pull_at(r: f64) -> GestureFrame {
+    let o = [0.5, r, 0.1];
+    let wrist = [o[0], o[1] + 0.1, o[2]];
+    GestureFrame {
+        left_wrist: wrist,
+        left_elbow: [wrist[0], wrist[1] + 0.25, wrist[2]],
+        right_wrist: [5.0, 5.0, 5.0],
+        right_elbow: [5.0, 5.3, 5.0],
+        kind: GestureKind::TwoFingerPull,
+        target: wrist,
+        hand: None,
+    }
+}
+
+fn norm3(v: &[f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// The field keeps the shape of (29)–(31): with the field centre 0.1, 0.3,
+/// 0.6 and 1.0 m from the tool, `‖C_y‖` falls as `s(r)/s(0.1)`, and with the
+/// tool moving towards (ϕ = 0), across (π/2) and away (π) it changes as
+/// `exp(−βϕ)`; a hand near the tool pulls far harder than one half a metre away.
+#[test]
+fn the_gesture_field_keeps_the_shape_of_eqs_29_to_31() {
+    let cfg = GestureConfig::new(3);
+    let x = [0.5, 0.0, 0.1];
+    let s = |r: f64| 1.0 / (1.0 + (10.0 * (r - 0.15)).exp());
+    let strength = |r: f64, xdot: [f64; 3]| {
+        let c = gesture_coupling(&cfg, &pull_at(r), &x, &xdot)
+            .unwrap()
+            .unwrap();
+        assert!((c.distance - r).abs() < 1e-12, "{c:?}");
+        assert!(c.pull && c.c_y[1] > 0.0, "{c:?}");
+        (norm3(&c.c_y), c.angle)
+    };
+    // Moving away from the centre (−y): ϕ = π, the angle term at its largest.
+    let away = [0.0, -0.1, 0.0];
+    let (near, phi) = strength(0.1, away);
+    assert!((phi - PI).abs() < 1e-9);
+    // ‖C_y‖ = γ s(0.1) exactly: the normalisation divides exp(−βϕ) by e^{10}.
+    assert!((near - 10.0 * s(0.1)).abs() < 1e-9, "{near}");
+    let mut norms = vec![];
+    for r in [0.3, 0.6, 1.0] {
+        let (n, _) = strength(r, away);
+        let want = s(r) / s(0.1);
+        println!(
+            "r = {r} m: ||C_y|| = {n:.6e}, ratio {:.6e} (s(r)/s(0.1) = {want:.6e})",
+            n / near
+        );
+        assert!(
+            (n / near - want).abs() < 1e-9 * want,
+            "r = {r}: {} vs {want}",
+            n / near
+        );
+        norms.push(n);
+    }
+    // 0.6 m away pulls with about 1 % of the pull at 0.1 m, not as hard.
+    assert!(norms[1] < 0.02 * near, "{} vs {near}", norms[1]);
+    // The angle: towards (ϕ = 0) and across (ϕ = π/2) against away (ϕ = π).
+    let (towards, phi0) = strength(0.1, [0.0, 0.1, 0.0]);
+    let (across, phi1) = strength(0.1, [0.1, 0.0, 0.0]);
+    assert!(phi0.abs() < 1e-9 && (phi1 - PI / 2.0).abs() < 1e-9);
+    let beta = -10.0 / PI;
+    for (n, phi) in [(towards, 0.0), (across, PI / 2.0)] {
+        let want = (-beta * phi).exp() / (-beta * PI).exp();
+        assert!(
+            (n / near - want).abs() < 1e-9 * want,
+            "ϕ = {phi}: {} vs {want}",
+            n / near
+        );
+    }
+    // Any two (r, ϕ): the printed ratio.
+    let (a, _) = strength(0.3, [0.1, 0.0, 0.0]);
+    let want = printed_magnitude(0.3, PI / 2.0) / printed_magnitude(0.1, PI);
+    assert!((a / near - want).abs() < 1e-9 * want);
+    // Bounded: ‖C_y‖ ≤ γ s(0) < γ, even on the field centre moving away.
+    let (top, _) = strength(1e-3, away);
+    assert!(top <= 10.0 * s(0.0) + 1e-12 && top < cfg.gamma, "{top}");
+    // The safety limit still caps when set below the field.
+    let capped = GestureConfig {
+        max_coupling: 1.0,
+        ..GestureConfig::new(3)
+    };
+    let c = gesture_coupling(&capped, &pull_at(0.1), &x, &away)
+        .unwrap()
+        .unwrap();
+    assert!((norm3(&c.c_y) - 1.0).abs() < 1e-12 && c.c_y[1] > 0.0);
+}
+
+/// Tracked hands without a recognised gesture do not coach: a body tracker
+/// sees people who are not coaching.
+#[test]
+fn tracked_hands_without_a_gesture_give_no_coupling() {
+    let cfg = GestureConfig::new(3);
+    let x = [0.5, 0.0, 0.1];
+    for left in [true, false] {
+        let f = frame(GestureKind::None, left);
+        assert_eq!(
+            gesture_coupling(&cfg, &f, &x, &[0.0, -0.1, 0.0]).unwrap(),
+            None
+        );
+        let mut named = f;
+        named.hand = Some(if left { Hand::Left } else { Hand::Right });
+        assert_eq!(
+            gesture_coupling(&cfg, &named, &x, &[0.1, 0.0, 0.0]).unwrap(),
+            None
+        );
+    }
+    // The same hand on the tool's path with two fingers does couple.
+    let mut pull = pull_at(0.1);
+    assert!(
+        gesture_coupling(&cfg, &pull, &x, &[0.0, -0.1, 0.0])
+            .unwrap()
+            .is_some()
+    );
+    // The coach: no coupling term, nothing learned.
+    pull.kind = GestureKind::None;
+    let (mut dmp, mut ilwr) = wiping_dmp();
+    let w0: Vec<f64> = (0..3).flat_map(|j| dmp.weights_of(j).to_vec()).collect();
+    let mut coach = GestureCoach::new(GestureConfig::new(3), 3).unwrap();
+    for _ in 0..STEPS {
+        let x = [dmp.y()[0], dmp.y()[1], dmp.y()[2]];
+        let xd = [dmp.velocity(0), dmp.velocity(1), dmp.velocity(2)];
+        assert_eq!(coach.update(&mut dmp, Some(&pull), &x, &xd).unwrap(), None);
+        assert!(coach.coupling().iter().all(|c| *c == 0.0));
+        let c = coach.coupling().to_vec();
+        dmp.step(DT, &c).unwrap();
+        apply_coaching(&mut dmp, &mut ilwr, &c).unwrap();
+    }
+    let w1: Vec<f64> = (0..3).flat_map(|j| dmp.weights_of(j).to_vec()).collect();
+    assert_eq!(w0, w1);
 }
 
 /// A recogniser that says which hand gestures is believed, even when the
 /// other hand is nearer the tool (a publisher that sends one hand's
 /// positions leaves the other's at the base origin, 0.5 m from the tool).
-/// Without a gesture the nearer hand is active, as the paper has it.
+/// Without a name the nearer hand is active, as the paper has it.
 #[test]
 fn the_named_gesturing_hand_is_the_active_one() {
     let cfg = GestureConfig::new(3);
@@ -248,13 +402,10 @@ fn the_named_gesturing_hand_is_the_active_one() {
     // motion pushed towards −y.
     assert!(!c.pull && c.c_y[1] < 0.0, "{c:?}");
     assert!((c.distance - 0.5).abs() < 1e-12, "{c:?}");
-    // No gesture: the named hand is ignored, the nearer (left) one is used.
+    // No gesture: no field, whichever hand is named.
     let mut none = frame(GestureKind::None, false);
     none.hand = Some(Hand::Left);
-    let c = gesture_coupling(&cfg, &none, &x, &[0.0; 3])
-        .unwrap()
-        .unwrap();
-    assert_eq!(c.hand, Hand::Right);
+    assert_eq!(gesture_coupling(&cfg, &none, &x, &[0.0; 3]).unwrap(), None);
     // Naming the far hand of the usual frame uses that hand's (far) field.
     let mut named = frame(GestureKind::TwoFingerPull, true);
     named.hand = Some(Hand::Right);
@@ -280,8 +431,14 @@ fn gestures_pull_push_move_the_goal_and_slow_down() {
     ] {
         let (mut dmp, mut ilwr) = (dmp0.clone(), ilwr0.clone());
         let mut coach = GestureCoach::new(GestureConfig::new(3), 3).unwrap();
-        let f = frame(kind, true);
-        for _ in 0..4 * STEPS {
+        // The coach (at +y) holds the hand beside the +x end of the wipe,
+        // forearm towards −y: the field centre o = x_w − 0.1 (0, 1, 0) =
+        // (0.62, 0, 0.1) lies just beyond the end, so the field acts on the
+        // stroke back from it (moving away from o, ϕ ≈ π).
+        let mut f = frame(kind, true);
+        f.left_wrist = [0.62, 0.1, 0.1];
+        f.left_elbow = [0.62, 0.35, 0.1];
+        for _ in 0..6 * STEPS {
             let x = [dmp.y()[0], dmp.y()[1], dmp.y()[2]];
             let xd = [dmp.velocity(0), dmp.velocity(1), dmp.velocity(2)];
             coach.update(&mut dmp, Some(&f), &x, &xd).unwrap();

@@ -243,7 +243,7 @@ impl PyMarkerField {
 )]
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PyGestureKind {
-    /// No gesture: the nearer hand decides (left pulls, right pushes, §5.3).
+    /// No gesture recognised: no coaching, whatever the hands do.
     None,
     /// One finger: the pointed target becomes the new centre (goal).
     OneFingerPoint,
@@ -476,7 +476,9 @@ impl PyGestureFrame {
 
 /// Parameters of the gesture coupling, eqs. (28)-(31), (33)-(36); the
 /// defaults are the paper's: gamma 10, eta 10 1/m, r_m 0.15 m, beta -10/pi,
-/// xi_left = xi_right = 0.1 m; plus max_coupling (norm clamp of C_y, 5),
+/// xi_left = xi_right = 0.1 m; plus max_coupling (a safety limit on
+/// ||C_y||, 10 = gamma: the normalised field stays below gamma s(0) < gamma,
+/// so the default never binds),
 /// slow_down_factor (open hand, 0.5) and goal_selection (DOFs that pointing
 /// moves, x and y).
 #[pyclass(module = "perimo._core", name = "GestureConfig")]
@@ -537,7 +539,7 @@ pub struct PyGestureCoupling {
 
 #[pymethods]
 impl PyGestureCoupling {
-    /// C_y of eq. (29) (after the norm clamp), shape (3,).
+    /// C_y of eq. (29), normalised (see gesture_coupling), shape (3,).
     #[getter]
     fn c_y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         out1(py, &self.inner.c_y)
@@ -577,9 +579,15 @@ impl PyGestureCoupling {
 }
 
 /// The gesture coupling of eqs. (29)-(31), (33)-(36) for the tool at `x`
-/// (3,) moving at `xdot` (3,): `C_y = gamma s(||o - x||) exp(-beta phi) d`.
-/// None for the gestures that are not a field (one finger, open hand) and
-/// when the active hand's wrist and elbow coincide.
+/// (3,) moving at `xdot` (3,):
+/// `C_y = gamma s(||o - x||) exp(-beta phi) / exp(max(0, -beta pi)) d`, the
+/// printed field divided by the angle term's largest value over phi in
+/// [0, pi] (e^10 for beta = -10/pi): a constant factor, so the ratios
+/// between any two distances and angles are those of (29)-(31), and
+/// ||C_y|| <= gamma s(0) < gamma. None without a recognised gesture (NONE:
+/// tracked hands alone do not coach), for the gestures that are not a field
+/// (one finger, open hand) and when the active hand's wrist and elbow
+/// coincide.
 #[pyfunction]
 pub fn gesture_coupling(
     config: PyRef<'_, PyGestureConfig>,
