@@ -24,11 +24,13 @@ fn stream(f: f64, periods: f64, rate: f64, noise_rel: f64, cfg: LearnerConfig) -
     let mut learner = Learner::new(cfg).unwrap();
     let mut noise = Noise::new(11, 1.0);
     let dt = 1.0 / rate;
+    // The noise scale per DOF, computed once (half_range samples 10 000 points).
+    let scale = AMPS.map(|a| noise_rel * half_range(f, a));
     for k in 0..(periods / f * rate) as usize {
         let t = k as f64 * dt;
         let mut y = demo3(t, f);
         for (d, v) in y.iter_mut().enumerate() {
-            *v += noise_rel * half_range(f, AMPS[d]) * noise.sample();
+            *v += scale[d] * noise.sample();
         }
         learner.update(&y, dt).unwrap();
     }
