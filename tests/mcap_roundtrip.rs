@@ -251,9 +251,11 @@ fn finished_log_has_channels_schemas_counts_and_matching_payloads() {
                 assert_eq!(v["transforms"][0]["parent_frame_id"], "world");
             }
             "/joint_states" => {
-                assert_eq!(v["name"][0], "lwr_joint_1");
-                assert_eq!(v["name"].as_array().unwrap().len(), 7);
-                assert_eq!(v["velocity"][6], 0.1);
+                // foxglove.JointStates: one {name, position, velocity} per joint.
+                let joints = v["joints"].as_array().unwrap();
+                assert_eq!(joints.len(), 7);
+                assert_eq!(joints[0]["name"], "lwr_joint_1");
+                assert_eq!(joints[6]["velocity"], 0.1);
             }
             "/dmp/weights" => {
                 let w = v["weights"].as_array().unwrap();
@@ -359,4 +361,167 @@ fn logger_thread_writes_everything_pushed_before_finish() {
     let warnings = u64::from(dropped > 0);
     assert!(summary.stats.unwrap().message_count >= pushed + warnings);
     std::fs::remove_file(&path).unwrap();
+}
+
+/// The arm of `robots/kuka_lwr4.urdf` in a log: the URDF attached and on
+/// `/robot_description` once, the `perimo` metadata record and the
+/// configuration attached, and `/tf` with one transform per URDF joint at
+/// every joint state, whose chain to each link is the arm's forward
+/// kinematics (`perimo_adapt::Chain`, which also draws `/scene`).
+#[test]
+fn a_robot_log_has_per_link_transforms_the_urdf_and_the_metadata() {
+    use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+    let urdf_path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/kuka_lwr4.urdf");
+    let urdf = std::fs::read_to_string(urdf_path).unwrap();
+    let names: Vec<String> = (1..=7).map(|i| format!("joint_{i}")).collect();
+    let path = temp_path("robot.mcap");
+    let options = McapLoggerOptions {
+        joint_names: names,
+        robot: Some(RobotDescription {
+            urdf: urdf.clone(),
+            file_name: "kuka_lwr4.urdf".into(),
+        }),
+        metadata: BTreeMap::from([("robot".to_owned(), "kuka-lwr4".to_owned())]),
+        attachments: vec![LogAttachment {
+            name: "config.toml".into(),
+            media_type: "application/toml".into(),
+            data: b"[log]\nmcap = true\n".to_vec(),
+        }],
+        ..McapLoggerOptions::default()
+    };
+    let mut logger = McapLogger::create_with_options(&path, options).unwrap();
+    let qs: Vec<[f64; 7]> = (0..5)
+        .map(|k| {
+            let a = 0.1 + 0.2 * f64::from(k);
+            [a, 0.5 * a, -a, 1.0 + a, 0.3, -0.7 * a, a]
+        })
+        .collect();
+    for (k, q) in qs.iter().enumerate() {
+        let t = k as u64 * 8_000_000;
+        logger
+            .write(&LogRecord::JointState(JointStateRecord {
+                timestamp_ns: t,
+                dof: 7,
+                position: *q,
+                velocity: [0.0; 7],
+            }))
+            .unwrap();
+        logger
+            .write(&LogRecord::ToolPose(PoseRecord {
+                timestamp_ns: t,
+                position: [0.5, 0.0, 0.3],
+                orientation: [0.0, 0.0, 0.0, 1.0],
+            }))
+            .unwrap();
+    }
+    logger
+        .attach(&LogAttachment {
+            name: "skill.json".into(),
+            media_type: "application/json".into(),
+            data: b"{}".to_vec(),
+        })
+        .unwrap();
+    logger.finish().unwrap();
+
+    let buf = std::fs::read(&path).unwrap();
+    let summary = Summary::read(&buf).unwrap().unwrap();
+    // The metadata record.
+    assert_eq!(summary.metadata_indexes.len(), 1);
+    let meta = mcap::read::metadata(&buf, &summary.metadata_indexes[0]).unwrap();
+    assert_eq!(meta.name, "perimo");
+    assert_eq!(meta.metadata["robot"], "kuka-lwr4");
+    assert_eq!(meta.metadata["urdf_robot"], "kuka_lwr4");
+    // The attachments: the URDF, the configuration, the skill.
+    let attachments: BTreeMap<String, (String, Vec<u8>)> = summary
+        .attachment_indexes
+        .iter()
+        .map(|i| {
+            let a = mcap::read::attachment(&buf, i).unwrap();
+            (a.name.clone(), (a.media_type.clone(), a.data.to_vec()))
+        })
+        .collect();
+    let names: Vec<&str> = attachments.keys().map(String::as_str).collect();
+    assert_eq!(names, ["config.toml", "kuka_lwr4.urdf", "skill.json"]);
+    assert_eq!(attachments["kuka_lwr4.urdf"].0, "application/xml");
+    assert_eq!(attachments["kuka_lwr4.urdf"].1, urdf.as_bytes());
+
+    let chain_to = |link: &str| perimo_adapt::Chain::from_urdf_file(urdf_path, "base_link", link);
+    // The links after the base, as the URDF lists them.
+    let links = &perimo_sim::LINK_NAMES[1..];
+    let mut tf_messages = 0;
+    let mut descriptions = 0;
+    for msg in mcap::MessageStream::new(&buf).unwrap() {
+        let msg = msg.unwrap();
+        let v: Value = serde_json::from_slice(&msg.data).unwrap();
+        match msg.channel.topic.as_str() {
+            "/robot_description" => {
+                descriptions += 1;
+                assert_eq!(v["data"], urdf.as_str());
+            }
+            "/tf" => {
+                let q = &qs[tf_messages];
+                tf_messages += 1;
+                let tfs = v["transforms"].as_array().unwrap();
+                // world -> base_link, then one per URDF joint.
+                assert_eq!(tfs.len(), 1 + links.len(), "{v}");
+                assert_eq!(tfs[0]["parent_frame_id"], "world");
+                assert_eq!(tfs[0]["child_frame_id"], "base_link");
+                let mut poses = BTreeMap::from([("base_link".to_owned(), Isometry3::identity())]);
+                // The URDF lists the joints from the base to the tip.
+                for tf in &tfs[1..] {
+                    let f = |o: &Value, k: &str| o[k].as_f64().unwrap();
+                    let (tr, ro) = (&tf["translation"], &tf["rotation"]);
+                    let local = Isometry3::from_parts(
+                        Translation3::new(f(tr, "x"), f(tr, "y"), f(tr, "z")),
+                        UnitQuaternion::from_quaternion(Quaternion::new(
+                            f(ro, "w"),
+                            f(ro, "x"),
+                            f(ro, "y"),
+                            f(ro, "z"),
+                        )),
+                    );
+                    let parent = poses[tf["parent_frame_id"].as_str().unwrap()];
+                    poses.insert(
+                        tf["child_frame_id"].as_str().unwrap().to_owned(),
+                        parent * local,
+                    );
+                }
+                for (i, link) in links.iter().enumerate() {
+                    let chain = chain_to(link).unwrap();
+                    let n = (i + 1).min(7);
+                    let fk = chain
+                        .forward_kinematics(&q[..n], &mut chain.workspace())
+                        .unwrap();
+                    let got = poses
+                        .get(*link)
+                        .unwrap_or_else(|| panic!("no transform to {link}"));
+                    assert!(
+                        (got.translation.vector - fk.translation.vector).norm() < 1e-12
+                            && got.rotation.angle_to(&fk.rotation) < 1e-12,
+                        "{link}: {got:?} vs {fk:?}"
+                    );
+                }
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(descriptions, 1);
+    // One /tf per joint state; the tool pose adds none (the tree has tool_tip).
+    assert_eq!(tf_messages, qs.len());
+    std::fs::remove_file(&path).unwrap();
+}
+
+#[test]
+fn a_bad_urdf_is_an_error_not_a_panic() {
+    let path = temp_path("bad-urdf.mcap");
+    let options = McapLoggerOptions {
+        robot: Some(RobotDescription {
+            urdf: "<robot name='x'><joint".into(),
+            file_name: "x.urdf".into(),
+        }),
+        ..McapLoggerOptions::default()
+    };
+    let e = McapLogger::create_with_options(&path, options).unwrap_err();
+    assert!(e.to_string().contains("robot description"), "{e}");
+    let _ = std::fs::remove_file(&path);
 }

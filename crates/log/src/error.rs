@@ -1,6 +1,9 @@
 //! The log crate's error and the writer's options.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
+
+use crate::RobotDescription;
 
 // ----------------------------------------------------------------------------
 // Errors and options
@@ -37,6 +40,12 @@ pub enum McapLogError {
     /// The logger thread panicked.
     #[error("the logger thread panicked")]
     ThreadPanicked,
+    /// The robot's URDF ([`McapLoggerOptions::robot`]) could not be read.
+    #[error("the log's robot description: {reason}")]
+    Urdf {
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A log could not be read.
     #[error("{path}: {reason}")]
     Read {
@@ -66,6 +75,28 @@ pub struct McapLoggerOptions {
     pub joint_names: Vec<String>,
     /// Frame id of every pose and scene entity; default `world`.
     pub frame_id: String,
+    /// The robot: its URDF is attached and written once on
+    /// `/robot_description`, and every joint state is turned into `/tf`,
+    /// one transform per URDF joint (`frame_id` → the root link, then
+    /// parent link → child link). `None` (default): `/tf` carries
+    /// `frame_id` → `tool` from the measured tool pose.
+    pub robot: Option<RobotDescription>,
+    /// The log's `perimo` metadata record (what identifies the run); empty
+    /// (default): none.
+    pub metadata: BTreeMap<String, String>,
+    /// Attachments written at the start (e.g. the run's configuration).
+    pub attachments: Vec<LogAttachment>,
+}
+
+/// A file attached to the log (an MCAP attachment).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogAttachment {
+    /// Its name, e.g. `config.toml`.
+    pub name: String,
+    /// Its media type, e.g. `application/toml`.
+    pub media_type: String,
+    /// Its content.
+    pub data: Vec<u8>,
 }
 
 impl Default for McapLoggerOptions {
@@ -77,6 +108,9 @@ impl Default for McapLoggerOptions {
             time_offset_ns: 0,
             joint_names: Vec::new(),
             frame_id: "world".to_owned(),
+            robot: None,
+            metadata: BTreeMap::new(),
+            attachments: Vec::new(),
         }
     }
 }

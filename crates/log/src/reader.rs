@@ -41,7 +41,42 @@ fn as_xyzw(m: &serde_json::Map<String, Value>) -> Option<Vec<f64>> {
     keys.iter().map(|k| m.get(*k)?.as_f64()).collect()
 }
 
+/// A list of flat records (every item an object of numbers and strings, as
+/// `foxglove.JointStates`' `joints`): one column per key, `prefix.key`,
+/// holding the items' values (numbers as a vector). True when it was one.
+fn flatten_records(prefix: &str, items: &[Value], out: &mut Fields) -> bool {
+    let flat = |i: &Value| {
+        i.as_object()
+            .is_some_and(|m| m.values().all(|v| v.is_number() || v.is_string()))
+    };
+    let Some(first) = items.first().and_then(Value::as_object) else {
+        return false;
+    };
+    if !items.iter().all(flat) {
+        return false;
+    }
+    for k in first.keys() {
+        let values: Vec<Value> = items
+            .iter()
+            .map(|i| i.get(k).cloned().unwrap_or(Value::Null))
+            .collect();
+        let leaf = if values.iter().all(Value::is_number) {
+            Leaf::Vector(values.iter().filter_map(Value::as_f64).collect())
+        } else {
+            Leaf::Other(Value::Array(values))
+        };
+        out.push((format!("{prefix}.{k}"), leaf));
+    }
+    true
+}
+
 fn flatten(prefix: &str, v: &Value, out: &mut Fields) {
+    if let Value::Array(items) = v
+        && !prefix.is_empty()
+        && flatten_records(prefix, items, out)
+    {
+        return;
+    }
     let leaf = match v {
         Value::Number(n) => match n.as_i64() {
             Some(i) => Leaf::Int(i),

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use perimo_controller::rtqueue::Consumer;
 
-use crate::{LogRecord, McapLogError, McapLogStats, McapLogger};
+use crate::{LogAttachment, LogRecord, McapLogError, McapLogStats, McapLogger};
 
 /// A non-real-time thread that drains a log queue into an [`McapLogger`]
 /// every `poll_period` until [`LoggerThread::finish`] is called or the
@@ -31,6 +31,8 @@ use crate::{LogRecord, McapLogError, McapLogStats, McapLogger};
 pub struct LoggerThread {
     stop: Arc<AtomicBool>,
     failed: Arc<Failure>,
+    /// Attachments to write after the last record ([`LoggerThread::finish_with`]).
+    last_attachments: Arc<Mutex<Vec<LogAttachment>>>,
     handle: JoinHandle<Result<McapLogStats, McapLogError>>,
 }
 
@@ -53,6 +55,8 @@ impl LoggerThread {
         let stop_flag = Arc::clone(&stop);
         let failed = Arc::new(Failure::default());
         let report = Arc::clone(&failed);
+        let last_attachments = Arc::new(Mutex::new(Vec::new()));
+        let attachments = Arc::clone(&last_attachments);
         let handle = std::thread::Builder::new()
             .name("perimo-mcap".to_owned())
             .spawn(move || {
@@ -62,6 +66,13 @@ impl LoggerThread {
                     if stopping {
                         // The final drain above ran after the stop was seen.
                         logger.drain(&mut queue)?;
+                        let pending = attachments
+                            .lock()
+                            .map(|mut a| std::mem::take(&mut *a))
+                            .unwrap_or_default();
+                        for a in &pending {
+                            logger.attach(a)?;
+                        }
                         return logger.finish();
                     }
                     std::thread::sleep(poll_period);
@@ -78,6 +89,7 @@ impl LoggerThread {
         Ok(LoggerThread {
             stop,
             failed,
+            last_attachments,
             handle,
         })
     }
@@ -99,6 +111,18 @@ impl LoggerThread {
     /// Asks the thread to write what is queued, finish the file and exit;
     /// waits for it and returns the log's statistics.
     pub fn finish(self) -> Result<McapLogStats, McapLogError> {
+        self.finish_with(Vec::new())
+    }
+
+    /// As [`LoggerThread::finish`], attaching `attachments` (e.g. the
+    /// skill the run saved) after the last record.
+    pub fn finish_with(
+        self,
+        attachments: Vec<LogAttachment>,
+    ) -> Result<McapLogStats, McapLogError> {
+        if let Ok(mut a) = self.last_attachments.lock() {
+            *a = attachments;
+        }
         self.stop.store(true, Ordering::Release);
         self.handle
             .join()

@@ -11,10 +11,11 @@ use perimo_controller::MAX_JOINTS;
 use perimo_controller::rtqueue::Consumer;
 use serde_json::{Value, json};
 
-use crate::schema::{TOPIC_COUNT, TOPICS, Topic, schema_for};
+use crate::robot::LinkTree;
+use crate::schema::{TOPIC_COUNT, TOPICS, Topic, schema_bytes};
 use crate::{
-    LogLevel, LogRecord, MAX_LOG_WEIGHTS, MAX_PATH_POINTS, MAX_SCENE_LINKS, McapLogError,
-    McapLoggerOptions, SceneRecord,
+    JointStateRecord, LogAttachment, LogLevel, LogRecord, MAX_LOG_WEIGHTS, MAX_PATH_POINTS,
+    MAX_SCENE_LINKS, McapLogError, McapLoggerOptions, SceneRecord,
 };
 
 /// What a finished log holds.
@@ -42,6 +43,12 @@ pub struct McapLogger {
     chunk_start_ns: Option<u64>,
     path_points: Vec<[f64; 3]>,
     joint_names: Vec<String>,
+    /// The robot's link tree: every joint state becomes `/tf`.
+    tree: Option<LinkTree>,
+    /// The URDF, until `/robot_description` is written (with the first record).
+    description_pending: Option<String>,
+    /// Log time of the last record written, ns.
+    last_log_time: u64,
     buf: Vec<u8>,
     stats: McapLogStats,
 }
@@ -113,6 +120,21 @@ fn line_strip(points: &[[f64; 3]], thickness: f64, color: Value) -> Value {
     })
 }
 
+/// Writes attachment `a` stamped `t` (closes the open chunk).
+fn attach(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    a: &LogAttachment,
+    t: u64,
+) -> Result<(), mcap::McapError> {
+    writer.attach(&mcap::Attachment {
+        log_time: t,
+        create_time: t,
+        name: a.name.clone(),
+        media_type: a.media_type.clone(),
+        data: std::borrow::Cow::Borrowed(&a.data),
+    })
+}
+
 impl McapLogger {
     /// Creates `path` with the default [`McapLoggerOptions`] and registers
     /// every schema and channel.
@@ -147,7 +169,7 @@ impl McapLogger {
             let schema_id = match schema_ids.get(schema_name) {
                 Some(id) => *id,
                 None => {
-                    let data = serde_json::to_vec(&schema_for(schema_name))?;
+                    let data = schema_bytes(schema_name)?;
                     let id = writer
                         .add_schema(schema_name, "jsonschema", &data)
                         .map_err(mcap_err)?;
@@ -159,6 +181,32 @@ impl McapLogger {
                 .add_channel(schema_id, topic, "json", &BTreeMap::new())
                 .map_err(mcap_err)?;
         }
+        let tree = match &options.robot {
+            Some(r) => Some(LinkTree::from_urdf(&r.urdf, &options.joint_names)?),
+            None => None,
+        };
+        let mut metadata = options.metadata.clone();
+        if let Some(t) = &tree {
+            metadata
+                .entry("urdf_robot".to_owned())
+                .or_insert_with(|| t.robot_name.clone());
+        }
+        if !metadata.is_empty() {
+            writer
+                .write_metadata(&mcap::records::Metadata {
+                    name: "perimo".to_owned(),
+                    metadata,
+                })
+                .map_err(mcap_err)?;
+        }
+        let robot_attachment = options.robot.as_ref().map(|r| LogAttachment {
+            name: r.file_name.clone(),
+            media_type: "application/xml".to_owned(),
+            data: r.urdf.as_bytes().to_vec(),
+        });
+        for a in robot_attachment.iter().chain(&options.attachments) {
+            attach(&mut writer, a, options.time_offset_ns).map_err(mcap_err)?;
+        }
         let joint_names = (0..MAX_JOINTS)
             .map(|i| {
                 options
@@ -168,6 +216,8 @@ impl McapLogger {
                     .unwrap_or_else(|| format!("joint_{i}"))
             })
             .collect();
+        let description_pending = options.robot.as_ref().map(|r| r.urdf.clone());
+        let last_log_time = options.time_offset_ns;
         Ok(McapLogger {
             writer: Some(writer),
             path,
@@ -177,6 +227,9 @@ impl McapLogger {
             chunk_start_ns: None,
             path_points: Vec::with_capacity(256),
             joint_names,
+            tree,
+            description_pending,
+            last_log_time,
             buf: Vec::with_capacity(4096),
             stats: McapLogStats::default(),
         })
@@ -199,6 +252,22 @@ impl McapLogger {
             path: self.path.clone(),
             source,
         }
+    }
+
+    /// Attaches a file to the log now (e.g. the skill, at the end of a
+    /// run), stamped with the last record's log time.
+    pub fn attach(&mut self, a: &LogAttachment) -> Result<(), McapLogError> {
+        let t = self.last_log_time;
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        let result = attach(writer, a, t);
+        result.map_err(|e| self.mcap_err(e))?;
+        // Attaching closed the open chunk.
+        if self.chunk_start_ns.take().is_some() {
+            self.stats.chunks += 1;
+        }
+        Ok(())
     }
 
     fn emit(&mut self, topic: Topic, log_time: u64, value: &Value) -> Result<(), McapLogError> {
@@ -229,12 +298,20 @@ impl McapLogger {
             .timestamp_ns()
             .saturating_add(self.options.time_offset_ns);
         self.stats.records += 1;
+        self.last_log_time = t;
         let ts = stamp(t);
         let frame = self.options.frame_id.clone();
+        if let Some(urdf) = self.description_pending.take() {
+            self.emit(Topic::RobotDescription, t, &json!({ "data": urdf }))?;
+        }
         match record {
             LogRecord::ToolPose(r) => {
                 let v = json!({"timestamp": ts, "frame_id": frame, "pose": pose(&r.position, &r.orientation)});
                 self.emit(Topic::ToolPose, t, &v)?;
+                if self.tree.is_some() {
+                    // `/tf` is the robot's link tree, from the joint states.
+                    return self.maybe_close_chunk(t);
+                }
                 let tf = json!({"transforms": [{
                     "timestamp": stamp(t), "parent_frame_id": frame, "child_frame_id": "tool",
                     "translation": vec3(&r.position), "rotation": quat(&r.orientation)
@@ -247,13 +324,17 @@ impl McapLogger {
             }
             LogRecord::JointState(r) => {
                 let n = usize::from(r.dof).min(MAX_JOINTS);
-                let v = json!({
-                    "timestamp": ts,
-                    "name": &self.joint_names[..n],
-                    "position": &r.position[..n],
-                    "velocity": &r.velocity[..n],
-                });
+                let joints: Vec<Value> = (0..n)
+                    .map(|i| {
+                        json!({"name": self.joint_names[i], "position": r.position[i],
+                               "velocity": r.velocity[i]})
+                    })
+                    .collect();
+                let v = json!({"timestamp": ts, "joints": joints});
                 self.emit(Topic::JointStates, t, &v)?;
+                if let Some(tf) = self.link_transforms(t, r) {
+                    self.emit(Topic::Tf, t, &tf)?;
+                }
             }
             LogRecord::Force(r) => {
                 let v = json!({"timestamp": ts, "measured": r.measured, "desired": r.desired});
@@ -329,6 +410,26 @@ impl McapLogger {
             "name": "perimo", "file": "", "line": 0
         });
         self.emit(Topic::Log, t, &v)
+    }
+
+    /// `/tf` of the robot at joint state `r`: `frame_id` → the root link,
+    /// then one transform per URDF joint (parent link → child link).
+    fn link_transforms(&self, t: u64, r: &JointStateRecord) -> Option<Value> {
+        let tree = self.tree.as_ref()?;
+        let n = usize::from(r.dof).min(MAX_JOINTS);
+        let q = &r.position[..n];
+        let tf = |parent: &str, child: &str, p: &[f64; 3], q: &[f64; 4]| {
+            json!({"timestamp": stamp(t), "parent_frame_id": parent, "child_frame_id": child,
+                   "translation": vec3(p), "rotation": quat(q)})
+        };
+        let mut transforms = Vec::with_capacity(tree.joints.len() + 1);
+        transforms.push(tf(&self.options.frame_id, &tree.root, &[0.0; 3], &IDENTITY));
+        for j in &tree.joints {
+            if let Some((p, rot)) = tree.local(j, q) {
+                transforms.push(tf(&j.parent, &j.child, &p, &rot));
+            }
+        }
+        Some(json!({ "transforms": transforms }))
     }
 
     fn scene_update(&self, t: u64, r: &SceneRecord) -> Value {
