@@ -153,6 +153,11 @@ struct WipeArgs {
     /// Replace the earlier run in --out (its run.mcap, metrics.json, summary.json).
     #[arg(long)]
     overwrite: bool,
+    /// Stamp run.mcap with UNIX wall-clock time (log_time, publish_time and
+    /// the messages' timestamp, read when each record is made) instead of
+    /// the simulated time from 0 (`log.wall_clock` of `perimo run`).
+    #[arg(long)]
+    wall_clock: bool,
     /// Start from a saved skill instead of a demonstration. It must have
     /// been learned on this arm, in task space, to the end (see
     /// --allow-foreign-skill), and stay in the workspace when replayed.
@@ -283,6 +288,7 @@ fn scenario_of(a: &WipeArgs) -> Result<Scenario, String> {
         sc.skill = Some(perimo_dmp::Skill::load(p).map_err(|e| e.to_string())?);
     }
     sc.allow_foreign_skill = a.allow_foreign_skill;
+    sc.log_wall_clock = a.wall_clock;
     sc.validate()
         .map_err(|e| flag_error(&e, a.config.is_some()))?;
     Ok(sc)

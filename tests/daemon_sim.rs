@@ -83,6 +83,7 @@ fn a_run_shorter_than_learning_stops_cleanly_with_a_log_and_a_skill() {
         "/tool/desired_pose",
         "/phase",
         "/joint_states",
+        "/tf",
         "/adaptation",
     ] {
         assert_eq!(topics.get(t).copied(), Some(force), "{t}: {topics:?}");

@@ -335,12 +335,15 @@ fn a_run_writes_metrics_skill_and_a_readable_mcap() {
         "/scene",
         "/scene/learned_path",
         "/joint_states",
+        "/tf",
+        "/robot_description",
     ] {
         assert!(
             counts.get(topic).copied().unwrap_or(0) > 0,
             "no messages on {topic}: {counts:?}"
         );
     }
+    check_robot_in_log(&bytes);
     // Phase transitions are in the log with their reason.
     let log: Vec<String> = mcap::MessageStream::new(&bytes)
         .unwrap()
@@ -350,6 +353,77 @@ fn a_run_writes_metrics_skill_and_a_readable_mcap() {
         .collect();
     assert!(log.iter().any(|l| l.contains("contact found")), "{log:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The arm in a wipe's log: every `/tf` has a transform to each link of
+/// the URDF, away from the origin where the link is not at the base; the
+/// URDF on `/robot_description` once and attached, with the scenario and
+/// the skill; and the `perimo` metadata record with what identifies the run.
+fn check_robot_in_log(bytes: &[u8]) {
+    const LINKS: [&str; 12] = perimo_sim::LINK_NAMES;
+    let descriptions = mcap::MessageStream::new(bytes)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == "/robot_description")
+        .count();
+    assert_eq!(descriptions, 1);
+    let mut tf_count = 0;
+    for m in mcap::MessageStream::new(bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic != "/tf" {
+            continue;
+        }
+        tf_count += 1;
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let tfs = v["transforms"].as_array().unwrap();
+        for link in LINKS {
+            let tf = tfs
+                .iter()
+                .find(|t| t["child_frame_id"] == link)
+                .unwrap_or_else(|| panic!("no transform to {link} in {v}"));
+            assert_eq!(tf["timestamp"], tfs[0]["timestamp"]);
+            let parent = tf["parent_frame_id"].as_str().unwrap();
+            let expected_parent = match link {
+                "base_link" => "world".to_owned(),
+                "link_1" => "base_link".to_owned(),
+                "flange" => "link_7".to_owned(),
+                "ft_sensor" => "flange".to_owned(),
+                "sponge" => "ft_sensor".to_owned(),
+                "tool_tip" => "sponge".to_owned(),
+                l => format!("link_{}", l[5..].parse::<u32>().unwrap() - 1),
+            };
+            assert_eq!(parent, expected_parent, "{link}");
+        }
+        assert_eq!(tfs.len(), LINKS.len());
+    }
+    assert!(tf_count > 100, "{tf_count} /tf messages");
+    let summary = mcap::read::Summary::read(bytes).unwrap().unwrap();
+    let meta = mcap::read::metadata(bytes, &summary.metadata_indexes[0]).unwrap();
+    assert_eq!(meta.name, "perimo");
+    for key in [
+        "robot",
+        "surface",
+        "method",
+        "rate_hz",
+        "force_target_n",
+        "seed",
+        "perimo_version",
+        "wall_clock_start",
+    ] {
+        assert!(
+            meta.metadata.contains_key(key),
+            "metadata lacks {key}: {meta:?}"
+        );
+    }
+    assert_eq!(meta.metadata["robot"], "kuka-lwr4");
+    assert_eq!(meta.metadata["method"], "change-reference");
+    let mut names: Vec<String> = summary
+        .attachment_indexes
+        .iter()
+        .map(|i| i.name.clone())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["kuka_lwr4.urdf", "scenario.json", "skill.json"]);
 }
 
 /// `metrics.json` of two runs against the files checked in when the root

@@ -19,10 +19,85 @@ pub(crate) fn ns_of(t: f64) -> u64 {
     (t.max(0.0) * 1e9) as u64
 }
 
-/// A phase transition → `/log` (a hold as a warning).
-pub(crate) fn push_transition(tx: &mut Producer<LogRecord>, tr: &Transition) {
+/// The clock of the log's times (`log.wall_clock`, `perimo wipe
+/// --wall-clock`): the run's own time (controller time; the simulator's
+/// for `wipe`), or UNIX wall-clock time when the record is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum LogClock {
+    /// The run's time: [`ns_of`] the controller's time (plus the logger's
+    /// `time_offset_ns`).
+    Run,
+    /// UNIX time, ns, read when the record is made (a vDSO call; no
+    /// allocation).
+    Wall,
+}
+
+impl LogClock {
+    /// `Wall` if `wall_clock`, else `Run`.
+    pub(crate) fn wall_if(wall_clock: bool) -> LogClock {
+        if wall_clock {
+            LogClock::Wall
+        } else {
+            LogClock::Run
+        }
+    }
+
+    /// The log time of a record made at controller time `t` (s), ns.
+    pub(crate) fn ns(self, t: f64) -> u64 {
+        match self {
+            LogClock::Run => ns_of(t),
+            LogClock::Wall => crate::clock::unix_now_ns(),
+        }
+    }
+}
+
+/// The robot's URDF for the log (attached, on `/robot_description`, and
+/// the link tree of `/tf`).
+pub(crate) fn robot_description(
+    urdf: &std::path::Path,
+) -> Result<perimo_log::RobotDescription, crate::Error> {
+    let text = std::fs::read_to_string(urdf).map_err(crate::Error::io(urdf))?;
+    let file_name = urdf
+        .file_name()
+        .map_or_else(|| "robot.urdf".into(), |n| n.to_string_lossy().into_owned());
+    Ok(perimo_log::RobotDescription {
+        urdf: text,
+        file_name,
+    })
+}
+
+/// The log's `perimo` metadata record: `pairs` (robot, surface, method,
+/// rate_hz, force_target_n, seed, ...), the perimo version, the log's clock
+/// and the wall-clock start (RFC 3339, UTC) `start_unix_ns`.
+pub(crate) fn run_metadata(
+    pairs: &[(&str, String)],
+    clock: LogClock,
+    start_unix_ns: u64,
+) -> std::collections::BTreeMap<String, String> {
+    let mut m: std::collections::BTreeMap<String, String> = pairs
+        .iter()
+        .map(|(k, v)| ((*k).to_owned(), v.clone()))
+        .collect();
+    m.insert("perimo_version".into(), env!("CARGO_PKG_VERSION").into());
+    m.insert(
+        "wall_clock_start".into(),
+        crate::clock::rfc3339_utc(start_unix_ns),
+    );
+    m.insert(
+        "log_clock".into(),
+        match clock {
+            LogClock::Run => "run",
+            LogClock::Wall => "wall",
+        }
+        .into(),
+    );
+    m
+}
+
+/// A phase transition → `/log` (a hold as a warning), at log time `t_ns`.
+pub(crate) fn push_transition(tx: &mut Producer<LogRecord>, tr: &Transition, t_ns: u64) {
     tx.push(LogRecord::Transition(TransitionRecord {
-        timestamp_ns: ns_of(tr.time),
+        timestamp_ns: t_ns,
         from: tr.from,
         to: tr.to,
         reason: tr.reason,

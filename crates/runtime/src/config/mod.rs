@@ -129,6 +129,12 @@ pub struct LogSection {
     /// refused. Optional, default false.
     #[serde(default)]
     pub overwrite: bool,
+    /// Stamp the log with UNIX wall-clock time, read when each record is
+    /// made (MCAP `log_time`, `publish_time` and the messages'
+    /// `timestamp`), instead of the controller's clock from the start's
+    /// wall-clock time. Optional, default false.
+    #[serde(default)]
+    pub wall_clock: bool,
 }
 
 /// `[skill]`.
@@ -261,6 +267,7 @@ impl Default for DaemonConfig {
                 every_n_cycles: 4,
                 queue_capacity: 1 << 14,
                 overwrite: false,
+                wall_clock: false,
             },
             skill: SkillSection {
                 load: None,

@@ -76,7 +76,8 @@ use crate::bridge::{phase_estimate, sim_config};
 use crate::clock::{Pacer, node_name, unix_now_ns};
 use crate::config::{DaemonConfig, DemoSource, Driver};
 use crate::cycle_log::{
-    ns_of, push_coach, push_dense, push_transition, push_weights, say_log_failure_once,
+    LogClock, push_coach, push_dense, push_transition, push_weights, robot_description,
+    run_metadata, say_log_failure_once,
 };
 use crate::out_dir::OutDir;
 use crate::stats::ForcePeriods;
@@ -162,6 +163,8 @@ struct Daemon<'a> {
     wall: Instant,
     stopped_by: String,
     log_failure_said: bool,
+    /// The clock of the log's times (`log.wall_clock`).
+    clock: LogClock,
 }
 
 /// ms to ns.
@@ -268,7 +271,7 @@ impl<'a> Daemon<'a> {
             demonstrator,
             mode,
         );
-        let threads = start_threads(cfg, &transport, opts.progress)?;
+        let threads = start_threads(cfg, &transport, opts.progress, &sim_cfg.urdf())?;
         Ok(Self {
             cfg,
             dt: 1.0 / rate,
@@ -296,6 +299,7 @@ impl<'a> Daemon<'a> {
             wall: Instant::now(),
             stopped_by: "signal".into(),
             log_failure_said: false,
+            clock: LogClock::wall_if(cfg.log.wall_clock),
         })
     }
 
@@ -377,7 +381,7 @@ impl<'a> Daemon<'a> {
             {
                 push_coach(
                     &mut self.threads.log_tx,
-                    ns_of(self.fb.time),
+                    self.clock.ns(self.fb.time),
                     &inputs,
                     [0.0; 3],
                 );
@@ -390,7 +394,7 @@ impl<'a> Daemon<'a> {
                 self.transition_log.push(tr);
             }
             self.threads.events_tx.push(tr);
-            push_transition(&mut self.threads.log_tx, &tr);
+            push_transition(&mut self.threads.log_tx, &tr, self.clock.ns(tr.time));
         }
         // 4. The command.
         self.robot.command(&self.out, self.joints.as_mut(), now)?;
@@ -424,7 +428,7 @@ impl<'a> Daemon<'a> {
         let fb = &self.fb;
         let out = &self.out;
         let th = &mut self.threads;
-        let t_ns = ns_of(fb.time);
+        let t_ns = self.clock.ns(fb.time);
         let dmp = self.controller.dmp();
         // The oscillator's estimate while learning, the DMP's after.
         let (phi, omega) = phase_estimate(&self.controller);
@@ -476,17 +480,6 @@ impl<'a> Daemon<'a> {
         let _ = th.printer.join();
         let log_records_dropped = th.log_tx.dropped();
         drop(th.log_tx);
-        // Every file is attempted whatever happened to the others: a failed
-        // log does not lose the skill or the summary.
-        let mut write_failures: Vec<String> = Vec::new();
-        let stats: McapLogStats = match th.logger.map(LoggerThread::finish) {
-            Some(Ok(s)) => s,
-            Some(Err(e)) => {
-                write_failures.push(format!("log: {e}"));
-                McapLogStats::default()
-            }
-            None => McapLogStats::default(),
-        };
         // Learned: loaded, or the demonstration converged (the controller left
         // Demonstrate for Reproduce).
         let skill_learned = self.loaded || self.learned;
@@ -496,6 +489,27 @@ impl<'a> Daemon<'a> {
             cfg.controller.space,
             skill_learned,
         ));
+        // Every file is attempted whatever happened to the others: a failed
+        // log does not lose the skill or the summary.
+        let mut write_failures: Vec<String> = Vec::new();
+        // The skill the daemon saves, attached to its log.
+        let attachments = if cfg.skill.save.is_some() {
+            vec![perimo_log::LogAttachment {
+                name: "skill.json".into(),
+                media_type: "application/json".into(),
+                data: skill.to_json().into_bytes(),
+            }]
+        } else {
+            Vec::new()
+        };
+        let stats: McapLogStats = match th.logger.map(|l| l.finish_with(attachments)) {
+            Some(Ok(s)) => s,
+            Some(Err(e)) => {
+                write_failures.push(format!("log: {e}"));
+                McapLogStats::default()
+            }
+            None => McapLogStats::default(),
+        };
         let skill_saved = match cfg.skill.save.as_deref() {
             None => None,
             Some(p) => {
@@ -597,6 +611,7 @@ fn start_threads(
     cfg: &DaemonConfig,
     transport: &Transport,
     progress: bool,
+    urdf: &Path,
 ) -> Result<Threads, Error> {
     // `{prefix}/state` is published from a non-real-time thread (iceoryx2's
     // publish allocates): the loop pushes each state into a bounded queue.
@@ -604,12 +619,54 @@ fn start_threads(
     let state = spawn_state_publisher(transport.publisher()?, state_rx)?;
     let (log_tx, log_rx) = rtqueue::channel::<LogRecord>(cfg.log.queue_capacity);
     let logger = if cfg.log.mcap {
+        let start = unix_now_ns();
+        let clock = LogClock::wall_if(cfg.log.wall_clock);
+        let metadata = run_metadata(
+            &[
+                ("command", "perimo run".into()),
+                ("robot", cfg.robot.model.name().into()),
+                ("surface", cfg.robot.surface.to_string()),
+                ("method", cfg.controller.adaptation.method.name().into()),
+                ("rate_hz", cfg.controller.rate_hz.to_string()),
+                ("force_target_n", cfg.controller.force_target_n.to_string()),
+                ("seed", cfg.robot.seed.to_string()),
+                (
+                    "driver",
+                    match cfg.robot.driver {
+                        Driver::Simulator => "simulator",
+                        Driver::External => "external",
+                    }
+                    .into(),
+                ),
+                ("transport_prefix", cfg.transport.prefix.clone()),
+                (
+                    "skill_load",
+                    cfg.skill
+                        .load
+                        .as_ref()
+                        .map(|p| p.display().to_string())
+                        .unwrap_or_default(),
+                ),
+            ],
+            clock,
+            start,
+        );
         let opts = McapLoggerOptions {
             joint_names: perimo_sim::JOINT_NAMES
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),
-            time_offset_ns: unix_now_ns(),
+            // The run's clock: controller time from the daemon's start (on
+            // the wall clock); with log.wall_clock the records carry UNIX
+            // time themselves.
+            time_offset_ns: if clock == LogClock::Run { start } else { 0 },
+            robot: Some(robot_description(urdf)?),
+            metadata,
+            attachments: vec![perimo_log::LogAttachment {
+                name: "config.toml".into(),
+                media_type: "application/toml".into(),
+                data: toml::to_string(cfg).unwrap_or_default().into_bytes(),
+            }],
             ..McapLoggerOptions::default()
         };
         let l = McapLogger::create_with_options(cfg.log.out_dir.join("run.mcap"), opts)?;

@@ -35,7 +35,8 @@ use perimo_sim::{
 
 use crate::bridge::{feedback_from_sim, sim_command, sim_config};
 use crate::cycle_log::{
-    ns_of, push_coach, push_dense, push_transition, push_weights, say_log_failure_once,
+    LogClock, push_coach, push_dense, push_transition, push_weights, robot_description,
+    run_metadata, say_log_failure_once,
 };
 use crate::out_dir::OutDir;
 use crate::{CoachSpec, Error, SurfaceSpec};
@@ -80,6 +81,11 @@ pub struct Scenario {
     /// The robot's URDF, if not the one in the source tree's `robots/`
     /// (e.g. a copy installed with the Python package); same frame names.
     pub urdf_path: Option<PathBuf>,
+    /// Stamp the log with UNIX wall-clock time (MCAP `log_time`,
+    /// `publish_time` and the messages' `timestamp`, read when each record
+    /// is made) instead of the simulated time from 0 (`perimo wipe
+    /// --wall-clock`; default false).
+    pub log_wall_clock: bool,
 }
 
 impl Scenario {
@@ -102,6 +108,7 @@ impl Scenario {
             skill: None,
             allow_foreign_skill: false,
             urdf_path: None,
+            log_wall_clock: false,
         }
     }
 
@@ -339,6 +346,8 @@ struct WipeRun<'a> {
     coaches: Coaches,
     log_tx: Producer<LogRecord>,
     logger: Option<LoggerThread>,
+    /// The clock of the log's times.
+    clock: LogClock,
     /// `out_dir`, held until the last file is written.
     _out_dir: Option<OutDir>,
     scene: SceneLog,
@@ -386,7 +395,7 @@ impl<'a> WipeRun<'a> {
             sc.demo_frequency_hz,
         )?
         .with_imperfections(0.03, 20.0, 0.001, 120.0, sc.seed)?;
-        let (log_tx, logger, out_dir) = start_log(sc.out_dir.as_deref(), sc.overwrite)?;
+        let (log_tx, logger, out_dir) = start_log(sc, &sim_cfg.urdf())?;
         let scene = SceneLog::new(&sim_cfg.urdf(), &chain, &sim_cfg.surface, c)?;
         // From a skill the controller starts in Reproduce: the skill's frequency.
         let learned_omega = if sc.skill.is_some() {
@@ -411,6 +420,7 @@ impl<'a> WipeRun<'a> {
             },
             log_tx,
             logger,
+            clock: LogClock::wall_if(sc.log_wall_clock),
             _out_dir: out_dir,
             scene,
             out: Output::default(),
@@ -461,7 +471,7 @@ impl<'a> WipeRun<'a> {
         };
         self.control(&feedback_from_sim(t, &st), &inputs);
         if self.step_us.len().is_multiple_of(LOG_EVERY) {
-            push_coach(&mut self.log_tx, ns_of(t), &inputs, ext);
+            push_coach(&mut self.log_tx, self.clock.ns(t), &inputs, ext);
         }
         let cmd = sim_command(&self.out, self.joints.as_mut(), &st.q);
         self.world.step(&cmd)?;
@@ -565,7 +575,7 @@ impl<'a> WipeRun<'a> {
             tr.to.name().to_string(),
             tr.reason.to_string(),
         ));
-        push_transition(&mut self.log_tx, tr);
+        push_transition(&mut self.log_tx, tr, self.clock.ns(tr.time));
         if self.sc.progress {
             crate::esay!(
                 "[{:7.2} s] {} -> {}: {}",
@@ -608,7 +618,7 @@ impl<'a> WipeRun<'a> {
         );
         // It is a queue: logging never blocks.
         let k = self.step_us.len();
-        let t_ns = ns_of(st.time);
+        let t_ns = self.clock.ns(st.time);
         if k.is_multiple_of(LOG_EVERY) {
             let fb = feedback_from_sim(st.time, st);
             push_dense(
@@ -636,7 +646,7 @@ impl<'a> WipeRun<'a> {
             return Flow::Continue;
         }
         self.schedule.last_period_seen = period;
-        let t_ns = ns_of(st.time);
+        let t_ns = self.clock.ns(st.time);
         push_weights(&mut self.log_tx, self.controller.dmp(), period, t_ns);
         self.scene
             .push_path(&mut self.log_tx, self.controller.dmp(), t_ns);
@@ -771,8 +781,14 @@ impl<'a> WipeRun<'a> {
         // Every file is attempted whatever happened to the others.
         let mut write_failures = Vec::new();
         drop(self.log_tx);
+        // The skill the run saves, attached to its log.
+        let skill_attachment = perimo_log::LogAttachment {
+            name: "skill.json".into(),
+            media_type: "application/json".into(),
+            data: skill.to_json().into_bytes(),
+        };
         if let Some(lt) = self.logger
-            && let Err(e) = lt.finish()
+            && let Err(e) = lt.finish_with(vec![skill_attachment])
         {
             write_failures.push((format!("log: {e}"), None));
         }
@@ -807,24 +823,62 @@ impl<'a> WipeRun<'a> {
 
 /// The log queue, its logger thread writing `dir/run.mcap` and `dir` held
 /// for this run (none without a directory: the queue then only counts what
-/// it drops).
+/// it drops). The log carries the robot (`urdf`), the run's metadata and
+/// its configuration (`scenario.json`).
 #[allow(clippy::type_complexity)]
 fn start_log(
-    dir: Option<&Path>,
-    overwrite: bool,
+    sc: &Scenario,
+    urdf: &Path,
 ) -> Result<(Producer<LogRecord>, Option<LoggerThread>, Option<OutDir>), Error> {
     let (tx, rx) = rtqueue::channel::<LogRecord>(1 << 14);
-    let Some(dir) = dir else {
+    let Some(dir) = sc.out_dir.as_deref() else {
         // Nobody reads: the queue fills and counts what it drops.
         drop(rx);
         return Ok((tx, None, None));
     };
-    let held = OutDir::claim(dir, overwrite, "pass --overwrite", "perimo wipe")?;
+    let held = OutDir::claim(dir, sc.overwrite, "pass --overwrite", "perimo wipe")?;
+    let clock = LogClock::wall_if(sc.log_wall_clock);
+    let config = serde_json::json!({
+        "robot": sc.robot.name(),
+        "surface": sc.surface.to_string(),
+        "periods": sc.periods,
+        "coach": sc.coach.name(),
+        "seed": sc.seed,
+        "demo_frequency_hz": sc.demo_frequency_hz,
+        "from_skill": sc.skill.is_some(),
+        "allow_foreign_skill": sc.allow_foreign_skill,
+        "log_wall_clock": sc.log_wall_clock,
+        "controller": sc.effective_controller(),
+    });
+    let metadata = run_metadata(
+        &[
+            ("command", "perimo wipe".into()),
+            ("robot", sc.robot.name().into()),
+            ("surface", sc.surface.to_string()),
+            ("method", sc.method().name().into()),
+            ("rate_hz", sc.rate_hz().to_string()),
+            ("force_target_n", sc.force_n().to_string()),
+            ("seed", sc.seed.to_string()),
+            ("periods", sc.periods.to_string()),
+            ("coach", sc.coach.name().into()),
+            ("demo_frequency_hz", sc.demo_frequency_hz.to_string()),
+            ("from_skill", sc.skill.is_some().to_string()),
+        ],
+        clock,
+        crate::clock::unix_now_ns(),
+    );
     let opts = McapLoggerOptions {
         joint_names: perimo_sim::JOINT_NAMES
             .iter()
             .map(|s| s.to_string())
             .collect(),
+        robot: Some(robot_description(urdf)?),
+        metadata,
+        attachments: vec![perimo_log::LogAttachment {
+            name: "scenario.json".into(),
+            media_type: "application/json".into(),
+            data: serde_json::to_vec_pretty(&config).unwrap_or_default(),
+        }],
         ..McapLoggerOptions::default()
     };
     let l = McapLogger::create_with_options(dir.join("run.mcap"), opts)?;
