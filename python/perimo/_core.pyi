@@ -1212,7 +1212,8 @@ def run_wipe(
     """
 def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]:
     """Reads a run's MCAP log (or its directory): ``{topic: {field: array}}``, ``log_time`` in s;
-    integer fields (counts, indices) as int64, other numbers as float64.
+    integer fields (counts, indices) as int64, other numbers as float64; ``/joint_states``' joints
+    as ``joints.name``, ``joints.position``, ``joints.velocity`` (one column per joint).
     """
 def robot_names() -> list[str]:
     """The robot names ``run_wipe`` accepts."""

@@ -413,8 +413,10 @@ pub fn run_fig2<'py>(
 /// dots (`pose.position`). Integers (counts, indices) become int64 arrays
 /// (N,), other numbers float64 arrays (N,); number
 /// lists, Foxglove vectors `{x, y, z}` and quaternions `{x, y, z, w}`
-/// (N, k); `{sec, nsec}` times seconds; strings str arrays; anything else
-/// (lists of entities, ragged lists) object arrays of Python values.
+/// (N, k); `{sec, nsec}` times seconds; strings str arrays; a list of flat
+/// records (`/joint_states`' `joints`) one column per key
+/// (`joints.position`, (N, joints)); anything else (lists of entities,
+/// ragged lists) object arrays of Python values.
 #[pyfunction]
 pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> Result<Bound<'py, PyDict>> {
     let path = if path.is_dir() {

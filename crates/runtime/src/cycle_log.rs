@@ -249,3 +249,21 @@ pub(crate) fn say_log_failure_once(
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_log_clock_is_the_runs_time_or_unix_time() {
+        assert_eq!(LogClock::Run.ns(1.5), 1_500_000_000);
+        let before = crate::clock::unix_now_ns();
+        let t = LogClock::Wall.ns(1.5);
+        assert!(t >= before && t - before < 1_000_000_000, "{t} vs {before}");
+        let m = run_metadata(&[("robot", "cbi".into())], LogClock::Wall, 0);
+        assert_eq!(m["robot"], "cbi");
+        assert_eq!(m["log_clock"], "wall");
+        assert_eq!(m["wall_clock_start"], "1970-01-01T00:00:00.000Z");
+        assert_eq!(m["perimo_version"], env!("CARGO_PKG_VERSION"));
+    }
+}
