@@ -102,6 +102,26 @@ def test_every_foxglove_message_validates_against_the_official_schema(
     assert validated > 1000, validated
 
 
+def test_every_message_validates_against_the_schema_the_log_embeds(
+    log: dict[str, Any],
+) -> None:
+    """perimo's own types (``perimo.*``) and ``/robot_description`` too."""
+    validators = {}
+    for name, data in log["schemas"].items():
+        schema = json.loads(data)
+        cls = jsonschema.validators.validator_for(schema)
+        cls.check_schema(schema)
+        validators[name] = cls(schema)
+    checked = 0
+    for topic, messages in log["topics"].items():
+        v = validators[log["schema_of"][topic]]
+        for _, _, m in messages:
+            errors = list(v.iter_errors(m))
+            assert not errors, f"{topic}: {errors[0].message}"
+            checked += 1
+    assert checked > 2000, checked
+
+
 def _compose(transforms: list[dict[str, Any]]) -> dict[str, np.ndarray]:
     """World position of every child frame of one /tf message (parents
     listed before their children, as the URDF lists its joints)."""
