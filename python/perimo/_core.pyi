@@ -964,7 +964,8 @@ class RobotState:
         """Tool tip position, m, base frame, shape (3,)."""
     @property
     def tool_orientation(self) -> _F64:
-        """Tool tip orientation, a unit quaternion, shape (4,)."""
+        """Tool tip orientation, a unit quaternion (x, y, z, w), shape (4,): the order of ROS,
+        Foxglove, scipy and ``read_log``."""
     @property
     def tool_velocity(self) -> _F64:
         """Tool tip twist, shape (6,): linear m/s, then angular rad/s."""
@@ -1022,7 +1023,7 @@ class World:
         feedforward_wrench: Optional[ArrayLike] = None,
     ) -> None:
         """One control period with a Cartesian impedance target: ``position`` (3,) m, ``orientation``
-        (4,) unit quaternion, ``stiffness`` (6,) N/m and N m/rad, ``feedforward_wrench`` (6,) N, N
+        (4,) unit quaternion (x, y, z, w), ``stiffness`` (6,) N/m and N m/rad, ``feedforward_wrench`` (6,) N, N
         m.
         """
     def run_joint_position(self, steps: int, q: ArrayLike) -> dict[str, NDArray[Any]]:

@@ -254,6 +254,33 @@ def test_a_negative_size_names_the_argument() -> None:
 S = "1"  # a string where a number is expected
 
 WRONG_TYPE: dict[str, tuple[Callable[[], object], str]] = {
+    # The simulator, the surfaces, the people and the scenarios (sim.rs,
+    # people.rs, controller.rs).
+    "World-rate_hz": (lambda: perimo.World(rate_hz=S), "rate_hz"),
+    "World-robot-int": (lambda: perimo.World(3), "robot"),
+    "World-seed-float": (lambda: perimo.World(seed=1.5), "seed"),
+    "World-urdf_path-int": (lambda: perimo.World(urdf_path=3), "urdf_path"),
+    "World.run_joint_position-steps": (lambda: world().run_joint_position(3.0, Q7), "steps"),
+    "World.run_impedance-damping_ratio": (
+        lambda: world().run_impedance(3, [0.5, 0, 0.3], [0, 0, 0, 1], damping_ratio=S),
+        "damping_ratio",
+    ),
+    "Surface.flat-height": (lambda: perimo.Surface.flat(S), "height"),
+    "Surface.tilted-center": (lambda: perimo.Surface.tilted(0.1, center=(0.0,)), "center"),
+    "Surface.sphere-radius": (lambda: perimo.Surface.sphere(None, 0.1), "radius"),
+    "Surface.height_at-x": (lambda: perimo.Surface.flat(0.1).height_at(S, 0.0), "x"),
+    "Demonstrator-frequency_hz": (lambda: perimo.Demonstrator(frequency_hz=S), "frequency_hz"),
+    "Demonstrator-center": (lambda: perimo.Demonstrator(center=(0.5, 0.0)), "center"),
+    "Demonstrator-pattern-int": (lambda: perimo.Demonstrator(pattern=1), "pattern"),
+    "Demonstrator.record-duration_s": (lambda: perimo.Demonstrator().record(S), "duration_s"),
+    "PushCoach-first_period": (lambda: perimo.PushCoach([PULSE], first_period=1.0), "first_period"),
+    "run_wipe-periods": (lambda: perimo.run_wipe(periods=2.0), "periods"),
+    "run_wipe-robot-int": (lambda: perimo.run_wipe(robot=7), "robot"),
+    "run_wipe-force": (lambda: perimo.run_wipe(force=S), "force"),
+    "run_wipe-allow_foreign_skill": (
+        lambda: perimo.run_wipe(allow_foreign_skill="yes"), "allow_foreign_skill"
+    ),
+    "run_fig2-k_env": (lambda: perimo.run_fig2(k_env=S), "k_env"),
     "PeriodicDmp-n_kernels-float": (lambda: perimo.PeriodicDmp(2, 25.0, 6.0), "n_kernels"),
     "PeriodicDmp-dof-str": (lambda: perimo.PeriodicDmp(S, 25, 6.0), "dof"),
     "PeriodicDmp-frequency_rad_s": (lambda: perimo.PeriodicDmp(2, 25, S), "frequency_rad_s"),
@@ -372,27 +399,6 @@ def test_n_kernels_25_0_is_an_invalid_parameter_error_not_a_type_error() -> None
     assert perimo.learn_offline(t, y, n_kernels=np.int64(25)).skill.n_kernels == 25
     dmp = perimo.PeriodicDmp(np.int32(2), 10, np.float32(6.0))
     assert dmp.dof == 2 and dmp.frequency_rad_s == 6.0
-
-
-# The simulator's and the controller's arguments (crates/pybind/src/sim.rs and
-# controller.rs) are converted by pyo3 directly: a wrong type there is still a
-# bare TypeError. These are expected to fail until those bindings use the
-# converters of convert.rs (`from_py_with = crate::convert::arg::...`);
-# `strict` makes this list fail loudly once they do, so it gets moved up.
-NOT_YET: dict[str, Callable[[], object]] = {
-    "World-rate_hz": lambda: perimo.World(rate_hz=S),
-    "World.run_joint_position-steps": lambda: world().run_joint_position(3.0, Q7),
-    "Surface.flat-height": lambda: perimo.Surface.flat(S),
-    "Demonstrator-frequency_hz": lambda: perimo.Demonstrator(frequency_hz=S),
-    "run_wipe-periods": lambda: perimo.run_wipe(periods=2.0),
-}
-
-
-@pytest.mark.xfail(strict=True, raises=TypeError, reason="sim.rs / controller.rs: not yet converted")
-@pytest.mark.parametrize("call", _cases(NOT_YET))
-def test_sim_and_controller_wrong_types_not_yet_perimo_errors(call: Callable[[], object]) -> None:
-    with pytest.raises(perimo.InvalidParameterError):
-        call()
 
 
 def test_a_demonstration_that_is_not_periodic_raises_convergence_error() -> None:

@@ -61,6 +61,35 @@ def test_pressing_six_newtons_on_the_table() -> None:
     assert world.state.time == rec["time"][-1]
 
 
+def _rotation_of_xyzw(q: np.ndarray) -> np.ndarray:
+    """The rotation matrix of a unit quaternion in (x, y, z, w) order (scipy's formula)."""
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@pytest.mark.parametrize("robot", ["kuka-lwr4", "armar3", "cbi"])
+def test_quaternions_are_x_y_z_w(robot: str) -> None:
+    """The state's quaternion is (x, y, z, w): read in that order it is the
+    rotation of the tool frame, and fed back to the simulator it holds the tool."""
+    world = perimo.World(robot, control="torque_impedance")
+    home, limits = world.home_configuration, world.joint_limits
+    turn = 0.25 * np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0])[: len(home)]
+    world.set_configuration(np.clip(home + turn, limits[:, 0] + 0.05, limits[:, 1] - 0.05))
+    s = world.state
+    pose = world.simulated_tool_tip_pose()
+    np.testing.assert_allclose(_rotation_of_xyzw(s.tool_orientation), pose[:3, :3], atol=1e-5)
+    # Held at its own pose, the tool keeps its orientation; a (w, x, y, z)
+    # reading of the same numbers would be another rotation and turn it.
+    rec = world.run_impedance(200, s.tool_position, s.tool_orientation)
+    turned = _rotation_of_xyzw(rec["tool_orientation"][-1]).T @ pose[:3, :3]
+    angle = np.arccos(np.clip((np.trace(turned) - 1) / 2, -1, 1))
+    assert angle < 0.02, f"{robot}: the tool turned by {angle:.3f} rad"
+
+
 def test_per_step_and_batch_runs_agree_exactly() -> None:
     a, b = perimo.World("armar3"), perimo.World("armar3")
     q = a.home_configuration + 0.05

@@ -77,7 +77,7 @@ impl Controller {
             gesture,
             coach_err: [0.0; 3],
             hold_position: [0.0; 3],
-            orientation: [1.0, 0.0, 0.0, 0.0],
+            orientation: [0.0, 0.0, 0.0, 1.0],
             reproduce_until: 0.0,
             reproduce_started: false,
             has_skill: false,

@@ -11,7 +11,7 @@ pub struct Feedback {
     pub time: f64,
     /// Tool (sponge face) position, m.
     pub tool_position: [f64; 3],
-    /// Tool orientation, unit quaternion `[w, x, y, z]`.
+    /// Tool orientation, unit quaternion `[x, y, z, w]`.
     pub tool_orientation: [f64; 4],
     /// Tool linear velocity, m/s.
     pub tool_velocity: [f64; 3],
@@ -37,7 +37,7 @@ pub struct Inputs<'a> {
 pub struct CartesianCommand {
     /// Tool position, m.
     pub position: [f64; 3],
-    /// Tool orientation, `[w, x, y, z]`.
+    /// Tool orientation, unit quaternion `[x, y, z, w]`.
     pub orientation: [f64; 4],
     /// Stiffness per direction (x, y, z in N/m, rotations in N m/rad).
     pub stiffness: [f64; 6],

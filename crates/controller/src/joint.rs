@@ -25,15 +25,15 @@ pub(crate) struct JointSpace {
     pub(crate) nominal_frequency: Option<f64>,
 }
 
-/// The tool pose at position `p` (m) and orientation `o` (`[w, x, y, z]`).
+/// The tool pose at position `p` (m) and orientation `o` (`[x, y, z, w]`).
 fn target_pose(p: &[f64; 3], o: [f64; 4]) -> nalgebra::Isometry3<f64> {
-    let [w, x, y, z] = o;
+    let [x, y, z, w] = o;
     let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
     nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(p[0], p[1], p[2]), rot)
 }
 
 impl JointSpace {
-    /// IK of the tool position `p` at orientation `o` (`[w, x, y, z]`) from
+    /// IK of the tool position `p` at orientation `o` (`[x, y, z, w]`) from
     /// `start`, into `q_buf`. False if it failed (non-finite input); a
     /// configuration that did not fully converge is kept (the best found
     /// within the joint limits).

@@ -156,32 +156,38 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
 /// RuntimeWarning naming where its content went instead. Ctrl-C stops the run
 /// (the log is finished) and raises KeyboardInterrupt.
 #[pyfunction]
-#[pyo3(signature = (
-    robot="kuka-lwr4",
-    surface="tilted:10",
-    method="change-reference",
-    force=6.0,
-    periods=15,
-    coach="force",
-    rate=500.0,
-    seed=1,
-    out_dir=None,
-    skill=None,
-    allow_foreign_skill=false,
-))]
+#[pyo3(
+    signature = (
+        robot=String::from("kuka-lwr4"),
+        surface=String::from("tilted:10"),
+        method=String::from("change-reference"),
+        force=6.0,
+        periods=15,
+        coach=String::from("force"),
+        rate=500.0,
+        seed=1,
+        out_dir=None,
+        skill=None,
+        allow_foreign_skill=false,
+    ),
+    text_signature = "(robot='kuka-lwr4', surface='tilted:10', method='change-reference', \
+        force=6.0, periods=15, coach='force', rate=500.0, seed=1, out_dir=None, skill=None, \
+        allow_foreign_skill=False)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn run_wipe(
     py: Python<'_>,
-    robot: &str,
-    surface: &str,
-    method: &str,
-    force: f64,
-    periods: i128,
-    coach: &str,
-    rate: f64,
-    seed: i128,
-    out_dir: Option<PathBuf>,
+    #[pyo3(from_py_with = crate::convert::arg::text::robot)] robot: String,
+    #[pyo3(from_py_with = crate::convert::arg::text::surface)] surface: String,
+    #[pyo3(from_py_with = crate::convert::arg::text::method)] method: String,
+    #[pyo3(from_py_with = crate::convert::arg::float::force)] force: f64,
+    #[pyo3(from_py_with = crate::convert::arg::int::periods)] periods: i128,
+    #[pyo3(from_py_with = crate::convert::arg::text::coach)] coach: String,
+    #[pyo3(from_py_with = crate::convert::arg::float::rate)] rate: f64,
+    #[pyo3(from_py_with = crate::convert::arg::int::seed)] seed: i128,
+    #[pyo3(from_py_with = crate::convert::arg::opt_path::out_dir)] out_dir: Option<PathBuf>,
     skill: Option<&Bound<'_, PyAny>>,
+    #[pyo3(from_py_with = crate::convert::arg::flag::allow_foreign_skill)]
     allow_foreign_skill: bool,
 ) -> Result<PyWipeResult> {
     let robot = parsed(robot.parse::<perimo_sim::RobotModel>(), "robot")?;
@@ -324,15 +330,15 @@ pub fn robot_names() -> Vec<&'static str> {
 pub fn run_fig2<'py>(
     py: Python<'py>,
     method: Option<&str>,
-    periods: i128,
-    frequency_hz: f64,
-    rate_hz: f64,
-    saw_amplitude: f64,
-    k_env: f64,
-    force: f64,
-    n_kernels: i128,
-    force_noise_std: f64,
-    seed: i128,
+    #[pyo3(from_py_with = crate::convert::arg::int::periods)] periods: i128,
+    #[pyo3(from_py_with = crate::convert::arg::float::frequency_hz)] frequency_hz: f64,
+    #[pyo3(from_py_with = crate::convert::arg::float::rate_hz)] rate_hz: f64,
+    #[pyo3(from_py_with = crate::convert::arg::float::saw_amplitude)] saw_amplitude: f64,
+    #[pyo3(from_py_with = crate::convert::arg::float::k_env)] k_env: f64,
+    #[pyo3(from_py_with = crate::convert::arg::float::force)] force: f64,
+    #[pyo3(from_py_with = crate::convert::arg::int::n_kernels)] n_kernels: i128,
+    #[pyo3(from_py_with = crate::convert::arg::float::force_noise_std)] force_noise_std: f64,
+    #[pyo3(from_py_with = crate::convert::arg::int::seed)] seed: i128,
 ) -> Result<Bound<'py, PyDict>> {
     let method = match method {
         None | Some("none") => None,

@@ -498,6 +498,24 @@ pub fn path_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<std::path::PathBuf
     })
 }
 
+/// An optional path: None stays None.
+pub fn opt_path_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<Option<std::path::PathBuf>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    path_arg(obj, what).map(Some)
+}
+
+/// Two real numbers (a tuple, a list or an array of shape (2,)).
+pub fn pair_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<[f64; 2]> {
+    fixed::<2>(obj, what)
+}
+
+/// Three real numbers (a tuple, a list or an array of shape (3,)).
+pub fn triple_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<[f64; 3]> {
+    fixed::<3>(obj, what)
+}
+
 /// One converter per argument name, so the error names the argument:
 /// `#[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64`.
 macro_rules! converters {
@@ -517,23 +535,43 @@ pub mod arg {
     pub mod float {
         converters!(float_arg -> f64:
             dt, y_demo, y, yd, ydd, e, phase, damping, frequency_hz, frequency_rad_s,
-            dt_s, run_t, max_step_s);
+            dt_s, run_t, max_step_s,
+            // The simulator, the surfaces and the people (sim.rs, people.rs).
+            height, angle_x_rad, angle_y_rad, radius, top_height, axis_yaw_rad,
+            step_height, edge_x, amplitude, period_s, x, t, rate_hz, damping_ratio,
+            frequency_drift, drift_period_s, noise_std_m, sample_rate_hz, duration_s,
+            // The scenarios (controller.rs).
+            force, rate, saw_amplitude, k_env, force_noise_std);
     }
     /// Integers (sizes, counts, indices: checked by `count`).
     pub mod int {
         converters!(int_arg -> i128:
-            dof, n_kernels, n_dims, steps, periods, samples, settle_periods);
+            dof, n_kernels, n_dims, steps, periods, samples, settle_periods,
+            substeps, solver_iterations, seed, first_period, last_period);
+    }
+    /// Pairs of real numbers.
+    pub mod pair {
+        converters!(pair_arg -> [f64; 2]: center, amplitude);
+    }
+    /// Triples of real numbers.
+    pub mod triple {
+        converters!(triple_arg -> [f64; 3]: center);
     }
     /// Bools.
     pub mod flag {
-        converters!(bool_arg -> bool: immediate, feedback, learning);
+        converters!(bool_arg -> bool: immediate, feedback, learning, allow_foreign_skill);
     }
     /// Strings.
     pub mod text {
-        converters!(str_arg -> String: method, base_link, tip_link, xml, text);
+        converters!(str_arg -> String: method, base_link, tip_link, xml, text,
+            robot, surface, coach, pattern);
     }
     /// Paths.
     pub mod path {
         converters!(path_arg -> std::path::PathBuf: path, urdf_path);
+    }
+    /// Optional paths (None stays None).
+    pub mod opt_path {
+        converters!(opt_path_arg -> Option<std::path::PathBuf>: urdf_path, out_dir);
     }
 }

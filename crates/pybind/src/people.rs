@@ -41,45 +41,51 @@ impl PyDemonstrator {
     /// `pattern`: "left_right", "circle" or "figure_eight"; `center` (3,) m;
     /// `amplitude` (A_x, A_y) m; `frequency_hz`.
     #[new]
-    #[pyo3(signature = (
-        pattern="left_right", center=(0.55, 0.0, 0.15), amplitude=(0.0, 0.1), frequency_hz=1.0,
-        *, frequency_drift=0.03, drift_period_s=20.0, noise_std_m=0.001, sample_rate_hz=120.0, seed=0
-    ))]
+    #[pyo3(
+        signature = (
+            pattern=String::from("left_right"), center=[0.55, 0.0, 0.15], amplitude=[0.0, 0.1],
+            frequency_hz=1.0, *, frequency_drift=0.03, drift_period_s=20.0, noise_std_m=0.001,
+            sample_rate_hz=120.0, seed=0
+        ),
+        text_signature = "(pattern='left_right', center=(0.55, 0.0, 0.15), amplitude=(0.0, 0.1), \
+            frequency_hz=1.0, *, frequency_drift=0.03, drift_period_s=20.0, noise_std_m=0.001, \
+            sample_rate_hz=120.0, seed=0)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        pattern: &str,
-        center: (f64, f64, f64),
-        amplitude: (f64, f64),
-        frequency_hz: f64,
-        frequency_drift: f64,
-        drift_period_s: f64,
-        noise_std_m: f64,
-        sample_rate_hz: f64,
-        seed: i128,
+        #[pyo3(from_py_with = crate::convert::arg::text::pattern)] pattern: String,
+        #[pyo3(from_py_with = crate::convert::arg::triple::center)] center: [f64; 3],
+        #[pyo3(from_py_with = crate::convert::arg::pair::amplitude)] amplitude: [f64; 2],
+        #[pyo3(from_py_with = crate::convert::arg::float::frequency_hz)] frequency_hz: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::frequency_drift)] frequency_drift: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::drift_period_s)] drift_period_s: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::noise_std_m)] noise_std_m: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::sample_rate_hz)] sample_rate_hz: f64,
+        #[pyo3(from_py_with = crate::convert::arg::int::seed)] seed: i128,
     ) -> Result<Self> {
         let seed: u64 = crate::convert::count(seed, "seed")?;
-        let p = pattern_from(pattern)?;
+        let p = pattern_from(&pattern)?;
         let inner = guard(|| {
-            Ok(Demonstrator::new(
-                p,
-                [center.0, center.1, center.2],
-                [amplitude.0, amplitude.1],
-                frequency_hz,
-            )?
-            .with_imperfections(
-                frequency_drift,
-                drift_period_s,
-                noise_std_m,
-                sample_rate_hz,
-                seed,
-            )?)
+            Ok(
+                Demonstrator::new(p, center, amplitude, frequency_hz)?.with_imperfections(
+                    frequency_drift,
+                    drift_period_s,
+                    noise_std_m,
+                    sample_rate_hz,
+                    seed,
+                )?,
+            )
         })?;
         Ok(Self { inner, seed })
     }
 
     /// Records `duration_s` s at the sample rate from t = 0: returns
     /// `(times (N,), positions (N, 3), frequencies_hz (N,))`.
-    fn record<'py>(&mut self, py: Python<'py>, duration_s: f64) -> Result<Bound<'py, PyTuple>> {
+    fn record<'py>(
+        &mut self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::arg::float::duration_s)] duration_s: f64,
+    ) -> Result<Bound<'py, PyTuple>> {
         if !(0.0..=1.0e5).contains(&duration_s) {
             return Err(Error::Param(format!(
                 "`duration_s` must be in [0, 1e5], got {duration_s}"
@@ -100,19 +106,30 @@ impl PyDemonstrator {
     }
 
     /// One noisy measurement at time t, shape (3,).
-    fn sample<'py>(&mut self, py: Python<'py>, t: f64) -> Bound<'py, PyArray1<f64>> {
+    fn sample<'py>(
+        &mut self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64,
+    ) -> Bound<'py, PyArray1<f64>> {
         out1(py, &self.inner.sample(t))
     }
     /// Noise-free position at time t, shape (3,).
-    fn true_position<'py>(&self, py: Python<'py>, t: f64) -> Bound<'py, PyArray1<f64>> {
+    fn true_position<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64,
+    ) -> Bound<'py, PyArray1<f64>> {
         out1(py, &self.inner.true_position(t))
     }
     /// True phase at time t (rad, unwrapped).
-    fn true_phase(&self, t: f64) -> f64 {
+    fn true_phase(&self, #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64) -> f64 {
         self.inner.true_phase(t)
     }
     /// True frequency at time t, Hz.
-    fn true_frequency_hz(&self, t: f64) -> f64 {
+    fn true_frequency_hz(
+        &self,
+        #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64,
+    ) -> f64 {
         self.inner.true_frequency_hz(t)
     }
 
@@ -147,7 +164,11 @@ impl PyPushCoach {
     /// first_period <= k < last_period.
     #[new]
     #[pyo3(signature = (pulses, first_period=0, last_period=i128::from(u64::MAX)))]
-    fn new(pulses: &Bound<'_, PyAny>, first_period: i128, last_period: i128) -> Result<Self> {
+    fn new(
+        pulses: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::convert::arg::int::first_period)] first_period: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::last_period)] last_period: i128,
+    ) -> Result<Self> {
         let first_period: u64 = crate::convert::count(first_period, "first_period")?;
         let last_period: u64 = crate::convert::count(last_period, "last_period")?;
         let pulses: Vec<PushPulse> = from_json_value(to_value(pulses, "pulses")?, "pulses")?;
@@ -224,7 +245,11 @@ impl PyGestureCoach {
     /// The tracker frame at time t, as a dict: the coaching law's
     /// GestureFrame (left_wrist, left_elbow, right_wrist, right_elbow,
     /// kind, target, hand).
-    fn sample<'py>(&self, py: Python<'py>, t: f64) -> Result<Bound<'py, PyAny>> {
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64,
+    ) -> Result<Bound<'py, PyAny>> {
         to_py(py, &self.inner.sample(t))
     }
 

@@ -128,54 +128,73 @@ impl PySurface {
     }
     /// A horizontal table whose top is at `height` m.
     #[staticmethod]
-    fn flat(height: f64) -> Result<PySurface> {
+    fn flat(
+        #[pyo3(from_py_with = crate::convert::arg::float::height)] height: f64,
+    ) -> Result<PySurface> {
         surface(Surface::Flat { height })
     }
     /// A plane through (`center`, `height`) with normal Ry(angle_y) Rx(angle_x) ẑ.
     #[staticmethod]
-    #[pyo3(signature = (height, angle_x_rad=0.0, angle_y_rad=0.0, center=(0.0, 0.0)))]
+    #[pyo3(
+        signature = (height, angle_x_rad=0.0, angle_y_rad=0.0, center=[0.0, 0.0]),
+        text_signature = "(height, angle_x_rad=0.0, angle_y_rad=0.0, center=(0.0, 0.0))"
+    )]
     fn tilted(
-        height: f64,
-        angle_x_rad: f64,
-        angle_y_rad: f64,
-        center: (f64, f64),
+        #[pyo3(from_py_with = crate::convert::arg::float::height)] height: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::angle_x_rad)] angle_x_rad: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::angle_y_rad)] angle_y_rad: f64,
+        #[pyo3(from_py_with = crate::convert::arg::pair::center)] center: [f64; 2],
     ) -> Result<PySurface> {
         surface(Surface::Tilted {
             height,
             angle_x_rad,
             angle_y_rad,
-            center: [center.0, center.1],
+            center,
         })
     }
     /// A horizontal cylinder whose highest line is at `top_height`.
     #[staticmethod]
-    #[pyo3(signature = (radius, top_height, center=(0.0, 0.0), axis_yaw_rad=0.0))]
+    #[pyo3(
+        signature = (radius, top_height, center=[0.0, 0.0], axis_yaw_rad=0.0),
+        text_signature = "(radius, top_height, center=(0.0, 0.0), axis_yaw_rad=0.0)"
+    )]
     fn cylinder(
-        radius: f64,
-        top_height: f64,
-        center: (f64, f64),
-        axis_yaw_rad: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::radius)] radius: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::top_height)] top_height: f64,
+        #[pyo3(from_py_with = crate::convert::arg::pair::center)] center: [f64; 2],
+        #[pyo3(from_py_with = crate::convert::arg::float::axis_yaw_rad)] axis_yaw_rad: f64,
     ) -> Result<PySurface> {
         surface(Surface::Cylinder {
             radius,
             axis_yaw_rad,
-            center: [center.0, center.1],
+            center,
             top_height,
         })
     }
     /// A sphere whose top is at (`center`, `top_height`).
     #[staticmethod]
-    #[pyo3(signature = (radius, top_height, center=(0.0, 0.0)))]
-    fn sphere(radius: f64, top_height: f64, center: (f64, f64)) -> Result<PySurface> {
+    #[pyo3(
+        signature = (radius, top_height, center=[0.0, 0.0]),
+        text_signature = "(radius, top_height, center=(0.0, 0.0))"
+    )]
+    fn sphere(
+        #[pyo3(from_py_with = crate::convert::arg::float::radius)] radius: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::top_height)] top_height: f64,
+        #[pyo3(from_py_with = crate::convert::arg::pair::center)] center: [f64; 2],
+    ) -> Result<PySurface> {
         surface(Surface::Sphere {
             radius,
-            center: [center.0, center.1],
+            center,
             top_height,
         })
     }
     /// A table at `height` for x < `edge_x`, `height + step_height` beyond.
     #[staticmethod]
-    fn step(height: f64, step_height: f64, edge_x: f64) -> Result<PySurface> {
+    fn step(
+        #[pyo3(from_py_with = crate::convert::arg::float::height)] height: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::step_height)] step_height: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::edge_x)] edge_x: f64,
+    ) -> Result<PySurface> {
         surface(Surface::Step {
             height,
             step_height,
@@ -184,7 +203,11 @@ impl PySurface {
     }
     /// A flat table at `height + amplitude sin(2π t / period_s)`.
     #[staticmethod]
-    fn moving(height: f64, amplitude: f64, period_s: f64) -> Result<PySurface> {
+    fn moving(
+        #[pyo3(from_py_with = crate::convert::arg::float::height)] height: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::amplitude)] amplitude: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::period_s)] period_s: f64,
+    ) -> Result<PySurface> {
         surface(Surface::Moving {
             height,
             amplitude,
@@ -194,7 +217,12 @@ impl PySurface {
 
     /// Height of the surface at (x, y) at time t, or None where there is none.
     #[pyo3(signature = (x, y, t=0.0))]
-    fn height_at(&self, x: f64, y: f64, t: f64) -> Option<f64> {
+    fn height_at(
+        &self,
+        #[pyo3(from_py_with = crate::convert::arg::float::x)] x: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::y)] y: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64,
+    ) -> Option<f64> {
         self.inner.height_at(x, y, t)
     }
 
@@ -203,9 +231,9 @@ impl PySurface {
     fn normal_at<'py>(
         &self,
         py: Python<'py>,
-        x: f64,
-        y: f64,
-        t: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::x)] x: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::y)] y: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64,
     ) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.normal_at(x, y, t).map(|n| out1(py, &n))
     }
@@ -293,7 +321,8 @@ impl PyRobotState {
     fn tool_position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         out1(py, &self.inner.tool_position)
     }
-    /// tool_tip orientation, unit quaternion (w, x, y, z).
+    /// tool_tip orientation, unit quaternion (x, y, z, w), as ROS, Foxglove, scipy
+    /// and `read_log` order it.
     #[getter]
     fn tool_orientation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         out1(py, &self.inner.tool_orientation)
@@ -473,29 +502,35 @@ impl PyWorld {
     /// "torque_impedance", or a dict as in `config`. `sponge`, `sensor`:
     /// dicts overriding SpongeParams / SensorParams fields.
     #[new]
-    #[pyo3(signature = (
-        robot="kuka-lwr4", surface=None, rate_hz=500.0, *, control=None, substeps=1,
-        solver_iterations=2, initial_q=None, urdf_path=None, sponge=None, sensor=None, seed=0
-    ))]
+    #[pyo3(
+        signature = (
+            robot=String::from("kuka-lwr4"), surface=None, rate_hz=500.0, *, control=None,
+            substeps=1, solver_iterations=2, initial_q=None, urdf_path=None, sponge=None,
+            sensor=None, seed=0
+        ),
+        text_signature = "(robot='kuka-lwr4', surface=None, rate_hz=500.0, *, control=None, \
+            substeps=1, solver_iterations=2, initial_q=None, urdf_path=None, sponge=None, \
+            sensor=None, seed=0)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
-        robot: &str,
+        #[pyo3(from_py_with = crate::convert::arg::text::robot)] robot: String,
         surface: Option<PyRef<'_, PySurface>>,
-        rate_hz: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::rate_hz)] rate_hz: f64,
         control: Option<&Bound<'_, PyAny>>,
-        substeps: i128,
-        solver_iterations: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::substeps)] substeps: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::solver_iterations)] solver_iterations: i128,
         initial_q: Option<&Bound<'_, PyAny>>,
-        urdf_path: Option<PathBuf>,
+        #[pyo3(from_py_with = crate::convert::arg::opt_path::urdf_path)] urdf_path: Option<PathBuf>,
         sponge: Option<&Bound<'_, PyDict>>,
         sensor: Option<&Bound<'_, PyDict>>,
-        seed: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::seed)] seed: i128,
     ) -> Result<Self> {
         let substeps: u32 = crate::convert::count(substeps, "substeps")?;
         let solver_iterations: u32 = crate::convert::count(solver_iterations, "solver_iterations")?;
         let seed: u64 = crate::convert::count(seed, "seed")?;
-        let model = robot_from_name(robot)?;
+        let model = robot_from_name(&robot)?;
         let mut cfg = SimConfig::for_robot(model);
         if let Some(s) = surface {
             cfg.surface = s.inner.clone();
@@ -534,7 +569,7 @@ impl PyWorld {
     }
 
     /// One control period with a Cartesian impedance target at the tool tip:
-    /// `position` (3,) m, `orientation` (4,) quaternion (w, x, y, z),
+    /// `position` (3,) m, `orientation` (4,) unit quaternion (x, y, z, w),
     /// `stiffness` (6,) N/m and N m/rad (None: 1000 and 50),
     /// `damping_ratio`, `feedforward_wrench` (6,) N, N m (None: zero).
     #[pyo3(signature = (position, orientation, stiffness=None, damping_ratio=0.7, feedforward_wrench=None))]
@@ -543,7 +578,7 @@ impl PyWorld {
         position: &Bound<'_, PyAny>,
         orientation: &Bound<'_, PyAny>,
         stiffness: Option<&Bound<'_, PyAny>>,
-        damping_ratio: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::damping_ratio)] damping_ratio: f64,
         feedforward_wrench: Option<&Bound<'_, PyAny>>,
     ) -> Result<()> {
         let mut cmd = ImpedanceCommand::hold(
@@ -566,7 +601,7 @@ impl PyWorld {
     fn run_joint_position<'py>(
         &mut self,
         py: Python<'py>,
-        steps: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::steps)] steps: i128,
         q: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyDict>> {
         let steps: usize = crate::convert::count(steps, "steps")?;
@@ -592,16 +627,16 @@ impl PyWorld {
     fn run_impedance<'py>(
         &mut self,
         py: Python<'py>,
-        steps: i128,
+        #[pyo3(from_py_with = crate::convert::arg::int::steps)] steps: i128,
         position: &Bound<'py, PyAny>,
         orientation: &Bound<'py, PyAny>,
         stiffness: Option<&Bound<'py, PyAny>>,
-        damping_ratio: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::damping_ratio)] damping_ratio: f64,
         feedforward_wrench: Option<&Bound<'py, PyAny>>,
     ) -> Result<Bound<'py, PyDict>> {
         let steps: usize = crate::convert::count(steps, "steps")?;
         check_rows(steps)?;
-        let hold = ImpedanceCommand::hold([0.0; 3], [1.0, 0.0, 0.0, 0.0]);
+        let hold = ImpedanceCommand::hold([0.0; 3], [0.0, 0.0, 0.0, 1.0]);
         let p = rows_or_broadcast(position, "position", steps, 3)?;
         let o = rows_or_broadcast(orientation, "orientation", steps, 4)?;
         let k = match stiffness {

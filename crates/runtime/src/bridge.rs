@@ -5,9 +5,7 @@
 
 use crate::SurfaceSpec;
 use perimo_controller::{Controller, Feedback, JointCommander, MAX_JOINTS, Output, Phase};
-use perimo_ipc::msg::{
-    CommandMode, RobotCommandMsg, RobotStateMsg, STIFFNESS_LIMIT, wxyz_from_xyzw, xyzw_from_wxyz,
-};
+use perimo_ipc::msg::{CommandMode, RobotCommandMsg, RobotStateMsg, STIFFNESS_LIMIT};
 use perimo_sim::{Command, ImpedanceCommand, RobotModel, RobotState, SimConfig};
 
 /// What the built-in simulator's robot reports at `time` (its wrist
@@ -36,7 +34,7 @@ pub fn feedback_from_msg(time: f64, m: &RobotStateMsg, v: [f64; 3]) -> Feedback 
     Feedback {
         time,
         tool_position: m.tool_position,
-        tool_orientation: wxyz_from_xyzw(m.tool_orientation),
+        tool_orientation: m.tool_orientation,
         tool_velocity: v,
         wrench: m.wrench,
         q: joints_of(&m.q, m.dof),
@@ -108,7 +106,7 @@ pub fn command_msg(
         sequence,
         dof: 7,
         target_position: cmd.position,
-        target_orientation: xyzw_from_wxyz(cmd.orientation),
+        target_orientation: cmd.orientation,
         ..RobotCommandMsg::default()
     };
     for (s, c) in m.stiffness.iter_mut().zip(&cmd.stiffness) {
@@ -144,13 +142,6 @@ mod tests {
     use super::*;
     use perimo_controller::CartesianCommand;
     use perimo_ipc::msg::Message;
-
-    #[test]
-    fn quaternion_conversions_are_inverse() {
-        let q = [0.1, 0.2, 0.3, 0.9];
-        assert_eq!(wxyz_from_xyzw(xyzw_from_wxyz(q)), q);
-        assert_eq!(xyzw_from_wxyz([1.0, 0.0, 0.0, 0.0]), [0.0, 0.0, 0.0, 1.0]);
-    }
 
     #[test]
     fn command_messages_validate() {

@@ -5,7 +5,6 @@ use perimo_adapt::GestureKind;
 use perimo_controller::rtqueue::Producer;
 use perimo_controller::{Controller, Feedback, Inputs, Output, Phase, Transition};
 use perimo_dmp::PeriodicDmp;
-use perimo_ipc::msg::xyzw_from_wxyz;
 use perimo_log::{
     AdaptationRecord, CoachRecord, CoachSource, ForceRecord, JointStateRecord, LogLevel, LogRecord,
     MAX_LOG_WEIGHTS, PhaseRecord, PoseRecord, TransitionRecord, WeightsRecord,
@@ -44,7 +43,7 @@ pub(crate) fn push_dense(
     out: &Output,
     controller: &Controller,
 ) {
-    let q4 = xyzw_from_wxyz(fb.tool_orientation);
+    let q4 = fb.tool_orientation;
     tx.push(LogRecord::ToolPose(PoseRecord {
         timestamp_ns: t_ns,
         position: fb.tool_position,

@@ -5,9 +5,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use perimo_ipc::msg::{
-    CommandMode, RobotCommandMsg, RobotStateMsg, monotonic_now_ns, wxyz_from_xyzw, xyzw_from_wxyz,
-};
+use perimo_ipc::msg::{CommandMode, RobotCommandMsg, RobotStateMsg, monotonic_now_ns};
 use perimo_ipc::transport::{Transport, TransportConfig};
 use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, World};
 use serde::Serialize;
@@ -163,7 +161,7 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, Error> {
                 (Some(CommandMode::CartesianImpedance), false) => {
                     command = Command::CartesianImpedance(ImpedanceCommand {
                         position: m.target_position,
-                        orientation: wxyz_from_xyzw(m.target_orientation),
+                        orientation: m.target_orientation,
                         stiffness: m.stiffness,
                         damping_ratio: o.damping_ratio,
                         feedforward_wrench: [0.0; 6],
@@ -198,7 +196,7 @@ pub fn run_sim_server(o: &SimServerOptions) -> Result<SimServerSummary, Error> {
             q: st.q,
             qd: st.qd,
             tool_position: st.tool_position,
-            tool_orientation: xyzw_from_wxyz(st.tool_orientation),
+            tool_orientation: st.tool_orientation,
             wrench: st.wrench_base,
             ..RobotStateMsg::default()
         };

@@ -42,7 +42,7 @@ fn sim_tool_tip_matches_adapt_chain() {
             let reference = chain.forward_kinematics(&q, &mut ws).expect("fk");
             let reported = Vector3::from(s.tool_position);
             worst_model = worst_model.max((reported - of_measured.translation.vector).norm());
-            let [w, x, y, z] = s.tool_orientation;
+            let [x, y, z, w] = s.tool_orientation;
             let rq =
                 nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
             worst_rot = worst_rot.max(rq.angle_to(&of_measured.rotation));

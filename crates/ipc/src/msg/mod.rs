@@ -388,17 +388,3 @@ impl CommandMode {
         }
     }
 }
-
-/// `[x, y, z, w]` (the messages, Foxglove, ROS) of a `[w, x, y, z]` quaternion
-/// (the controller's and the simulator's order).
-#[must_use]
-pub const fn xyzw_from_wxyz(q: [f64; 4]) -> [f64; 4] {
-    [q[1], q[2], q[3], q[0]]
-}
-
-/// `[w, x, y, z]` of an `[x, y, z, w]` quaternion (the inverse of
-/// [`xyzw_from_wxyz`]).
-#[must_use]
-pub const fn wxyz_from_xyzw(q: [f64; 4]) -> [f64; 4] {
-    [q[3], q[0], q[1], q[2]]
-}

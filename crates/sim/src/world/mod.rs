@@ -40,7 +40,7 @@ use build::{
 pub struct ImpedanceCommand {
     /// Desired `tool_tip` position (m).
     pub position: [f64; 3],
-    /// Desired `tool_tip` orientation, unit quaternion (w, x, y, z).
+    /// Desired `tool_tip` orientation, unit quaternion `[x, y, z, w]`.
     pub orientation: [f64; 4],
     /// Stiffness per base-frame direction: x, y, z (N/m), then rx, ry, rz (N m/rad).
     /// Zero makes a direction fully compliant (coaching, §5.3).
@@ -89,7 +89,7 @@ pub struct RobotState {
     pub qd: [f64; DOF],
     /// `tool_tip` position (m, base frame), rigid chain (sponge uncompressed).
     pub tool_position: [f64; 3],
-    /// `tool_tip` orientation, unit quaternion (w, x, y, z).
+    /// `tool_tip` orientation, unit quaternion `[x, y, z, w]`.
     pub tool_orientation: [f64; 4],
     /// `tool_tip` twist: linear (m/s) then angular (rad/s), base frame.
     pub tool_velocity: [f64; 6],
@@ -186,9 +186,10 @@ pub(super) fn from_rapier_pose(p: &Pose) -> Isometry3<f64> {
     )
 }
 
-pub(super) fn quat_wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
+/// `[x, y, z, w]`, the order of ROS, Foxglove, scipy and perimo's messages.
+pub(super) fn quat_xyzw(q: &UnitQuaternion<f64>) -> [f64; 4] {
     let q = q.quaternion();
-    [q.w, q.i, q.j, q.k]
+    [q.i, q.j, q.k, q.w]
 }
 
 impl World {

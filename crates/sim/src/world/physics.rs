@@ -108,7 +108,7 @@ impl World {
         {
             torque_mode = true;
             let x = frames.tool_tip.translation.vector;
-            let [w, i, jq, k] = c.orientation;
+            let [i, jq, k, w] = c.orientation;
             let rd = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, jq, k));
             let e_rot = (rd * frames.tool_tip.rotation.inverse()).scaled_axis();
             let e_pos = Vector3::from(c.position) - x;
@@ -296,7 +296,7 @@ impl World {
             q,
             qd,
             tool_position: frames.tool_tip.translation.vector.into(),
-            tool_orientation: quat_wxyz(&frames.tool_tip.rotation),
+            tool_orientation: quat_xyzw(&frames.tool_tip.rotation),
             tool_velocity: twist.into(),
             wrench_base: [fb.x, fb.y, fb.z, tb.x, tb.y, tb.z],
             wrench_sensor: fs.into(),
