@@ -23,7 +23,6 @@ struct Rig {
     chain: Chain,
     c: Controller,
     out: Output,
-    centre: [f64; 3],
 }
 
 fn feedback(world: &World) -> Feedback {
@@ -101,7 +100,6 @@ impl Rig {
             chain,
             c,
             out,
-            centre,
         };
         // Glide in and settle: 4 periods.
         rig.run(4.0, |_, _| None);
@@ -141,16 +139,33 @@ impl Rig {
         rows
     }
 
-    fn hand(&self) -> ([f64; 3], [f64; 3]) {
-        let c = self.centre;
-        (
-            [c[0] + 0.3, c[1], c[2] + 0.05],
-            [c[0] + 0.55, c[1], c[2] + 0.15],
-        )
+    /// The left hand of a coach standing at +x, held as a person pulling
+    /// the part of the wipe from `frac` of the period on would: the field
+    /// centre (36) 2 cm behind where the tool is at `frac` (along its motion
+    /// there, in the table's plane), so that the tool then moves straight
+    /// away from it (ϕ ≈ π, where the field (29) is strongest), the forearm
+    /// pointing down at the robot. Returns (wrist, elbow).
+    fn hand_behind(rows: &[(f64, [f64; 3], [f64; 7])], frac: f64) -> ([f64; 3], [f64; 3]) {
+        let b = binned(rows, |r| r.1);
+        let i = ((frac * BINS as f64) as usize).min(BINS - 2);
+        let (p, q) = (b[i], b[i + 1]);
+        let v = [q[0] - p[0], q[1] - p[1]];
+        let len = v[0].hypot(v[1]);
+        let o = [p[0] - 0.02 * v[0] / len, p[1] - 0.02 * v[1] / len, p[2]];
+        // d_L = −(x_w − x_e)/‖·‖ towards the coach; x_w = o + ξ_L d_L.
+        let n = 0.25f64.hypot(0.1);
+        let d = [0.25 / n, 0.0, 0.1 / n];
+        let wrist = [o[0] + 0.1 * d[0], o[1], o[2] + 0.1 * d[2]];
+        (wrist, [wrist[0] + 0.25, wrist[1], wrist[2] + 0.1])
     }
 
-    fn frame(&self, kind: GestureKind, target: [f64; 3]) -> GestureFrame {
-        let (wrist, elbow) = self.hand();
+    fn frame(
+        &self,
+        kind: GestureKind,
+        target: [f64; 3],
+        hand: ([f64; 3], [f64; 3]),
+    ) -> GestureFrame {
+        let (wrist, elbow) = hand;
         GestureFrame {
             left_wrist: wrist,
             left_elbow: elbow,
@@ -201,14 +216,16 @@ fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
     let before = rig.run(1.0, |_, _| None);
     let omega = rig.c.dmp().frequency();
 
-    // Pull with two fingers in 10-40 % of the period, for 4 periods.
-    let pull = rig.frame(GestureKind::TwoFingerPull, [0.0; 3]);
+    // Pull with two fingers in 10-40 % of the period, for 4 periods, the
+    // hand beside the stroke where that part begins.
+    let hand = Rig::hand_behind(&before, 0.1);
+    let pull = rig.frame(GestureKind::TwoFingerPull, [0.0; 3], hand);
     rig.run(4.0, |frac, _| (0.1..0.4).contains(&frac).then_some(pull));
     rig.run(1.0, |_, _| None); // released after coach_release_s
     assert_eq!(rig.c.phase(), Phase::Reproduce);
     let after = rig.run(1.0, |_, _| None);
 
-    let (wrist, _) = rig.hand();
+    let (wrist, _) = hand;
     let b = binned(&before, |r| r.1);
     let a = binned(&after, |r| r.1);
     let closer: Vec<f64> = b
@@ -249,7 +266,7 @@ fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
     // Point with one finger to a centre 5 cm along +y.
     let c0: [f64; 3] = mean(&after);
     let target = [c0[0], c0[1] + 0.05, c0[2]];
-    let point = rig.frame(GestureKind::OneFingerPoint, target);
+    let point = rig.frame(GestureKind::OneFingerPoint, target, hand);
     rig.run(3.0, |_, _| Some(point));
     rig.run(1.0, |_, _| None);
     let moved = rig.run(1.0, |_, _| None);
@@ -261,7 +278,7 @@ fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
     assert!((c1[0] - c0[0]).abs() < 0.01, "centre {c0:?} -> {c1:?}");
 
     // The open hand halves the frequency while shown; it comes back.
-    let open = rig.frame(GestureKind::OpenHand, [0.0; 3]);
+    let open = rig.frame(GestureKind::OpenHand, [0.0; 3], hand);
     rig.run(2.0, |_, _| Some(open));
     let slow = rig.c.dmp().frequency() / omega;
     assert!((0.45..0.6).contains(&slow), "frequency ratio {slow}");
@@ -322,4 +339,33 @@ fn joint_space_without_kinematics_holds_and_says_why() {
         .with_kinematics(chain)
         .unwrap_err();
     assert!(e.to_string().contains("7-DOF"), "{e}");
+}
+
+/// Tracked hands without a recognised gesture do not coach, in joint space
+/// too: the same hand as the pull above, held all period with no gesture,
+/// changes the motion by less than 1 mm.
+#[test]
+fn tracked_hands_without_a_gesture_do_not_coach_in_joint_space() {
+    let mut rig = Rig::learned();
+    let before = rig.run(1.0, |_, _| None);
+    let hand = Rig::hand_behind(&before, 0.1);
+    let none = rig.frame(GestureKind::None, [0.0; 3], hand);
+    rig.run(4.0, |_, _| Some(none));
+    assert_eq!(rig.c.phase(), Phase::Reproduce, "a tracked hand coached");
+    let after = rig.run(1.0, |_, _| None);
+    let b = binned(&before, |r| r.1);
+    let a = binned(&after, |r| r.1);
+    let moved = b
+        .iter()
+        .zip(&a)
+        .map(|(b, a)| dist_xy(b, a))
+        .fold(0.0f64, f64::max);
+    eprintln!(
+        "joint space, CB-i: hands without a gesture moved the motion {:.3} mm",
+        moved * 1e3
+    );
+    assert!(
+        moved < 0.001,
+        "hands without a gesture moved the motion {moved} m"
+    );
 }

@@ -241,9 +241,67 @@ fn gestures_pull_move_the_centre_and_slow_down() {
         "the pull moved the motion {} m towards the coach",
         c.pull_shift_m
     );
+    // The pull acted on part of the period: the rest changed far less.
+    assert!(
+        c.change_outside_m < 0.2 * c.change_inside_m,
+        "outside {} m vs inside {} m",
+        c.change_outside_m,
+        c.change_inside_m
+    );
     // And the frequency came back after the open hand.
     let last = *r.frequency_hz.last().unwrap();
     assert!((last - r.metrics.learned_frequency_hz).abs() < 0.02 * r.metrics.learned_frequency_hz);
+}
+
+/// Issue 16: the gesture field keeps the falloff of (31) end to end. The
+/// coach's field centre 0.1 m beyond the end of the stroke changes the
+/// learned motion by at least 15 mm in the part of the period where the
+/// field acted and by less than 2 mm elsewhere (over the whole period); one
+/// 0.6 m away changes it by less than 2 mm anywhere.
+#[test]
+fn a_near_hand_coaches_its_part_of_the_period_and_a_far_one_nothing() {
+    for robot in [RobotModel::Armar3, RobotModel::KukaLwr4] {
+        let mut by_reach = vec![];
+        for reach in [0.1, 0.6] {
+            let mut sc = Scenario::new(robot, SurfaceSpec::Flat, Method::ChangeReference);
+            sc.coach = CoachSpec::Gesture;
+            sc.gesture_reach_m = reach;
+            let r = run_scenario(&sc, None).unwrap();
+            assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
+            let c = r.metrics.coaching;
+            eprintln!(
+                "{robot:?}, field centre {reach} m beyond the stroke: {:.2} mm inside the coached part ({:.0} % of the period), {:.2} mm outside, pull {:.2} mm",
+                c.change_inside_m * 1e3,
+                c.coached_fraction * 100.0,
+                c.change_outside_m * 1e3,
+                c.pull_shift_m * 1e3
+            );
+            by_reach.push(c);
+        }
+        let (near, far) = (&by_reach[0], &by_reach[1]);
+        // The field acted on part of the period (the stroke away from the
+        // hand), not all of it.
+        assert!(
+            (0.2..0.8).contains(&near.coached_fraction),
+            "{robot:?}: coached part {} of the period",
+            near.coached_fraction
+        );
+        assert!(
+            near.change_inside_m >= 0.015,
+            "{robot:?}: the near hand changed its part by {} m",
+            near.change_inside_m
+        );
+        assert!(
+            near.change_outside_m < 0.002,
+            "{robot:?}: the near hand changed the rest by {} m",
+            near.change_outside_m
+        );
+        let far_change = far.change_inside_m.max(far.change_outside_m);
+        assert!(
+            far_change < 0.002,
+            "{robot:?}: the far hand changed the motion by {far_change} m"
+        );
+    }
 }
 
 #[test]

@@ -22,10 +22,18 @@ pub(crate) fn push_coach() -> PushCoach {
     .expect("the pulse's numbers are finite and ordered")
 }
 
-/// The limit cycle of the coached DOF (x: across the left–right wipe), 200 samples.
+/// Samples of the limit cycle over a period; also the parts of the period
+/// the gesture field is told by.
+pub(crate) const CYCLE_SAMPLES: usize = 200;
+
+/// Half the length of the demonstrated stroke (along y), m.
+pub(crate) const STROKE_HALF_M: f64 = 0.08;
+
+/// The limit cycle of the coached DOF (x: across the left–right wipe),
+/// [`CYCLE_SAMPLES`] samples.
 pub(crate) fn limit_cycle(dmp: &perimo_dmp::PeriodicDmp) -> Vec<f64> {
     let d = 0;
-    let mut cyc = vec![0.0; 200 * 3];
+    let mut cyc = vec![0.0; CYCLE_SAMPLES * 3];
     let _ = dmp.limit_cycle(3, &mut cyc);
     cyc.chunks(3).map(|r| r[d]).collect()
 }
@@ -37,16 +45,31 @@ pub(crate) fn fill_coaching(
     after: &[f64],
     g0: &[f64; 3],
     g1: &[f64],
+    field_by_phase: &[f64],
 ) {
     let n = before.len();
+    // The coached part of the period, from 5 % before to 10 % after where
+    // the coach acted (the motion answers a little late): the pushes' and
+    // the markers' windows; for gestures, where the field was at least 10 %
+    // of its largest (it falls off as exp(−βϕ) with the angle, so a little
+    // further it is far weaker still).
     let (lo, hi) = match coach {
         CoachSpec::Force => (0.15, 0.35),
         CoachSpec::Markers => (0.2, 0.35),
         _ => (0.0, 1.0),
     };
+    let strongest = field_by_phase.iter().fold(0.0f64, |m, v| m.max(*v));
+    let acted = |j: usize| {
+        field_by_phase.len() == n && strongest > 0.0 && field_by_phase[j] >= 0.1 * strongest
+    };
     let inside = |k: usize| {
         let f = k as f64 / n as f64;
-        f >= lo - 0.05 && f < hi + 0.1
+        if coach == CoachSpec::Gesture {
+            let (before, after) = (n / 10, n / 20);
+            (0..=before + after).any(|i| acted((k + n + i - before) % n))
+        } else {
+            f >= lo - 0.05 && f < hi + 0.1
+        }
     };
     let diff: Vec<f64> = before.iter().zip(after).map(|(b, a)| a - b).collect();
     m.change_inside_m = (0..n)
@@ -57,24 +80,35 @@ pub(crate) fn fill_coaching(
         .filter(|&k| !inside(k))
         .map(|k| diff[k].abs())
         .fold(0.0, f64::max);
+    m.coached_fraction = (0..n).filter(|&k| inside(k)).count() as f64 / n as f64;
     m.goal_shift_m = [g1[0] - g0[0], g1[1] - g0[1], g1[2] - g0[2]];
     m.pull_shift_m = diff.iter().sum::<f64>() / n as f64;
     m.description = match coach {
         CoachSpec::Force => "15 N pushes along +x (across the wipe) at 15-35 % of the period for 4 periods (Fig. 9)".into(),
-        CoachSpec::Gesture => "left hand pulls (two fingers), points to a new centre (one finger), then an open hand (Figs. 10, 12)".into(),
+        CoachSpec::Gesture => "left hand beside the end of the stroke pulls (two fingers), points to a new centre (one finger), then an open hand (Figs. 10, 12)".into(),
         CoachSpec::Markers => "two markers 6 cm beside the tool at 20-35 % of the period for 4 periods (eq. 27)".into(),
         CoachSpec::None => String::new(),
     };
 }
 
-/// The coaching session of `--coach gesture`, on a 12 s clock: the coach
-/// stands across the table (at +x); the left hand pulls with two fingers,
-/// then one finger points to a centre 5 cm towards +y, then the open hand
-/// slows the motion.
-pub(crate) fn gesture_script(robot: RobotModel) -> GestureCoach {
+/// The coaching session of `--coach gesture`, on a 12 s clock over its six
+/// periods (2 s a period): the coach
+/// stands across the table (at +x). The left hand, two fingers out, is held
+/// beside the −y end of the stroke, the forearm pointing down at the robot,
+/// so that the field centre (36) lies `reach_m` beyond the end, at the
+/// surface: the field (29) pulls the stroke back from that end towards the
+/// coach (there the tool moves straight away from the centre, ϕ ≈ π) and
+/// leaves the stroke towards it alone (ϕ ≈ 0, `e^{−10}` of that). Then one
+/// finger points to a centre 5 cm towards +y, then the open hand slows the
+/// motion. `xi_m` is the controller's `ξ_L`.
+pub(crate) fn gesture_script(robot: RobotModel, reach_m: f64, xi_m: f64) -> GestureCoach {
     let c = robot.nominal_wiping_center();
-    let wrist = [c[0] + 0.3, c[1], c[2] + 0.05];
-    let elbow = [c[0] + 0.55, c[1], c[2] + 0.15];
+    let centre = [c[0], c[1] - STROKE_HALF_M - reach_m, c[2]];
+    // d_L (34), towards the coach and up; o_L = x_w − ξ_L d_L (36).
+    let n = (0.25f64 * 0.25 + 0.1 * 0.1).sqrt();
+    let d = [0.25 / n, 0.0, 0.1 / n];
+    let wrist = [centre[0] + xi_m * d[0], centre[1], centre[2] + xi_m * d[2]];
+    let elbow = [wrist[0] + 0.25, wrist[1], wrist[2] + 0.1];
     let seg = |start_s: f64, end_s: f64, gesture, target| GestureSegment {
         start_s,
         end_s,
@@ -85,14 +119,14 @@ pub(crate) fn gesture_script(robot: RobotModel) -> GestureCoach {
         target,
     };
     GestureCoach::new(vec![
-        seg(1.0, 3.0, GestureKind::TwoFingerPull, None),
+        seg(0.25, 8.0, GestureKind::TwoFingerPull, None),
         seg(
-            5.0,
             8.0,
+            10.0,
             GestureKind::OneFingerPoint,
             Some([c[0], c[1] + 0.05, c[2]]),
         ),
-        seg(8.0, 11.0, GestureKind::OpenHand, None),
+        seg(10.0, 12.0, GestureKind::OpenHand, None),
     ])
     .expect("the script's numbers are finite and ordered")
 }

@@ -50,6 +50,10 @@ pub struct CoachingMetrics {
     pub change_inside_m: f64,
     /// Largest change outside the coached part, m.
     pub change_outside_m: f64,
+    /// The share of the period counted as the coached part: the pushes'
+    /// or the markers' window, or where the gesture field acted (each
+    /// widened by 5 % before and 10 % after).
+    pub coached_fraction: f64,
     /// Movement of the centre of the motion (goal), m, for one-finger pointing.
     pub goal_shift_m: [f64; 3],
     /// Lowest frequency / learned frequency while the open hand was shown.
@@ -271,8 +275,9 @@ pub fn summary_table(m: &Metrics, out_dir: Option<&Path>) -> String {
         let c = &m.coaching;
         s.push_str(&format!("  coaching           {}\n", c.description));
         s.push_str(&format!(
-            "                     motion changed {:.1} mm inside the coached part of the period, {:.1} mm outside\n",
+            "                     motion changed {:.1} mm inside the coached part of the period ({:.0} % of it), {:.1} mm outside\n",
             1e3 * c.change_inside_m,
+            100.0 * c.coached_fraction,
             1e3 * c.change_outside_m
         ));
         if c.kind == "gesture" {

@@ -22,7 +22,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use perimo_adapt::{Chain, GestureFrame, Method};
+use perimo_adapt::{Chain, GestureConfig, GestureFrame, Method, gesture_coupling};
 use perimo_controller::rtqueue::{self, Producer};
 use perimo_controller::{
     Controller, ControllerConfig, Inputs, JointCommander, Output, Phase, Transition,
@@ -80,7 +80,34 @@ pub struct Scenario {
     /// The robot's URDF, if not the one in the source tree's `robots/`
     /// (e.g. a copy installed with the Python package); same frame names.
     pub urdf_path: Option<PathBuf>,
+    /// `--coach gesture`: how far the field centre of the coach's pulling
+    /// hand lies beyond the end of the stroke (along the stroke, at the
+    /// surface), m, in [0, 2]. The hand itself is `ξ_L` = 0.1 m further
+    /// out, towards the coach. 0.02 (default): a person holding the hand just
+    /// beside the sponge's turning point; 0.6 and more: a person who does
+    /// not reach the robot (the field of (31) is then about 1 % as strong).
+    pub gesture_reach_m: f64,
 }
+
+/// The error of a scenario value outside its range, naming the key.
+fn out_of_range<T: std::fmt::Display>(
+    key: &'static str,
+    range: &std::ops::RangeInclusive<T>,
+    got: T,
+    unit: &str,
+) -> perimo_controller::ConfigError {
+    perimo_controller::ConfigError::new(
+        key,
+        format!(
+            "must be in {}..={}{unit}, got {got}",
+            range.start(),
+            range.end()
+        ),
+    )
+}
+
+/// The range of [`Scenario::gesture_reach_m`], m.
+pub const GESTURE_REACH_RANGE: std::ops::RangeInclusive<f64> = 0.0..=2.0;
 
 impl Scenario {
     /// A scenario for `robot` on `surface` with `method`: 6 N, 15 periods of
@@ -102,6 +129,7 @@ impl Scenario {
             skill: None,
             allow_foreign_skill: false,
             urdf_path: None,
+            gesture_reach_m: 0.02,
         }
     }
 
@@ -128,14 +156,14 @@ impl Scenario {
     /// refuse; the error names the key.
     pub fn validate(&self) -> Result<(), perimo_controller::ConfigError> {
         if !PERIODS_RANGE.contains(&self.periods) {
-            return Err(perimo_controller::ConfigError::new(
-                "periods",
-                format!(
-                    "must be in {}..={}, got {}",
-                    PERIODS_RANGE.start(),
-                    PERIODS_RANGE.end(),
-                    self.periods
-                ),
+            return Err(out_of_range("periods", &PERIODS_RANGE, self.periods, ""));
+        }
+        if !GESTURE_REACH_RANGE.contains(&self.gesture_reach_m) {
+            return Err(out_of_range(
+                "gesture_reach_m",
+                &GESTURE_REACH_RANGE,
+                self.gesture_reach_m,
+                " m",
             ));
         }
         self.effective_controller().validate()?;
@@ -175,7 +203,8 @@ impl Scenario {
     /// re-seeking period takes longer), and a minute to find the surface.
     #[must_use]
     pub fn time_limit_s(&self) -> f64 {
-        let periods = (self.periods as u64 + 1 + COACH_PERIODS + SETTLE_AFTER_COACH) as f64;
+        let periods =
+            (self.periods as u64 + 1 + coach_periods(self.coach) + SETTLE_AFTER_COACH) as f64;
         let f = match &self.skill {
             Some(s) => (s.frequency / TAU).min(self.demo_frequency_hz),
             None => self.demo_frequency_hz,
@@ -250,6 +279,17 @@ const MAX_DEMO_S: f64 = 60.0;
 /// Periods the coach acts, and periods the motion runs on after it before
 /// the change is measured.
 const COACH_PERIODS: u64 = 4;
+/// Periods of the gesture session: the pull (about 4 periods), pointing and
+/// the open hand (a period each).
+const GESTURE_COACH_PERIODS: u64 = 6;
+
+/// Periods the coach acts.
+fn coach_periods(coach: CoachSpec) -> u64 {
+    match coach {
+        CoachSpec::Gesture => GESTURE_COACH_PERIODS,
+        _ => COACH_PERIODS,
+    }
+}
 const SETTLE_AFTER_COACH: u64 = 3;
 /// The dense topics are logged every 4th cycle, the scene every 25th.
 const LOG_EVERY: usize = 4;
@@ -315,6 +355,9 @@ struct Coaches {
     push: PushCoach,
     gestures: GestureCoach,
     markers: [[f64; 3]; 2],
+    /// The gesture field's parameters (the controller's), to tell where in
+    /// the period the field acted.
+    gesture_cfg: GestureConfig,
 }
 
 /// What the schedule measures: the feed-forward check, and the motion
@@ -325,6 +368,10 @@ struct Schedule {
     before_coach: Vec<f64>,
     goal_before: [f64; 3],
     coaching: CoachingMetrics,
+    /// Per part of the period (as many as the limit cycle's samples): the
+    /// largest `‖C_y‖` in the surface's plane the gesture field gave while
+    /// coaching.
+    field_by_phase: Vec<f64>,
     min_freq_ratio: f64,
     last_period_seen: u64,
 }
@@ -360,6 +407,7 @@ impl<'a> WipeRun<'a> {
     /// The simulator, the controller, the person and the log of `sc`.
     fn new(sc: &'a Scenario) -> Result<Self, Error> {
         let ccfg = sc.effective_controller();
+        let gesture_cfg = ccfg.gesture.clone();
         let mut sim_cfg = sim_config(sc.robot, sc.surface, sc.rate_hz(), sc.seed);
         if let Some(p) = &sc.urdf_path {
             sim_cfg.urdf_path = Some(p.clone());
@@ -382,7 +430,7 @@ impl<'a> WipeRun<'a> {
         let demonstrator = Demonstrator::new(
             WipingPattern::LeftRight,
             [c[0], c[1], c[2] + 0.03],
-            [0.0, 0.08],
+            [0.0, coach::STROKE_HALF_M],
             sc.demo_frequency_hz,
         )?
         .with_imperfections(0.03, 20.0, 0.001, 120.0, sc.seed)?;
@@ -406,8 +454,9 @@ impl<'a> WipeRun<'a> {
             },
             coaches: Coaches {
                 push: coach::push_coach(),
-                gestures: coach::gesture_script(sc.robot),
+                gestures: coach::gesture_script(sc.robot, sc.gesture_reach_m, gesture_cfg.xi_left),
                 markers: [[-0.02, 0.0, 0.03], [-0.02, 0.0, 0.0]],
+                gesture_cfg,
             },
             log_tx,
             logger,
@@ -433,6 +482,7 @@ impl<'a> WipeRun<'a> {
                     kind: sc.coach.name().into(),
                     ..CoachingMetrics::default()
                 },
+                field_by_phase: vec![0.0; coach::CYCLE_SAMPLES],
                 min_freq_ratio: 1.0,
                 last_period_seen: 0,
             },
@@ -454,6 +504,9 @@ impl<'a> WipeRun<'a> {
             ([0.0; 3], None, false)
         };
         self.world.set_external_force(ext)?;
+        if let Some(g) = &gesture {
+            self.note_field(g, &st);
+        }
         let inputs = Inputs {
             demo: demo_in,
             gesture: gesture.as_ref(),
@@ -526,7 +579,7 @@ impl<'a> WipeRun<'a> {
             ),
             CoachSpec::Gesture => {
                 // 0..1 over the coaching, on the script's 12 s clock.
-                let local_t = (k as f64 + frac) / COACH_PERIODS as f64;
+                let local_t = (k as f64 + frac) / GESTURE_COACH_PERIODS as f64;
                 let f = self.coaches.gestures.sample(local_t * 12.0);
                 ([0.0; 3], f.hand.is_some().then_some(f), false)
             }
@@ -542,6 +595,26 @@ impl<'a> WipeRun<'a> {
             }
             CoachSpec::Markers | CoachSpec::None => ([0.0; 3], None, false),
         }
+    }
+
+    /// Where in the period the gesture field acts: `‖C_y‖` in x, y at the
+    /// tool (what the controller's coach computes from the same frame).
+    fn note_field(&mut self, g: &GestureFrame, st: &RobotState) {
+        let v = [
+            st.tool_velocity[0],
+            st.tool_velocity[1],
+            st.tool_velocity[2],
+        ];
+        let Ok(Some(f)) = gesture_coupling(&self.coaches.gesture_cfg, g, &st.tool_position, &v)
+        else {
+            return;
+        };
+        let n = self.schedule.field_by_phase.len();
+        let frac = self.controller.dmp().phase() / TAU;
+        let k = ((frac * n as f64) as usize).min(n - 1);
+        let c = f.c_y[0].hypot(f.c_y[1]);
+        let slot = &mut self.schedule.field_by_phase[k];
+        *slot = slot.max(c);
     }
 
     /// One timed controller step, and what its transition changes.
@@ -702,7 +775,7 @@ impl<'a> WipeRun<'a> {
                 s.goal_before = [dmp.goal()[0], dmp.goal()[1], dmp.goal()[2]];
                 s.stage = Stage::Coaching { start: period };
             }
-            Stage::Coaching { start } if period >= start + COACH_PERIODS => {
+            Stage::Coaching { start } if period >= start + coach_periods(self.sc.coach) => {
                 s.stage = Stage::Settling { start: period };
             }
             Stage::Settling { start } if period >= start + SETTLE_AFTER_COACH => {
@@ -715,6 +788,7 @@ impl<'a> WipeRun<'a> {
                     &after,
                     &s.goal_before,
                     dmp.goal(),
+                    &s.field_by_phase,
                 );
                 return Flow::Stop;
             }
