@@ -92,10 +92,10 @@ fn soak(test: &str, controller_s: f64) {
             let mut publisher = t.publisher::<GestureMsg>().unwrap();
             let mut next = Instant::now();
             while !stop.load(Ordering::Relaxed) {
-                // Hands seen, forearms not resolved (wrist = elbow): valid
-                // messages that the controller takes every cycle and that
-                // do not coach (a `none` gesture with a forearm pulls or
-                // pushes, eqs. (33)-(36), and an hour of that is no wipe).
+                // Hands seen and no gesture recognised: valid messages
+                // that the controller takes every cycle and that do not
+                // coach (`none` gives no coupling, whatever the hands; the
+                // forearms are left unresolved, wrist = elbow, as well).
                 let g = GestureMsg {
                     gesture: codes::gesture(GestureKind::None),
                     timestamp_ns: monotonic_now_ns(),

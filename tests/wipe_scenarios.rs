@@ -304,6 +304,40 @@ fn a_near_hand_coaches_its_part_of_the_period_and_a_far_one_nothing() {
     }
 }
 
+/// Tracked hands without a recognised gesture change nothing: the same hand
+/// beside the stroke, shown with no gesture, moves the learned motion by
+/// less than 1 mm (pointing still moves the centre afterwards).
+#[test]
+fn a_hand_without_a_gesture_changes_nothing() {
+    let mut sc = Scenario::new(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Flat,
+        Method::ChangeReference,
+    );
+    sc.coach = CoachSpec::Gesture;
+    sc.gesture_held = perimo_adapt::GestureKind::None;
+    let r = run_scenario(&sc, None).unwrap();
+    assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
+    let c = &r.metrics.coaching;
+    let moved = c.change_inside_m.max(c.change_outside_m);
+    eprintln!(
+        "a hand without a gesture moved the motion {:.3} mm",
+        moved * 1e3
+    );
+    assert!(
+        moved < 0.001,
+        "a hand without a gesture moved the motion {moved} m"
+    );
+    assert!(
+        (c.goal_shift_m[1] - 0.05).abs() < 0.005,
+        "{:?}",
+        c.goal_shift_m
+    );
+    let mut bad = sc.clone();
+    bad.gesture_held = perimo_adapt::GestureKind::OpenHand;
+    assert!(run_scenario(&bad, None).is_err());
+}
+
 #[test]
 fn the_marker_field_coaches_where_the_markers_are() {
     let r = run(

@@ -100,8 +100,15 @@ pub(crate) fn fill_coaching(
 /// coach (there the tool moves straight away from the centre, ϕ ≈ π) and
 /// leaves the stroke towards it alone (ϕ ≈ 0, `e^{−10}` of that). Then one
 /// finger points to a centre 5 cm towards +y, then the open hand slows the
-/// motion. `xi_m` is the controller's `ξ_L`.
-pub(crate) fn gesture_script(robot: RobotModel, reach_m: f64, xi_m: f64) -> GestureCoach {
+/// motion. `xi_m` is the controller's `ξ_L`; `held` is the gesture the hand
+/// shows beside the stroke (a fist pushes from the same place; `none`
+/// coaches nothing).
+pub(crate) fn gesture_script(
+    robot: RobotModel,
+    reach_m: f64,
+    xi_m: f64,
+    held: GestureKind,
+) -> GestureCoach {
     let c = robot.nominal_wiping_center();
     let centre = [c[0], c[1] - STROKE_HALF_M - reach_m, c[2]];
     // d_L (34), towards the coach and up; o_L = x_w − ξ_L d_L (36).
@@ -119,7 +126,7 @@ pub(crate) fn gesture_script(robot: RobotModel, reach_m: f64, xi_m: f64) -> Gest
         target,
     };
     GestureCoach::new(vec![
-        seg(0.25, 8.0, GestureKind::TwoFingerPull, None),
+        seg(0.25, 8.0, held, None),
         seg(
             8.0,
             10.0,

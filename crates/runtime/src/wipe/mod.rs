@@ -22,7 +22,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use perimo_adapt::{Chain, GestureConfig, GestureFrame, Method, gesture_coupling};
+use perimo_adapt::{Chain, GestureConfig, GestureFrame, GestureKind, Method, gesture_coupling};
 use perimo_controller::rtqueue::{self, Producer};
 use perimo_controller::{
     Controller, ControllerConfig, Inputs, JointCommander, Output, Phase, Transition,
@@ -87,6 +87,12 @@ pub struct Scenario {
     /// beside the sponge's turning point; 0.6 and more: a person who does
     /// not reach the robot (the field of (31) is then about 1 % as strong).
     pub gesture_reach_m: f64,
+    /// `--coach gesture`: what that hand shows while it is held beside the
+    /// stroke: [`GestureKind::TwoFingerPull`] (default), or
+    /// [`GestureKind::FistPush`]; [`GestureKind::None`] is a hand the
+    /// tracker sees that makes no gesture (it coaches nothing). Pointing and
+    /// the open hand follow it as scripted.
+    pub gesture_held: GestureKind,
 }
 
 /// The error of a scenario value outside its range, naming the key.
@@ -130,6 +136,7 @@ impl Scenario {
             allow_foreign_skill: false,
             urdf_path: None,
             gesture_reach_m: 0.02,
+            gesture_held: GestureKind::TwoFingerPull,
         }
     }
 
@@ -157,6 +164,18 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), perimo_controller::ConfigError> {
         if !PERIODS_RANGE.contains(&self.periods) {
             return Err(out_of_range("periods", &PERIODS_RANGE, self.periods, ""));
+        }
+        if matches!(
+            self.gesture_held,
+            GestureKind::OneFingerPoint | GestureKind::OpenHand
+        ) {
+            return Err(perimo_controller::ConfigError::new(
+                "gesture_held",
+                format!(
+                    "must be two-finger-pull, fist-push or none, got {}",
+                    self.gesture_held
+                ),
+            ));
         }
         if !GESTURE_REACH_RANGE.contains(&self.gesture_reach_m) {
             return Err(out_of_range(
@@ -454,7 +473,12 @@ impl<'a> WipeRun<'a> {
             },
             coaches: Coaches {
                 push: coach::push_coach(),
-                gestures: coach::gesture_script(sc.robot, sc.gesture_reach_m, gesture_cfg.xi_left),
+                gestures: coach::gesture_script(
+                    sc.robot,
+                    sc.gesture_reach_m,
+                    gesture_cfg.xi_left,
+                    sc.gesture_held,
+                ),
                 markers: [[-0.02, 0.0, 0.03], [-0.02, 0.0, 0.0]],
                 gesture_cfg,
             },
