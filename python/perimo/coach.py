@@ -10,10 +10,11 @@ recognises four gestures; this module plays that part. It publishes
 A session is a list of :class:`Step` s. Each step lasts a given time and
 shows one gesture (or none), optionally only in a part of the motion's
 period (``window``, fractions of the period read from the controller's
-phase, as the coach in Fig. 9 acts at a chosen part of the wipe). The hands
-are placed relative to the centre of wiping that the coach sees before the
-session starts (the mean tool position over one period), the coach standing
-across the table at ``+x``:
+phase, as the coach in Fig. 9 acts at a chosen part of the wipe). The coach
+stands across the table at ``+x`` and watches one period before the session
+starts; the hand is then held beside the stroke where the first window
+begins (:class:`Geometry`), and pointing targets are relative to the
+centre of wiping it saw (the mean tool position over that period):
 
 - ``TWO_FINGER_PULL``: the motion is drawn towards the hand, eqs. (28)-(31)
   and (36);
@@ -235,11 +236,77 @@ class Step:
 
 @dataclasses.dataclass(frozen=True)
 class Geometry:
-    """Where the coach's hand is, relative to the centre of wiping, m: the
-    coach stands across the table at ``+x`` (as in the paper's Fig. 12)."""
+    """Where the coach holds the hand, m; the coach stands across the table
+    at ``+x`` (as in the paper's Fig. 12).
 
-    wrist: Vec3 = (0.3, 0.0, 0.05)
-    elbow: Vec3 = (0.55, 0.0, 0.15)
+    By default (``wrist`` and ``elbow`` None) the hand is held beside the
+    stroke where it acts most on the step's window, as a person coaching
+    that part of the wipe would, placed anew for each such step from the
+    motion seen in the last step without a gesture: the field centre of
+    eqs. (35)/(36) lies ``reach`` m behind the tool's position in one part
+    of the window (against its motion there, at its height), the part whose
+    centre gives the window the most of the field (29)-(31) with the
+    paper's constants; the forearm points down at the robot from ``+x``
+    (``forearm``, elbow minus wrist), the wrist ``xi`` m from the centre.
+    The field is strongest where the tool moves straight away from the
+    centre; moving towards it the field is ``e^-10`` of that, and it falls
+    off with the distance as (31) (to about 1 % at 0.6 m). ``wrist`` and ``elbow`` given: those offsets from the observed
+    centre of wiping."""
+
+    wrist: Optional[Vec3] = None
+    elbow: Optional[Vec3] = None
+    reach: float = 0.02
+    xi: float = 0.1
+    forearm: Vec3 = (0.25, 0.0, 0.1)
+
+    def hand(
+        self, centre: np.ndarray, path: np.ndarray, window: Tuple[float, float]
+    ) -> Tuple[np.ndarray, np.ndarray]:
+        """(wrist, elbow) for the observed ``centre`` and ``path`` (the tool's
+        mean position in equal parts of the period, N x 3), to coach the
+        ``window`` (fractions of the period)."""
+        if self.wrist is not None or self.elbow is not None:
+            if self.wrist is None or self.elbow is None:
+                raise InvalidParameterError("Geometry: give both wrist and elbow, or neither")
+            return centre + np.asarray(self.wrist), centre + np.asarray(self.elbow)
+        forearm = np.asarray(self.forearm, dtype=np.float64)
+        if not (
+            math.isfinite(self.reach) and self.reach >= 0.0
+            and math.isfinite(self.xi) and self.xi >= 0.0
+            and np.isfinite(forearm).all() and np.linalg.norm(forearm) > 1e-6
+        ):
+            raise InvalidParameterError("Geometry: reach, xi >= 0 and a finite, non-zero forearm")
+        n = len(path)
+        lo = min(int(window[0] * n), n - 1)
+        hi = max(lo + 1, min(int(math.ceil(window[1] * n)), n))
+        parts = range(lo, hi)
+        # The tool's way in each part (in the table's plane).
+        way = np.zeros((n, 3))
+        way[:, :2] = np.roll(path[:, :2], -1, axis=0) - np.roll(path[:, :2], 1, axis=0)
+        speed = np.linalg.norm(way, axis=1)
+        if float(speed[lo:hi].max()) < 1e-6:
+            raise InvalidParameterError("Geometry: the tool did not move in the coached part")
+
+        def strength(o: np.ndarray) -> float:
+            # How much of the field (29)-(31), with the paper's constants,
+            # the window gets from a centre at o.
+            total = 0.0
+            for k in parts:
+                ox = o - path[k]
+                r = float(np.linalg.norm(ox))
+                if r < 1e-9 or speed[k] < 1e-9:
+                    continue
+                phi = math.acos(max(-1.0, min(1.0, float(np.dot(ox, way[k])) / (r * speed[k]))))
+                total += math.exp(10.0 / math.pi * (phi - math.pi)) / (1.0 + math.exp(10.0 * (r - 0.15)))
+            return total
+
+        # Behind the tool (against its way) at the part that gives the window
+        # the most field.
+        candidates = [path[b] - self.reach * way[b] / speed[b] for b in parts if speed[b] >= 1e-9]
+        o = max(candidates, key=strength)
+        d = forearm / np.linalg.norm(forearm)  # d_L of (34): towards the coach
+        wrist = o + self.xi * d
+        return wrist, wrist + forearm
 
 
 def fig12_session(period_s: float = 1.3) -> List[Step]:
@@ -251,9 +318,11 @@ def fig12_session(period_s: float = 1.3) -> List[Step]:
     p = float(period_s)
     return [
         Step("before", 2.2 * p),
-        Step("pull", 4.0 * p, GestureKind.TWO_FINGER_PULL, window=(0.1, 0.4)),
+        Step("pull", 6.0 * p, GestureKind.TWO_FINGER_PULL, window=(0.1, 0.4)),
         Step("after_pull", 2.2 * p),
-        Step("push", 4.0 * p, GestureKind.FIST_PUSH, window=(0.1, 0.4)),
+        # Longer: the pull has bent this part of the path, and the field
+        # (29) acts only where the tool moves straight away from its centre.
+        Step("push", 8.0 * p, GestureKind.FIST_PUSH, window=(0.1, 0.4)),
         Step("after_push", 2.2 * p),
         Step(
             "point",
@@ -308,7 +377,9 @@ class Segment:
 
 class Recording:
     """What a session saw: one :class:`Segment` per step, the centre of
-    wiping it placed the hands around, and the hand positions used."""
+    wiping it saw before the session, the hand positions of the first step
+    with a window (``wrist``, ``elbow``) and of every step with a gesture
+    (``hands``: step name to (wrist, elbow))."""
 
     def __init__(
         self,
@@ -317,12 +388,14 @@ class Recording:
         wrist: np.ndarray,
         elbow: np.ndarray,
         sent: int,
+        hands: Optional[Dict[str, Tuple[np.ndarray, np.ndarray]]] = None,
     ) -> None:
         self.segments = segments
         self.centre = centre
         self.wrist = wrist
         self.elbow = elbow
         self.sent = sent
+        self.hands = dict(hands or {})
 
     def segment(self, name: str) -> Segment:
         """The states of step ``name``."""
@@ -346,6 +419,9 @@ class Recording:
         for name, s in self.segments.items():
             for field in ("time_s", "phi", "omega", "phase", "desired", "tool", "shown"):
                 arrays[f"{name}.{field}"] = getattr(s, field)
+        for name, (wrist, elbow) in self.hands.items():
+            arrays[f"{name}.wrist"] = wrist
+            arrays[f"{name}.elbow"] = elbow
         np.savez(path, **arrays)  # type: ignore[arg-type]
 
 
@@ -375,8 +451,10 @@ def wait_for_phase(
     )
 
 
-def _observe_centre(coach: Coach, timeout_s: float) -> np.ndarray:
-    """The mean tool position over one period of the motion."""
+def _observe_period(coach: Coach, timeout_s: float, bins: int = 40) -> Tuple[np.ndarray, np.ndarray]:
+    """The mean tool position over one period of the motion, and its mean
+    in ``bins`` equal parts of the period (a part not seen takes the
+    nearest seen one's)."""
     first = wait_for_phase(coach, COACHABLE, timeout_s)
     rows = [first]
     start = first.period_index
@@ -389,7 +467,26 @@ def _observe_centre(coach: Coach, timeout_s: float) -> np.ndarray:
     else:
         raise TransportError("the daemon's motion did not complete a period")
     one = [m for m in rows if m.period_index == start + 1]
-    return np.array([list(m.tool_position) for m in one]).mean(axis=0)
+    tool = np.array([list(m.tool_position) for m in one]).reshape(-1, 3)
+    path = _path_over_phase(tool, np.array([m.phi for m in one]), bins)
+    assert path is not None  # one whole period of states
+    return tool.mean(axis=0), path
+
+
+def _path_over_phase(tool: np.ndarray, phi: np.ndarray, bins: int = 40) -> Optional[np.ndarray]:
+    """The mean of ``tool`` (N x 3) in ``bins`` equal parts of the period
+    by ``phi``; a part not seen takes the nearest seen one's. None without
+    states."""
+    if len(tool) == 0:
+        return None
+    frac = np.mod(phi, 2 * math.pi) / (2 * math.pi)
+    k = np.clip((frac * bins).astype(int), 0, bins - 1)
+    seen = [b for b in range(bins) if (k == b).any()]
+    path = np.empty((bins, 3))
+    for b in range(bins):
+        near = min(seen, key=lambda s: min(abs(s - b), bins - abs(s - b)))
+        path[b] = tool[k == near].mean(axis=0)
+    return path
 
 
 def play(
@@ -402,8 +499,9 @@ def play(
     on_step: Optional[Callable[[Step], None]] = None,
 ) -> Recording:
     """Plays ``steps`` against the daemon: waits until it adapts or coaches
-    (at most ``timeout_s``), observes the centre of wiping over one period,
-    then publishes the gestures at ``rate_hz`` and records the states."""
+    (at most ``timeout_s``), observes the motion over one period (its
+    centre, and where the hand goes: ``geometry``), then publishes the
+    gestures at ``rate_hz`` and records the states."""
     if not (math.isfinite(rate_hz) and 1.0 <= rate_hz <= 10_000.0):
         raise InvalidParameterError("rate_hz must be in [1, 10000]")
     if not steps:
@@ -411,15 +509,22 @@ def play(
     names = [s.name for s in steps]
     if len(set(names)) != len(names):
         raise InvalidParameterError(f"step names must be unique: {names}")
-    centre = _observe_centre(coach, timeout_s)
-    wrist = centre + np.asarray(geometry.wrist)
-    elbow = centre + np.asarray(geometry.elbow)
+    centre, path = _observe_period(coach, timeout_s)
+    first = next((s.window for s in steps if s.window is not None), (0.0, 1.0))
+    wrist, elbow = geometry.hand(centre, path, first)
+    first_hand = (wrist, elbow)
+    hands: Dict[str, Tuple[np.ndarray, np.ndarray]] = {}
     dt = 1.0 / rate_hz
     segments: Dict[str, Segment] = {}
     for step in steps:
         if on_step is not None:
             on_step(step)
         rows: List[Tuple[StateMsg, bool]] = []
+        if step.window is not None:
+            # Held beside the part to coach, as the motion is now.
+            wrist, elbow = geometry.hand(centre, path, step.window)
+        if step.gesture is not None:
+            hands[step.name] = (wrist, elbow)
         target = (
             centre + np.asarray(step.target_offset)
             if step.target_offset is not None
@@ -450,7 +555,11 @@ def play(
             else:
                 next_t = time.monotonic()
         segments[step.name] = Segment(step.name, rows)
-    return Recording(segments, centre, wrist, elbow, coach.sent)
+        if step.gesture is None:
+            seen = _path_over_phase(segments[step.name].tool, segments[step.name].phi)
+            if seen is not None:
+                path = seen
+    return Recording(segments, centre, first_hand[0], first_hand[1], coach.sent, hands)
 
 
 def stream(

@@ -124,23 +124,23 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict]:
 BINS = 40
 
 
-def path(rec: dict, name: str) -> np.ndarray:
+def path(rec: dict, name: str, dims: int = 2) -> np.ndarray:
     phi = rec[f"{name}.phi"]
     des = rec[f"{name}.desired"]
     assert len(phi) > 200, f"{name}: only {len(phi)} states"
     k = np.clip(np.floor(np.mod(phi, 2 * math.pi) / (2 * math.pi) * BINS).astype(int), 0, BINS - 1)
-    out = np.full((BINS, 2), np.nan)
+    out = np.full((BINS, dims), np.nan)
     for b in range(BINS):
         if (k == b).any():
-            out[b] = des[k == b, :2].mean(axis=0)
+            out[b] = des[k == b, :dims].mean(axis=0)
     assert not np.isnan(out).any(), f"{name}: a part of the period was not seen"
     return out
 
 
-def closer_to_hand(rec: dict, before: str, after: str) -> np.ndarray:
-    """Per part of the period: how much nearer the hand (x-y plane) the
-    motion of `after` is than that of `before`, m."""
-    w = rec["wrist"][:2]
+def closer_to_hand(rec: dict, before: str, after: str, gesture: str) -> np.ndarray:
+    """Per part of the period: how much nearer the hand of step `gesture`
+    (x-y plane) the motion of `after` is than that of `before`, m."""
+    w = rec[f"{gesture}.wrist"][:2]
     return np.linalg.norm(path(rec, before) - w, axis=1) - np.linalg.norm(path(rec, after) - w, axis=1)
 
 
@@ -158,20 +158,23 @@ def test_the_daemon_received_the_gestures(session: dict) -> None:
 
 
 def test_a_pull_draws_the_coached_part_towards_the_hand(session: dict) -> None:
-    d = closer_to_hand(session["rec"], "before", "after_pull")
+    d = closer_to_hand(session["rec"], "before", "after_pull", "pull")
     assert d[COACHED].mean() > 0.005, np.round(d * 1e3, 1)
     assert np.abs(d[OPPOSITE]).max() < 0.002, np.round(d * 1e3, 1)
 
 
 def test_a_push_moves_the_coached_part_away_from_the_hand(session: dict) -> None:
-    d = closer_to_hand(session["rec"], "after_pull", "after_push")
+    d = closer_to_hand(session["rec"], "after_pull", "after_push", "push")
     assert d[COACHED].mean() < -0.005, np.round(d * 1e3, 1)
     assert np.abs(d[OPPOSITE]).max() < 0.002, np.round(d * 1e3, 1)
 
 
 def test_pointing_moves_the_centre_of_wiping_to_the_target(session: dict) -> None:
     rec = session["rec"]
-    shift = rec["after_point.desired"].mean(axis=0) - rec["after_push.desired"].mean(axis=0)
+    # The centre of a step's motion: the mean over the parts of the period
+    # (a step of 2.2 periods has 0.2 of one twice in a plain mean, which
+    # moved it by up to 5 mm along y).
+    shift = path(rec, "after_point", 3).mean(axis=0) - path(rec, "after_push", 3).mean(axis=0)
     # The target lies 5 cm along +y from the centre the coach saw.
     assert 0.035 < shift[1] < 0.065, shift
     assert abs(shift[0]) < 0.01, shift

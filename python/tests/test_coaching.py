@@ -103,6 +103,8 @@ def coupling_by_hand(
     gamma: float = 10.0, eta: float = 10.0, r_m: float = 0.15, beta: float = -10.0 / math.pi,
     xi: float = 0.1,
 ) -> tuple[np.ndarray, float, float]:
+    """Eqs. (29)-(31), (33)-(36) as printed, divided by the angle term's
+    largest value over phi in [0, pi] (perimo's normalisation)."""
     pointing = (wrist - elbow) / np.linalg.norm(wrist - elbow)
     if pull:  # (34), (36)
         d = -pointing
@@ -113,7 +115,8 @@ def coupling_by_hand(
     r = float(np.linalg.norm(o - x))
     phi = math.acos(float(np.dot(o - x, xdot)) / (r * float(np.linalg.norm(xdot))))  # (30)
     s = 1.0 / (1.0 + math.exp(eta * (r - r_m)))  # (31)
-    return gamma * s * math.exp(-beta * phi) * d, r, phi  # (29)
+    norm = math.exp(max(0.0, -beta * math.pi))
+    return gamma * s * math.exp(-beta * phi) / norm * d, r, phi  # (29)
 
 
 FAR = np.array([5.0, 5.0, 5.0])
@@ -124,12 +127,11 @@ FAR = np.array([5.0, 5.0, 5.0])
     [
         (perimo.GestureKind.TWO_FINGER_PULL, True),
         (perimo.GestureKind.FIST_PUSH, False),
-        (perimo.GestureKind.NONE, True),  # no gesture: the left hand pulls (§5.3)
         ("two_finger_pull", True),
     ],
 )
 def test_gesture_coupling_left_hand(kind: object, pull: bool) -> None:
-    cfg = perimo.GestureConfig(max_coupling=1e9)  # no clamp: the equations alone
+    cfg = perimo.GestureConfig()
     wrist, elbow = np.array([0.8, 0.05, 0.2]), np.array([1.0, 0.1, 0.35])
     x, xdot = np.array([0.62, 0.0, 0.15]), np.array([0.0, 0.1, 0.02])
     frame = perimo.GestureFrame(wrist, elbow, FAR, FAR + [0, 0, 1], kind=kind)
@@ -143,20 +145,73 @@ def test_gesture_coupling_left_hand(kind: object, pull: bool) -> None:
     assert math.isclose(c.angle, phi, rel_tol=1e-12)
 
 
-def test_gesture_coupling_right_hand_pushes_and_clamps() -> None:
+def test_gesture_coupling_right_hand_pushes_and_the_safety_limit_caps() -> None:
     wrist, elbow = np.array([0.7, -0.1, 0.2]), np.array([0.9, -0.2, 0.3])
     x, xdot = np.array([0.6, -0.05, 0.15]), np.array([0.1, 0.0, 0.0])
-    frame = perimo.GestureFrame(FAR, FAR + [0, 0, 1], wrist, elbow)
-    big = perimo.gesture_coupling(perimo.GestureConfig(max_coupling=1e9), frame, x, xdot)
-    assert big is not None and big.hand == perimo.Hand.RIGHT and not big.pull
+    frame = perimo.GestureFrame(FAR, FAR + [0, 0, 1], wrist, elbow, kind="fist_push")
+    c = perimo.gesture_coupling(perimo.GestureConfig(), frame, x, xdot)
+    assert c is not None and c.hand == perimo.Hand.RIGHT and not c.pull
     want, _, _ = coupling_by_hand(wrist, elbow, x, xdot, pull=False)
-    np.testing.assert_allclose(big.c_y, want, rtol=1e-10)
-    # The default clamp: ||C_y|| <= 5, same direction.
-    clamped = perimo.gesture_coupling(perimo.GestureConfig(), frame, x, xdot)
-    assert clamped is not None
+    np.testing.assert_allclose(c.c_y, want, rtol=1e-10)
+    # The default safety limit (10 = gamma) is above the normalised field.
+    assert perimo.GestureConfig().config["max_coupling"] == 10.0
+    assert float(np.linalg.norm(c.c_y)) < 10.0
+    # A lower limit caps the norm, same direction.
     n = float(np.linalg.norm(want))
-    assert n > 5.0
-    np.testing.assert_allclose(clamped.c_y, 5.0 * want / n, rtol=1e-10)
+    capped = perimo.gesture_coupling(perimo.GestureConfig(max_coupling=0.5 * n), frame, x, xdot)
+    assert capped is not None
+    np.testing.assert_allclose(capped.c_y, 0.5 * want, rtol=1e-10)
+
+
+def pull_at(r: float) -> perimo.GestureFrame:
+    """A two-finger pull whose field centre lies r from the tool at (0.5, 0, 0.1), along +y."""
+    o = np.array([0.5, r, 0.1])
+    wrist = o + [0.0, 0.1, 0.0]  # o_L = x_w - xi d_L, d_L = +y
+    return perimo.GestureFrame(wrist, wrist + [0.0, 0.25, 0.0], FAR, FAR + [0, 0.3, 0], kind="two_finger_pull")
+
+
+def test_the_field_keeps_the_shape_of_eqs_29_to_31() -> None:
+    """||C_y|| falls with the distance as s(r)/s(0.1) of (31) and changes with
+    the angle as exp(-beta phi) of (29): the normalisation is a constant."""
+    cfg = perimo.GestureConfig()
+    x = [0.5, 0.0, 0.1]
+    away, towards, across = [0.0, -0.1, 0.0], [0.0, 0.1, 0.0], [0.1, 0.0, 0.0]
+
+    def s(r: float) -> float:
+        return 1.0 / (1.0 + math.exp(10.0 * (r - 0.15)))
+
+    def strength(r: float, xdot: list[float]) -> float:
+        c = perimo.gesture_coupling(cfg, pull_at(r), x, xdot)
+        assert c is not None and c.pull and c.c_y[1] > 0.0
+        assert math.isclose(c.distance, r, rel_tol=1e-12)
+        return float(np.linalg.norm(c.c_y))
+
+    near = strength(0.1, away)
+    assert math.isclose(near, 10.0 * s(0.1), rel_tol=1e-9)  # gamma s(0.1), phi = pi
+    for r in (0.3, 0.6, 1.0):
+        ratio = strength(r, away) / near
+        assert math.isclose(ratio, s(r) / s(0.1), rel_tol=1e-9), (r, ratio)
+    # A hand 0.6 m away pulls with about 1 % of the pull at 0.1 m.
+    assert strength(0.6, away) < 0.02 * near
+    beta = -10.0 / math.pi
+    for xdot, phi in ((towards, 0.0), (across, math.pi / 2)):
+        ratio = strength(0.1, xdot) / near
+        want = math.exp(-beta * phi) / math.exp(-beta * math.pi)
+        assert math.isclose(ratio, want, rel_tol=1e-9), (phi, ratio, want)
+    # Bounded by gamma s(0) even on the centre.
+    assert strength(1e-3, away) <= 10.0 * s(0.0) + 1e-12
+
+
+def test_tracked_hands_without_a_gesture_give_no_coupling() -> None:
+    cfg = perimo.GestureConfig()
+    frame = pull_at(0.1)
+    assert perimo.gesture_coupling(cfg, frame, [0.5, 0.0, 0.1], [0.0, -0.1, 0.0]) is not None
+    for hand in (None, "left", "right"):
+        none = perimo.GestureFrame(
+            frame.left_wrist, frame.left_elbow, frame.right_wrist, frame.right_elbow, kind="none", hand=hand
+        )
+        assert none.kind == perimo.GestureKind.NONE
+        assert perimo.gesture_coupling(cfg, none, [0.5, 0.0, 0.1], [0.0, -0.1, 0.0]) is None
 
 
 def test_the_named_gesturing_hand_is_the_active_one() -> None:
@@ -177,10 +232,9 @@ def test_the_named_gesturing_hand_is_the_active_one() -> None:
         assert c is not None and c.hand == perimo.Hand.RIGHT and not c.pull
         assert c.c_y[1] < 0.0
         assert math.isclose(c.distance, 0.5, rel_tol=1e-12)
-    # Without a gesture the nearer hand is active whatever the frame names.
+    # Without a gesture: no field, whichever hand the frame names.
     none = perimo.GestureFrame(zero, zero, wrist, elbow, hand="right")
-    c = perimo.gesture_coupling(cfg, none, x, zero)
-    assert c is None  # the (zero) left hand is nearer: no forearm, no field
+    assert perimo.gesture_coupling(cfg, none, x, zero) is None
     with pytest.raises(perimo.InvalidParameterError, match="hand"):
         perimo.GestureFrame(zero, zero, wrist, elbow, hand="middle")
     with pytest.raises(perimo.InvalidParameterError, match="hand"):
