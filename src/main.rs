@@ -134,6 +134,12 @@ struct WipeArgs {
     /// Desired contact force, N, in [1, 35] (at least the contact threshold) [default: 6, or the --config file's].
     #[arg(long)]
     force: Option<f64>,
+    /// A sinusoidal reference force over the period, F_0 (1 + M sin φ)
+    /// (the paper's Fig. 7): its relative amplitude M in [0, 1), with
+    /// F_0 (1 − M) at least the contact threshold [default: 0, or the
+    /// --config file's].
+    #[arg(long, value_name = "M")]
+    force_modulation: Option<f64>,
     /// Periods of adaptation after contact, 1..=1000.
     #[arg(long, default_value_t = 15)]
     periods: usize,
@@ -249,7 +255,8 @@ fn gesture_probe(a: ProbeArgs) -> ExitCode {
 }
 
 /// The scenario of `perimo wipe`'s arguments: the `--config` file's
-/// controller, then each of --method, --force and --rate that is given.
+/// controller, then each of --method, --force, --force-modulation and
+/// --rate that is given.
 fn scenario_of(a: &WipeArgs) -> Result<Scenario, String> {
     // Without a file, the method's own default gains (`ControllerConfig::new`).
     let method = a.method.unwrap_or(Method::ChangeReference);
@@ -271,6 +278,9 @@ fn scenario_of(a: &WipeArgs) -> Result<Scenario, String> {
     }
     if let Some(f) = a.force {
         sc.controller.force_target_n = f;
+    }
+    if let Some(m) = a.force_modulation {
+        sc.controller.force_modulation = m;
     }
     if let Some(r) = a.rate {
         sc.controller.rate_hz = r;
@@ -294,6 +304,7 @@ fn flag_error(e: &ConfigError, from_file: bool) -> String {
     let flag = match e.key.as_str() {
         "rate_hz" => Some("--rate"),
         "force_target_n" => Some("--force"),
+        "force_modulation" => Some("--force-modulation"),
         "periods" => Some("--periods"),
         "skill" => Some("--skill"),
         _ => None,
@@ -508,12 +519,16 @@ mod tests {
         let text = perimo_runtime::config::default_toml()
             .replace("rate_hz = 500.0", "rate_hz = 1000.0")
             .replace("force_target_n = 6.0", "force_target_n = 9.0")
+            .replace("force_modulation = 0.0", "force_modulation = 0.2")
             .replacen("method = \"change-reference\"", "method = \"derived\"", 1);
         std::fs::write(&path, text).unwrap();
         let file = path.to_str().unwrap();
 
         let sc = scenario_of(&wipe_args(&["--config", file])).unwrap();
         assert_eq!(sc.force_n(), 9.0);
+        assert_eq!(sc.controller.force_modulation, 0.2);
+        let sc = scenario_of(&wipe_args(&["--config", file, "--force-modulation", "0.3"])).unwrap();
+        assert_eq!(sc.controller.force_modulation, 0.3);
         assert_eq!(sc.rate_hz(), 1000.0);
         assert_eq!(sc.method(), Method::Derived);
 
@@ -546,6 +561,9 @@ mod tests {
             (&["--force", "60"][..], "--force"),
             (&["--periods", "0"][..], "--periods"),
             (&["--periods", "1001"][..], "--periods"),
+            (&["--force-modulation", "1"][..], "--force-modulation"),
+            (&["--force-modulation=-0.1"][..], "--force-modulation"),
+            (&["--force-modulation", "NaN"][..], "--force-modulation"),
         ] {
             let e = scenario_of(&wipe_args(args)).unwrap_err();
             assert!(e.starts_with(flag), "{args:?}: {e}");

@@ -338,6 +338,54 @@ fn a_hand_without_a_gesture_changes_nothing() {
     assert!(run_scenario(&bad, None).is_err());
 }
 
+/// Fig. 7: a sinusoidal reference force, 6 N ± 2 N over the period
+/// (`force_modulation` = 1/3), learned by Direct on an arm: after the
+/// adaptation the force follows it with an RMS error of at most 0.5 N, and
+/// it does swing by about ±2 N (not a constant 6 N).
+#[test]
+fn direct_follows_a_sinusoidal_reference_force() {
+    for robot in [RobotModel::KukaLwr4, RobotModel::Armar3] {
+        let mut sc = Scenario::new(robot, SurfaceSpec::Flat, Method::Direct);
+        sc.controller.force_modulation = 2.0 / 6.0;
+        let r = run_scenario(&sc, None).unwrap();
+        let m = &r.metrics;
+        assert!(m.aborted.is_none(), "{robot:?}: {:?}", m.aborted);
+        let f = &m.final_;
+        // The last adaptation period's force: its swing.
+        let t_end = r
+            .time
+            .iter()
+            .zip(&r.phase)
+            .filter(|(_, p)| **p == perimo_controller::Phase::Adapt)
+            .map(|(t, _)| *t)
+            .fold(0.0, f64::max);
+        let period = 1.0 / m.learned_frequency_hz;
+        let last: Vec<f64> = r
+            .time
+            .iter()
+            .zip(&r.force)
+            .filter(|(t, _)| **t > t_end - period && **t <= t_end)
+            .map(|(_, f)| *f)
+            .collect();
+        let (lo, hi) = last
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
+        eprintln!(
+            "{robot:?}, Direct, 6 N ± 2 N: final RMS error {:.3} N, mean |error| {:.3} N, force {lo:.2}-{hi:.2} N over the last period",
+            f.force_rms_error_n, f.force_mean_error_n
+        );
+        assert!(
+            f.force_rms_error_n <= 0.5,
+            "{robot:?}: RMS {} N",
+            f.force_rms_error_n
+        );
+        assert!(
+            hi - lo > 3.0 && hi - lo < 5.0,
+            "{robot:?}: the force swung {lo}-{hi} N"
+        );
+    }
+}
+
 #[test]
 fn the_marker_field_coaches_where_the_markers_are() {
     let r = run(
