@@ -241,9 +241,149 @@ fn gestures_pull_move_the_centre_and_slow_down() {
         "the pull moved the motion {} m towards the coach",
         c.pull_shift_m
     );
+    // The pull acted on part of the period: the rest changed far less.
+    assert!(
+        c.change_outside_m < 0.2 * c.change_inside_m,
+        "outside {} m vs inside {} m",
+        c.change_outside_m,
+        c.change_inside_m
+    );
     // And the frequency came back after the open hand.
     let last = *r.frequency_hz.last().unwrap();
     assert!((last - r.metrics.learned_frequency_hz).abs() < 0.02 * r.metrics.learned_frequency_hz);
+}
+
+/// Issue 16: the gesture field keeps the falloff of (31) end to end. The
+/// coach's field centre 0.1 m beyond the end of the stroke changes the
+/// learned motion by at least 15 mm in the part of the period where the
+/// field acted and by less than 2 mm elsewhere (over the whole period); one
+/// 0.6 m away changes it by less than 2 mm anywhere.
+#[test]
+fn a_near_hand_coaches_its_part_of_the_period_and_a_far_one_nothing() {
+    for robot in [RobotModel::Armar3, RobotModel::KukaLwr4] {
+        let mut by_reach = vec![];
+        for reach in [0.1, 0.6] {
+            let mut sc = Scenario::new(robot, SurfaceSpec::Flat, Method::ChangeReference);
+            sc.coach = CoachSpec::Gesture;
+            sc.gesture_reach_m = reach;
+            let r = run_scenario(&sc, None).unwrap();
+            assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
+            let c = r.metrics.coaching;
+            eprintln!(
+                "{robot:?}, field centre {reach} m beyond the stroke: {:.2} mm inside the coached part ({:.0} % of the period), {:.2} mm outside, pull {:.2} mm",
+                c.change_inside_m * 1e3,
+                c.coached_fraction * 100.0,
+                c.change_outside_m * 1e3,
+                c.pull_shift_m * 1e3
+            );
+            by_reach.push(c);
+        }
+        let (near, far) = (&by_reach[0], &by_reach[1]);
+        // The field acted on part of the period (the stroke away from the
+        // hand), not all of it.
+        assert!(
+            (0.2..0.8).contains(&near.coached_fraction),
+            "{robot:?}: coached part {} of the period",
+            near.coached_fraction
+        );
+        assert!(
+            near.change_inside_m >= 0.015,
+            "{robot:?}: the near hand changed its part by {} m",
+            near.change_inside_m
+        );
+        assert!(
+            near.change_outside_m < 0.002,
+            "{robot:?}: the near hand changed the rest by {} m",
+            near.change_outside_m
+        );
+        let far_change = far.change_inside_m.max(far.change_outside_m);
+        assert!(
+            far_change < 0.002,
+            "{robot:?}: the far hand changed the motion by {far_change} m"
+        );
+    }
+}
+
+/// Tracked hands without a recognised gesture change nothing: the same hand
+/// beside the stroke, shown with no gesture, moves the learned motion by
+/// less than 1 mm (pointing still moves the centre afterwards).
+#[test]
+fn a_hand_without_a_gesture_changes_nothing() {
+    let mut sc = Scenario::new(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Flat,
+        Method::ChangeReference,
+    );
+    sc.coach = CoachSpec::Gesture;
+    sc.gesture_held = perimo_adapt::GestureKind::None;
+    let r = run_scenario(&sc, None).unwrap();
+    assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
+    let c = &r.metrics.coaching;
+    let moved = c.change_inside_m.max(c.change_outside_m);
+    eprintln!(
+        "a hand without a gesture moved the motion {:.3} mm",
+        moved * 1e3
+    );
+    assert!(
+        moved < 0.001,
+        "a hand without a gesture moved the motion {moved} m"
+    );
+    assert!(
+        (c.goal_shift_m[1] - 0.05).abs() < 0.005,
+        "{:?}",
+        c.goal_shift_m
+    );
+    let mut bad = sc.clone();
+    bad.gesture_held = perimo_adapt::GestureKind::OpenHand;
+    assert!(run_scenario(&bad, None).is_err());
+}
+
+/// Fig. 7: a sinusoidal reference force, 6 N ± 2 N over the period
+/// (`force_modulation` = 1/3), learned by Direct on an arm: after the
+/// adaptation the force follows it with an RMS error of at most 0.5 N, and
+/// it does swing by about ±2 N (not a constant 6 N).
+#[test]
+fn direct_follows_a_sinusoidal_reference_force() {
+    for robot in [RobotModel::KukaLwr4, RobotModel::Armar3] {
+        let mut sc = Scenario::new(robot, SurfaceSpec::Flat, Method::Direct);
+        sc.controller.force_modulation = 2.0 / 6.0;
+        let r = run_scenario(&sc, None).unwrap();
+        let m = &r.metrics;
+        assert!(m.aborted.is_none(), "{robot:?}: {:?}", m.aborted);
+        let f = &m.final_;
+        // The last adaptation period's force: its swing.
+        let t_end = r
+            .time
+            .iter()
+            .zip(&r.phase)
+            .filter(|(_, p)| **p == perimo_controller::Phase::Adapt)
+            .map(|(t, _)| *t)
+            .fold(0.0, f64::max);
+        let period = 1.0 / m.learned_frequency_hz;
+        let last: Vec<f64> = r
+            .time
+            .iter()
+            .zip(&r.force)
+            .filter(|(t, _)| **t > t_end - period && **t <= t_end)
+            .map(|(_, f)| *f)
+            .collect();
+        let (lo, hi) = last
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
+        eprintln!(
+            "{robot:?}, Direct, 6 N ± 2 N: final RMS error {:.3} N, mean |error| {:.3} N, force {lo:.2}-{hi:.2} N over the last period",
+            f.force_rms_error_n, f.force_mean_error_n
+        );
+        assert!(
+            f.force_rms_error_n <= 0.5,
+            "{robot:?}: RMS {} N",
+            f.force_rms_error_n
+        );
+        assert!(
+            hi - lo > 3.0 && hi - lo < 5.0,
+            "{robot:?}: the force swung {lo}-{hi} N"
+        );
+    }
 }
 
 #[test]
