@@ -192,6 +192,9 @@ def test_starting_from_a_skill_skips_the_demonstration(short_run: perimo.WipeRes
         ({"periods": 1001}, "periods"),
         ({"seed": -1}, "seed"),
         ({"skill": 42}, "skill"),
+        ({"force_modulation": 1.0}, "force_modulation"),
+        ({"force_modulation": -0.1}, "force_modulation"),
+        ({"overwrite": "yes"}, "overwrite"),
     ],
 )
 def test_bad_arguments_raise_invalid_parameter_naming_them(
@@ -207,6 +210,31 @@ def test_an_unwritable_out_dir_raises_file_error(tmp_path: Path) -> None:
     with pytest.raises(perimo.FileError) as e:
         perimo.run_wipe(periods=1, coach="none", out_dir=blocker / "run")
     assert e.value.path is not None and "a-file" in e.value.path
+
+
+def test_an_earlier_run_is_replaced_only_with_overwrite(tmp_path: Path) -> None:
+    """As `perimo wipe --out`: a directory that holds a run is refused, with
+    nothing changed, unless overwrite=True."""
+    out = tmp_path / "run"
+    perimo.run_wipe(periods=1, coach="none", out_dir=out)
+    before = (out / "metrics.json").read_bytes()
+    with pytest.raises(perimo.PerimoError, match="earlier run"):
+        perimo.run_wipe(periods=1, coach="none", seed=2, out_dir=out)
+    assert (out / "metrics.json").read_bytes() == before
+    again = perimo.run_wipe(periods=1, coach="none", seed=2, out_dir=out, overwrite=True)
+    written = (out / "metrics.json").read_bytes()
+    assert written != before  # another seed: another demonstration
+    assert json.loads(written)["learned_frequency_hz"] == again.metrics["learned_frequency_hz"]
+
+
+def test_force_modulation_makes_the_reference_force_follow_the_phase() -> None:
+    """Fig. 7: the desired force swings force (1 ± M) over the period."""
+    run = perimo.run_wipe(periods=2, coach="none", method="direct", force_modulation=0.3)
+    adapt = run.phase == perimo.PHASE_NAMES.index("adapt")
+    desired, phi = run.desired_force[adapt], run.phi[adapt]
+    assert desired.max() == pytest.approx(6.0 * 1.3, rel=0.02)
+    assert desired.min() == pytest.approx(6.0 * 0.7, rel=0.02)
+    np.testing.assert_allclose(desired, 6.0 * (1.0 + 0.3 * np.sin(phi)), rtol=0.02)
 
 
 def test_a_skill_that_does_not_say_its_arm_is_refused_unless_allowed() -> None:

@@ -152,7 +152,10 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
 /// CLI's `--out`. `skill` (a Skill or a skill file) starts from a learned
 /// skill instead of a demonstration, as `--skill`; it must have been
 /// learned on this arm to the end, unless `allow_foreign_skill` (as
-/// `--allow-foreign-skill`). A file that cannot be written gives a
+/// `--allow-foreign-skill`). An `out_dir` that holds an earlier run is
+/// refused unless `overwrite` (as `--overwrite`). `force_modulation` M makes
+/// the reference force `force (1 + M sin φ)` (Fig. 7, as
+/// `--force-modulation`). A file that cannot be written gives a
 /// RuntimeWarning naming where its content went instead. Ctrl-C stops the run
 /// (the log is finished) and raises KeyboardInterrupt.
 #[pyfunction]
@@ -169,10 +172,12 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
         out_dir=None,
         skill=None,
         allow_foreign_skill=false,
+        overwrite=false,
+        force_modulation=0.0,
     ),
     text_signature = "(robot='kuka-lwr4', surface='tilted:10', method='change-reference', \
         force=6.0, periods=15, coach='force', rate=500.0, seed=1, out_dir=None, skill=None, \
-        allow_foreign_skill=False)"
+        allow_foreign_skill=False, overwrite=False, force_modulation=0.0)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn run_wipe(
@@ -189,6 +194,8 @@ pub fn run_wipe(
     skill: Option<&Bound<'_, PyAny>>,
     #[pyo3(from_py_with = crate::convert::arg::flag::allow_foreign_skill)]
     allow_foreign_skill: bool,
+    #[pyo3(from_py_with = crate::convert::arg::flag::overwrite)] overwrite: bool,
+    #[pyo3(from_py_with = crate::convert::arg::float::force_modulation)] force_modulation: f64,
 ) -> Result<PyWipeResult> {
     let robot = parsed(robot.parse::<perimo_sim::RobotModel>(), "robot")?;
     let surface = parsed(surface.parse::<SurfaceSpec>(), "surface")?;
@@ -218,6 +225,7 @@ pub fn run_wipe(
         sc.urdf_path = Some(crate::sim::robot_urdf(robot)?);
     }
     sc.controller.force_target_n = force;
+    sc.controller.force_modulation = force_modulation;
     sc.controller.rate_hz = rate;
     sc.periods = periods as usize;
     sc.coach = coach;
@@ -225,6 +233,7 @@ pub fn run_wipe(
     sc.out_dir = out_dir.clone();
     sc.skill = start_skill;
     sc.allow_foreign_skill = allow_foreign_skill;
+    sc.overwrite = overwrite;
     // The checks of `perimo wipe`: the scenario's own, with the argument's name.
     sc.validate().map_err(|e| {
         let arg = match e.key.as_str() {
