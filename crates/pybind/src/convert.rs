@@ -541,7 +541,7 @@ pub mod arg {
             step_height, edge_x, amplitude, period_s, x, t, rate_hz, damping_ratio,
             frequency_drift, drift_period_s, noise_std_m, sample_rate_hz, duration_s,
             // The scenarios (controller.rs).
-            force, rate, saw_amplitude, k_env, force_noise_std);
+            force, rate, saw_amplitude, k_env, force_noise_std, force_modulation);
     }
     /// Integers (sizes, counts, indices: checked by `count`).
     pub mod int {
@@ -559,7 +559,7 @@ pub mod arg {
     }
     /// Bools.
     pub mod flag {
-        converters!(bool_arg -> bool: immediate, feedback, learning, allow_foreign_skill);
+        converters!(bool_arg -> bool: immediate, feedback, learning, allow_foreign_skill, overwrite);
     }
     /// Strings.
     pub mod text {
