@@ -110,7 +110,7 @@ fn the_joint_space_step_allocates_nothing() {
         let r = t.rotation.quaternion();
         (
             [t.translation.x, t.translation.y, t.translation.z],
-            [r.w, r.i, r.j, r.k],
+            [r.i, r.j, r.k, r.w],
         )
     };
     let (p0, o0) = tip(&q, &mut ws);

@@ -322,7 +322,7 @@ fn joint_space_without_kinematics_holds_and_says_why() {
     let fb = Feedback {
         time: 0.002,
         tool_position: [0.5, 0.0, 0.2],
-        tool_orientation: [0.0, 1.0, 0.0, 0.0],
+        tool_orientation: [1.0, 0.0, 0.0, 0.0],
         ..Feedback::default()
     };
     c.step(&fb, &Inputs::default(), &mut out);

@@ -116,7 +116,7 @@ impl Controller {
                 let r = t.rotation.quaternion();
                 (
                     [t.translation.x, t.translation.y, t.translation.z],
-                    [r.w, r.i, r.j, r.k],
+                    [r.i, r.j, r.k, r.w],
                 )
             }
             Err(_) => (self.hold_position, self.orientation),

@@ -147,7 +147,7 @@ mod tests {
     fn command_messages_validate() {
         let cmd = CartesianCommand {
             position: [0.5, 0.0, 0.2],
-            orientation: [0.0, 1.0, 0.0, 0.0],
+            orientation: [1.0, 0.0, 0.0, 0.0],
             stiffness: [2e5; 6],
             damping_ratio: 0.9,
         };

@@ -37,7 +37,7 @@ fn command(robot: RobotModel, world: &World, t: f64) -> Command {
             let q = p.rotation.quaternion();
             let mut cmd = ImpedanceCommand::hold(
                 [p.translation.x, p.translation.y + y, p.translation.z],
-                [q.w, q.i, q.j, q.k],
+                [q.i, q.j, q.k, q.w],
             );
             cmd.stiffness[2] = 0.0;
             cmd.feedforward_wrench[2] = -6.0;

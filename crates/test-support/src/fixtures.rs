@@ -58,7 +58,7 @@ impl ElasticTable {
         Feedback {
             time: t,
             tool_position: pos,
-            tool_orientation: [0.0, 1.0, 0.0, 0.0],
+            tool_orientation: [1.0, 0.0, 0.0, 0.0], // (x, y, z, w): pointing down
             tool_velocity: vel,
             wrench: [push_n, fy, fz + ripple, 0.0, 0.0, 0.0],
             q: [0.0; 7],
