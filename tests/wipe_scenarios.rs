@@ -492,6 +492,78 @@ fn a_run_writes_metrics_skill_and_a_readable_mcap() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Issue 17's metrics of a coached run agree with its per-period table
+/// (`periods`): the adaptation is every period but the last 8 (the
+/// feed-forward check, 4 coached periods, 3 after coaching).
+#[test]
+fn time_to_task_agrees_with_the_period_table() {
+    use perimo_runtime::stats::{PeriodWatch, Settling};
+    let r = run(
+        RobotModel::KukaLwr4,
+        SurfaceSpec::Flat,
+        Method::ChangeReference,
+        CoachSpec::Force,
+    );
+    let m = &r.metrics;
+    let t = &m.task;
+    assert!(m.aborted.is_none(), "{:?}", m.aborted);
+    let n = m.periods.len();
+    assert!(n > 8 + 15, "{n} periods");
+    let (adaptation, after) = (&m.periods[..n - 8], &m.periods[n - 3..]);
+    // The adaptation has the 15 periods it was asked for (more if contact
+    // was lost); its last is the `final` block's.
+    assert!(adaptation.len() >= 15);
+    let last = adaptation.last().unwrap();
+    assert!((last.force_mean_error_n - m.final_.force_mean_error_n).abs() < 0.05);
+    let k = t
+        .periods_to_force_tolerance
+        .expect("flat: within the tolerance");
+    assert!(
+        adaptation[k..].iter().all(|p| p.within_force_tolerance()),
+        "{k}"
+    );
+    assert!(k == 0 || !adaptation[k - 1].within_force_tolerance(), "{k}");
+    // The first demonstration sample is at t = 0.
+    assert_eq!(t.time_to_task_s, Some(adaptation[k].start_s));
+    assert!(adaptation[k].start_s > m.transitions[2].0 - 1e-9);
+    let rec = Settling::of(after.iter().map(|p| p.within_force_tolerance()));
+    assert_eq!(t.recovery_periods_after_coaching, rec);
+    let peak = adaptation
+        .iter()
+        .chain(after)
+        .filter(|p| p.index > 3)
+        .map(|p| p.peak_force_n)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(t.max_peak_after_period_3_n, Some(peak));
+    assert_eq!(
+        PeriodWatch::of(adaptation).periods_to_force_tolerance(),
+        Some(k)
+    );
+    assert_eq!(
+        t.first_contact_peak_n,
+        Some(m.final_.first_contact_peak_force_n)
+    );
+    // Locked before the demonstration ended (the first transition), in
+    // the person's periods (0.8 Hz ± 3 %); or never.
+    let demo_end_s = m.transitions[0].0;
+    let text = perimo_runtime::wipe::summary_table(m, None);
+    match t.demo_periods_to_lock {
+        Some(lock) => {
+            assert!(
+                lock > 0.0 && lock < demo_end_s * 0.8 * 1.03,
+                "{lock} periods, demo {demo_end_s} s"
+            );
+            assert!(
+                text.contains(&format!("after {lock:.1} demonstration periods")),
+                "{text}"
+            );
+        }
+        None => assert!(text.contains("person's frequency: never"), "{text}"),
+    }
+    // The summary says them.
+    assert!(text.contains(&format!("from period {k} on")), "{text}");
+}
+
 /// `metrics.json` of two runs against the files checked in when the root
 /// crate was split into crates (tests/data/): everything but the timing
 /// fields (wall clock, step times, deadline misses, and the log records the

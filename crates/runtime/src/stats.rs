@@ -1,9 +1,110 @@
 //! Allocation-free statistics of the daemon's loop: the force error per DMP
 //! period ([`ForcePeriods`], the figures of `metrics.json`'s `periods`) and
-//! latency quantiles ([`LatencyHistogram`]).
+//! latency quantiles ([`LatencyHistogram`]); and what is read from the
+//! periods of both (`perimo wipe` and `perimo run`): when a period holds
+//! the task ([`PeriodMetrics::within_force_tolerance`]) and from which period
+//! on that stays so ([`Settling`]).
 
 use crate::wipe::PeriodMetrics;
 use serde::Serialize;
+
+/// A period holds the task when its mean |F − F_0| is at most this, N
+/// (issue 17's tolerance)...
+pub const FORCE_TOLERANCE_N: f64 = 0.5;
+/// ...and it is in contact for at least this fraction of it.
+pub const CONTACT_TOLERANCE: f64 = 0.99;
+/// The periods from first contact (index 0 to 3) that
+/// [`PeriodWatch::max_peak_after_period_3_n`] leaves out: the first
+/// contact's transient.
+pub const PEAK_AFTER_PERIOD: usize = 3;
+
+impl PeriodMetrics {
+    /// Mean |F − F_0| ≤ [`FORCE_TOLERANCE_N`] and contact ≥
+    /// [`CONTACT_TOLERANCE`] (a NaN is never within).
+    #[must_use]
+    pub fn within_force_tolerance(&self) -> bool {
+        self.force_mean_error_n <= FORCE_TOLERANCE_N && self.contact_fraction >= CONTACT_TOLERANCE
+    }
+}
+
+/// Where a series of yes/no (a period within the tolerance, a frequency
+/// within 1 %) turns yes and stays yes to its end: fed one item at a time
+/// (allocation-free), it knows the index of the first item of the final
+/// run of yeses.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Settling {
+    next: usize,
+    from: Option<usize>,
+}
+
+impl Settling {
+    /// The next item.
+    pub fn push(&mut self, yes: bool) {
+        if !yes {
+            self.from = None;
+        } else if self.from.is_none() {
+            self.from = Some(self.next);
+        }
+        self.next += 1;
+    }
+
+    /// The index of the first item from which every item is yes; `None`
+    /// if the last is no, or there is none.
+    #[must_use]
+    pub fn from(&self) -> Option<usize> {
+        self.from
+    }
+
+    /// [`Settling::from`] of a whole series.
+    #[must_use]
+    pub fn of(series: impl IntoIterator<Item = bool>) -> Option<usize> {
+        let mut s = Self::default();
+        series.into_iter().for_each(|y| s.push(y));
+        s.from()
+    }
+}
+
+/// What is read from a series of periods, fed one at a time
+/// (allocation-free; the daemon's loop) or at once ([`PeriodWatch::of`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PeriodWatch {
+    tolerance: Settling,
+    max_peak_after_3: Option<f64>,
+}
+
+impl PeriodWatch {
+    /// The next period.
+    pub fn push(&mut self, p: &PeriodMetrics) {
+        self.tolerance.push(p.within_force_tolerance());
+        if p.index > PEAK_AFTER_PERIOD {
+            let m = self.max_peak_after_3.unwrap_or(f64::NEG_INFINITY);
+            self.max_peak_after_3 = Some(m.max(p.peak_force_n));
+        }
+    }
+
+    /// The periods at once.
+    #[must_use]
+    pub fn of<'a>(periods: impl IntoIterator<Item = &'a PeriodMetrics>) -> Self {
+        let mut w = Self::default();
+        periods.into_iter().for_each(|p| w.push(p));
+        w
+    }
+
+    /// The position (among the periods pushed) of the first period from
+    /// which every one is within the force tolerance
+    /// ([`PeriodMetrics::within_force_tolerance`]); `None` if the last is not.
+    #[must_use]
+    pub fn periods_to_force_tolerance(&self) -> Option<usize> {
+        self.tolerance.from()
+    }
+
+    /// The largest `peak_force_n` of the periods pushed whose index is
+    /// above [`PEAK_AFTER_PERIOD`]; `None` without one.
+    #[must_use]
+    pub fn max_peak_after_period_3_n(&self) -> Option<f64> {
+        self.max_peak_after_3
+    }
+}
 
 /// Force error per period of contact (Adapt and Coach), from the measured
 /// force: `F − F_0` along z, contact where `|F|` exceeds the threshold.
@@ -18,10 +119,13 @@ pub struct ForcePeriods {
     current: Acc,
     completed: u64,
     last: Option<(PeriodMetrics, &'static str)>,
+    /// Over every completed period, kept or not.
+    watch: PeriodWatch,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Acc {
+    start_s: f64,
     n: u64,
     abs: f64,
     sq: f64,
@@ -40,16 +144,20 @@ impl ForcePeriods {
             current: Acc::default(),
             completed: 0,
             last: None,
+            watch: PeriodWatch::default(),
         }
     }
 
-    /// One sample of a period of contact.
-    pub fn sample(&mut self, force_n: f64, desired_n: f64) {
+    /// One sample of a period of contact at `time_s` (the controller's clock).
+    pub fn sample(&mut self, time_s: f64, force_n: f64, desired_n: f64) {
         if !(force_n.is_finite() && desired_n.is_finite()) {
             return;
         }
         let e = force_n - desired_n;
         let a = &mut self.current;
+        if a.n == 0 {
+            a.start_s = time_s;
+        }
         a.n += 1;
         a.abs += e.abs();
         a.sq += e * e;
@@ -66,6 +174,7 @@ impl ForcePeriods {
         let n = a.n as f64;
         let m = PeriodMetrics {
             index: self.completed as usize,
+            start_s: a.start_s,
             phase: String::new(),
             force_mean_error_n: a.abs / n,
             force_rms_error_n: (a.sq / n).sqrt(),
@@ -73,6 +182,7 @@ impl ForcePeriods {
             peak_force_n: a.peak,
         };
         self.completed += 1;
+        self.watch.push(&m);
         // `m.phase` stays empty (a String would allocate here); `summary`
         // fills it in.
         if self.periods.len() < self.periods.capacity() {
@@ -113,6 +223,8 @@ impl ForcePeriods {
         };
         ForceSummary {
             periods_completed: self.completed,
+            periods_to_force_tolerance: self.watch.periods_to_force_tolerance(),
+            max_peak_after_period_3_n: self.watch.max_peak_after_period_3_n(),
             last_period: last,
             periods,
         }
@@ -124,6 +236,13 @@ impl ForcePeriods {
 pub struct ForceSummary {
     /// Periods of contact completed.
     pub periods_completed: u64,
+    /// The first period (index from first contact) from which every
+    /// completed period of the run, kept in `periods` or not, has mean
+    /// |F − F_0| ≤ [`FORCE_TOLERANCE_N`] with contact ≥
+    /// [`CONTACT_TOLERANCE`]; `None` if the last did not.
+    pub periods_to_force_tolerance: Option<usize>,
+    /// The largest peak force of the periods after period 3 (index ≥ 4), N.
+    pub max_peak_after_period_3_n: Option<f64>,
     /// The last complete period.
     pub last_period: Option<PeriodMetrics>,
     /// The first periods (up to the reserved room).
@@ -266,11 +385,11 @@ mod tests {
         for k in 0..3 {
             for i in 0..100 {
                 let e = if i % 2 == 0 { 0.5 } else { -0.5 };
-                f.sample(6.0 + e + k as f64, 6.0);
+                f.sample(f64::from(k * 100 + i), 6.0 + e + k as f64, 6.0);
             }
             f.end_period("adapt");
         }
-        f.sample(f64::NAN, 6.0);
+        f.sample(300.0, f64::NAN, 6.0);
         f.end_period("adapt"); // nothing valid in it: not a period
         let s = f.summary();
         assert_eq!(s.periods_completed, 3);
@@ -281,5 +400,85 @@ mod tests {
         assert!((last.contact_fraction - 1.0).abs() < 1e-12);
         assert!((s.periods[0].force_rms_error_n - 0.5).abs() < 1e-12);
         assert_eq!(last.phase, "adapt");
+    }
+
+    fn period(index: usize, mean: f64, contact: f64, peak: f64) -> PeriodMetrics {
+        PeriodMetrics {
+            index,
+            start_s: index as f64,
+            phase: "adapt".into(),
+            force_mean_error_n: mean,
+            force_rms_error_n: mean,
+            contact_fraction: contact,
+            peak_force_n: peak,
+        }
+    }
+
+    #[test]
+    fn the_tolerance_is_inclusive_and_needs_both() {
+        assert!(period(0, FORCE_TOLERANCE_N, CONTACT_TOLERANCE, 6.0).within_force_tolerance());
+        assert!(!period(0, FORCE_TOLERANCE_N + 1e-9, 1.0, 6.0).within_force_tolerance());
+        assert!(!period(0, 0.0, CONTACT_TOLERANCE - 1e-9, 6.0).within_force_tolerance());
+        assert!(!period(0, f64::NAN, 1.0, 6.0).within_force_tolerance());
+    }
+
+    #[test]
+    fn settling_is_the_start_of_the_last_run_of_yes() {
+        assert_eq!(Settling::of([]), None);
+        assert_eq!(Settling::of([true, true]), Some(0));
+        assert_eq!(Settling::of([false, false, true]), Some(2));
+        // Entering at 1, leaving at 3, entering again at 4.
+        assert_eq!(
+            Settling::of([false, true, true, false, true, true]),
+            Some(4)
+        );
+        assert_eq!(Settling::of([true, true, false]), None);
+    }
+
+    /// A series entering the tolerance at period 2, leaving it at 4 (the
+    /// force, then the contact), and back from 6 on; peaks known.
+    #[test]
+    fn periods_to_force_tolerance_and_peaks_of_a_known_series() {
+        let series = [
+            period(0, 3.0, 0.2, 9.0),
+            period(1, 0.8, 1.0, 14.0),
+            period(2, 0.4, 1.0, 7.0),
+            period(3, 0.3, 1.0, 13.0), // the last the peak leaves out
+            period(4, 0.6, 1.0, 8.0),
+            period(5, 0.2, 0.98, 10.5),
+            period(6, 0.45, 0.995, 7.5),
+            period(7, 0.1, 1.0, 6.5),
+        ];
+        let w = PeriodWatch::of(&series);
+        assert_eq!(w.periods_to_force_tolerance(), Some(6));
+        assert_eq!(w.max_peak_after_period_3_n(), Some(10.5));
+        assert_eq!(
+            PeriodWatch::of(&series[..4]).periods_to_force_tolerance(),
+            Some(2)
+        );
+        assert_eq!(
+            PeriodWatch::of(&series[..4]).max_peak_after_period_3_n(),
+            None
+        );
+        assert_eq!(
+            PeriodWatch::of(&series[..5]).periods_to_force_tolerance(),
+            None
+        );
+        // The daemon's, streamed over every period (2 of them kept): in
+        // contact throughout, |e| = e_k, peak 6 + e_k.
+        let mut f = ForcePeriods::new(2, 1.0);
+        for (k, e) in [3.0, 0.8, 0.4, 0.3, 0.6, 0.2, 0.45, 0.1]
+            .into_iter()
+            .enumerate()
+        {
+            f.sample(k as f64, 6.0 + e, 6.0);
+            f.sample(k as f64 + 0.5, 6.0 - e, 6.0);
+            f.end_period("adapt");
+        }
+        let s = f.summary();
+        assert_eq!(s.periods.len(), 2);
+        assert_eq!(s.periods[1].start_s, 1.0);
+        assert_eq!(s.periods_to_force_tolerance, Some(5));
+        assert!((s.max_peak_after_period_3_n.unwrap() - 6.6).abs() < 1e-12);
     }
 }

@@ -411,7 +411,7 @@ impl<'a> Daemon<'a> {
                 self.force_period_index = periods;
             }
             self.force_periods
-                .sample(self.fb.wrench[2], self.out.desired_force);
+                .sample(self.fb.time, self.fb.wrench[2], self.out.desired_force);
         } else if self.force_period_index != u64::MAX {
             // Contact left (seeking again, hold): that period is cut short.
             self.force_periods.discard_current();

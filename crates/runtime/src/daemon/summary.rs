@@ -1,7 +1,7 @@
 //! What a daemon run did: [`DaemonSummary`] (`summary.json`) and the text
 //! `perimo run` prints.
 
-use crate::stats::{ForceSummary, LatencySummary};
+use crate::stats::{CONTACT_TOLERANCE, FORCE_TOLERANCE_N, ForceSummary, LatencySummary};
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -131,6 +131,17 @@ pub fn summary_text(s: &DaemonSummary) -> String {
             p.force_rms_error_n,
             100.0 * p.contact_fraction,
             p.peak_force_n
+        );
+        let or_never = |v: Option<String>| v.unwrap_or_else(|| "never".into());
+        t += &format!(
+            "                     within {FORCE_TOLERANCE_N} N (contact >= {:.0} %) from period {} on; largest peak after period 3: {}\n",
+            100.0 * CONTACT_TOLERANCE,
+            or_never(s.force.periods_to_force_tolerance.map(|k| k.to_string())),
+            or_never(
+                s.force
+                    .max_peak_after_period_3_n
+                    .map(|p| format!("{p:.2} N"))
+            )
         );
     }
     t += &format!("  published          {} states\n", s.states_published);

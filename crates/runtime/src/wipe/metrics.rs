@@ -1,6 +1,7 @@
 //! What a `wipe` run measures: `metrics.json`'s types, the per-step
 //! [`Trace`] they are computed from, and the summary table.
 
+use crate::stats::{CONTACT_TOLERANCE, FORCE_TOLERANCE_N, PeriodWatch, Settling};
 use perimo_controller::Phase;
 use serde::Serialize;
 use std::f64::consts::TAU;
@@ -11,6 +12,10 @@ use std::path::Path;
 pub struct PeriodMetrics {
     /// Period index from first contact.
     pub index: usize,
+    /// Time of the period's first sample, s (the run's clock: `perimo
+    /// wipe`'s simulated time from the first demonstration sample, the
+    /// daemon's controller time).
+    pub start_s: f64,
     /// Controller phase at the period's end.
     pub phase: String,
     /// Mean of |F − F_0| over the period, N.
@@ -62,6 +67,103 @@ pub struct CoachingMetrics {
     pub pull_shift_m: f64,
 }
 
+/// The oscillator is locked to the demonstration when its frequency is
+/// within this fraction of the demonstrator's true frequency.
+pub const DEMO_LOCK_TOLERANCE: f64 = 0.01;
+
+/// How soon the robot was ready (issue 17; top-level keys of
+/// `metrics.json`). A period holds the force when its mean |F − F_0| ≤
+/// [`FORCE_TOLERANCE_N`] with contact ≥ [`CONTACT_TOLERANCE`]
+/// ([`PeriodMetrics::within_force_tolerance`]); "and stays so" means every
+/// later period of the same stretch does too. `null` where it never
+/// happened or does not apply.
+#[derive(Debug, Clone, Serialize, PartialEq, Default)]
+pub struct TaskMetrics {
+    /// Periods of the demonstrator's wiping (its true phase / 2π, counted
+    /// from the first demonstration sample; fractional) until the
+    /// oscillator's frequency is within [`DEMO_LOCK_TOLERANCE`] (1 %) of the
+    /// demonstrator's true instantaneous frequency (0.8 Hz ± 3 % drift) at
+    /// every later demonstration sample until the demonstration ends.
+    /// `null` without a demonstration, or if it was not within 1 % at the end.
+    pub demo_periods_to_lock: Option<f64>,
+    /// The index (from first contact, 0-based: the periods before it) of
+    /// the first adaptation period that holds the force and from which every
+    /// later adaptation period does (before the feed-forward check and
+    /// coaching).
+    pub periods_to_force_tolerance: Option<usize>,
+    /// From the first demonstration sample to the start of that period, s.
+    pub time_to_task_s: Option<f64>,
+    /// Periods after coaching ended until one holds the force and every
+    /// later one of the run does (0: the first period after coaching). The
+    /// run goes on 3 periods after coaching, so this is 0, 1, 2 or `null`
+    /// (no coaching, or not back in time).
+    pub recovery_periods_after_coaching: Option<usize>,
+    /// Peak force within 1 s of first contact, N (the same measurement as
+    /// `final.first_contact_peak_force_n`, beside the other targets).
+    pub first_contact_peak_n: Option<f64>,
+    /// The largest `peak_force_n` of the periods after period 3 (index ≥ 4)
+    /// of the adaptation and after coaching (not the feed-forward check's
+    /// nor the coached periods), N.
+    pub max_peak_after_period_3_n: Option<f64>,
+}
+
+/// When the stages after the adaptation began, s (`None`: not reached):
+/// the feed-forward check (which the coaching follows), and the periods
+/// after coaching.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct StageStarts {
+    pub(crate) feed_forward_s: Option<f64>,
+    pub(crate) after_coaching_s: Option<f64>,
+}
+
+/// One demonstration sample, for [`TaskMetrics::demo_periods_to_lock`]:
+/// the demonstrator's periods since the first sample, and whether the
+/// oscillator's frequency was then within [`DEMO_LOCK_TOLERANCE`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DemoLockSample {
+    pub(crate) periods: f64,
+    pub(crate) locked: bool,
+}
+
+impl TaskMetrics {
+    /// The figures of a run from its periods (`Trace::period_metrics`),
+    /// when its stages began, its demonstration samples, when the first
+    /// was taken (s) and the first contact's peak (N).
+    pub(crate) fn of(
+        periods: &[PeriodMetrics],
+        stages: StageStarts,
+        demo: &[DemoLockSample],
+        first_demo_s: Option<f64>,
+        first_contact_peak_n: Option<f64>,
+    ) -> Self {
+        let adaptation: Vec<&PeriodMetrics> = periods
+            .iter()
+            .filter(|p| stages.feed_forward_s.is_none_or(|t| p.start_s < t))
+            .collect();
+        let after_coaching: Vec<&PeriodMetrics> = match stages.after_coaching_s {
+            Some(t) => periods.iter().filter(|p| p.start_s >= t).collect(),
+            None => Vec::new(),
+        };
+        let k = PeriodWatch::of(adaptation.iter().copied()).periods_to_force_tolerance();
+        let recovery = match stages.after_coaching_s {
+            Some(_) => Settling::of(after_coaching.iter().map(|p| p.within_force_tolerance())),
+            None => None,
+        };
+        let peaks = PeriodWatch::of(adaptation.iter().chain(&after_coaching).copied());
+        Self {
+            demo_periods_to_lock: Settling::of(demo.iter().map(|d| d.locked))
+                .map(|i| demo[i].periods),
+            periods_to_force_tolerance: k,
+            time_to_task_s: k
+                .zip(first_demo_s)
+                .map(|(k, t0)| adaptation[k].start_s - t0),
+            recovery_periods_after_coaching: recovery,
+            first_contact_peak_n,
+            max_peak_after_period_3_n: peaks.max_peak_after_period_3_n(),
+        }
+    }
+}
+
 /// Control step timing (`metrics.json`, `control_step_us`).
 #[derive(Debug, Clone, Serialize, PartialEq, Default)]
 pub struct StepTiming {
@@ -111,6 +213,12 @@ pub struct Metrics {
     pub learned_frequency_hz: f64,
     /// Seconds of demonstration until the frequency converged.
     pub demo_converged_s: f64,
+    /// How soon the robot was ready: `demo_periods_to_lock`,
+    /// `periods_to_force_tolerance`, `time_to_task_s`,
+    /// `recovery_periods_after_coaching`, `first_contact_peak_n`,
+    /// `max_peak_after_period_3_n` (top-level keys).
+    #[serde(flatten)]
+    pub task: TaskMetrics,
     /// Per period of adaptation.
     pub periods: Vec<PeriodMetrics>,
     /// The final figures.
@@ -215,6 +323,7 @@ impl Trace {
                 let w = self.window(a, k);
                 out.push(PeriodMetrics {
                     index: out.len(),
+                    start_s: self.time[a],
                     phase: self.phase[k - 1].name().into(),
                     force_mean_error_n: w.0,
                     force_rms_error_n: w.1,
@@ -245,6 +354,35 @@ pub fn summary_table(m: &Metrics, out_dir: Option<&Path>) -> String {
         "  first contact      peak force {:.2} N ({:.1} x F0)\n",
         f.first_contact_peak_force_n,
         f.first_contact_peak_force_n / m.force_target_n
+    ));
+    let t = &m.task;
+    let or_never = |v: Option<String>| v.unwrap_or_else(|| "never".into());
+    s.push_str(&format!(
+        "  time to task       oscillator within {:.0} % of the person's frequency: {}\n",
+        100.0 * DEMO_LOCK_TOLERANCE,
+        or_never(
+            t.demo_periods_to_lock
+                .map(|p| format!("after {p:.1} demonstration periods"))
+        )
+    ));
+    s.push_str(&format!(
+        "                     mean |F-F0| <= {FORCE_TOLERANCE_N} N with contact >= {:.0} % from period {} on, {} after the first demonstration sample\n",
+        100.0 * CONTACT_TOLERANCE,
+        or_never(t.periods_to_force_tolerance.map(|k| k.to_string())),
+        or_never(t.time_to_task_s.map(|s| format!("{s:.1} s")))
+    ));
+    if !m.coaching.description.is_empty() {
+        s.push_str(&format!(
+            "                     back within it {} periods after coaching\n",
+            or_never(t.recovery_periods_after_coaching.map(|k| k.to_string()))
+        ));
+    }
+    s.push_str(&format!(
+        "                     largest peak after period 3: {}\n",
+        or_never(
+            t.max_peak_after_period_3_n
+                .map(|p| format!("{p:.2} N ({:.1} x F0)", p / m.force_target_n))
+        )
     ));
     s.push_str("  period  mean|F-F0| N  rms N  contact %  peak N\n");
     let n = m.periods.len();
@@ -308,4 +446,84 @@ pub fn summary_table(m: &Metrics, out_dir: Option<&Path>) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn period(index: usize, mean: f64, peak: f64) -> PeriodMetrics {
+        PeriodMetrics {
+            index,
+            start_s: 20.0 + index as f64,
+            phase: "adapt".into(),
+            force_mean_error_n: mean,
+            force_rms_error_n: mean,
+            contact_fraction: 1.0,
+            peak_force_n: peak,
+        }
+    }
+
+    /// Adaptation 0..=5 (in from 2, out at 3, in from 4), the feed-forward
+    /// check 6, coached 7..=8 (peaks that do not count), after coaching
+    /// 9..=11 (back from 10).
+    #[test]
+    fn task_metrics_split_the_run_by_its_stages() {
+        let means = [2.0, 0.9, 0.3, 0.7, 0.4, 0.2, 1.5, 3.0, 2.0, 0.8, 0.3, 0.2];
+        let peaks = [
+            9.0, 8.0, 7.0, 6.5, 7.2, 6.4, 20.0, 30.0, 25.0, 8.5, 6.6, 6.3,
+        ];
+        let periods: Vec<_> = (0..12).map(|k| period(k, means[k], peaks[k])).collect();
+        let stages = StageStarts {
+            feed_forward_s: Some(26.0),
+            after_coaching_s: Some(29.0),
+        };
+        let lock = |periods, locked| DemoLockSample { periods, locked };
+        let demo = [
+            lock(0.0, false),
+            lock(1.0, true),
+            lock(2.0, false),
+            lock(3.5, true),
+            lock(4.0, true),
+        ];
+        let t = TaskMetrics::of(&periods, stages, &demo, Some(0.5), Some(7.9));
+        assert_eq!(t.demo_periods_to_lock, Some(3.5));
+        assert_eq!(t.periods_to_force_tolerance, Some(4));
+        assert_eq!(t.time_to_task_s, Some(23.5));
+        assert_eq!(t.recovery_periods_after_coaching, Some(1));
+        assert_eq!(t.first_contact_peak_n, Some(7.9));
+        assert_eq!(t.max_peak_after_period_3_n, Some(8.5));
+        // No coaching: the run ends after the feed-forward check.
+        let t = TaskMetrics::of(
+            &periods[..7],
+            StageStarts {
+                after_coaching_s: None,
+                ..stages
+            },
+            &[],
+            None,
+            None,
+        );
+        assert_eq!(t.recovery_periods_after_coaching, None);
+        assert_eq!(t.demo_periods_to_lock, None);
+        assert_eq!(t.time_to_task_s, None); // no demonstration (a skill)
+        assert_eq!(t.periods_to_force_tolerance, Some(4));
+        assert_eq!(t.max_peak_after_period_3_n, Some(7.2));
+        // Never within, and a run that ended while adapting.
+        let t = TaskMetrics::of(
+            &periods[..2],
+            StageStarts::default(),
+            &demo[..3],
+            Some(0.0),
+            None,
+        );
+        assert_eq!(
+            (
+                t.periods_to_force_tolerance,
+                t.time_to_task_s,
+                t.demo_periods_to_lock
+            ),
+            (None, None, None)
+        );
+    }
 }

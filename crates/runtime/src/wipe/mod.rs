@@ -13,7 +13,8 @@ mod metrics;
 mod scene;
 
 pub use metrics::{
-    CoachingMetrics, FinalMetrics, Metrics, PeriodMetrics, StepTiming, summary_table,
+    CoachingMetrics, DEMO_LOCK_TOLERANCE, FinalMetrics, Metrics, PeriodMetrics, StepTiming,
+    TaskMetrics, summary_table,
 };
 
 use std::f64::consts::TAU;
@@ -39,7 +40,7 @@ use crate::cycle_log::{
 };
 use crate::out_dir::OutDir;
 use crate::{CoachSpec, Error, SurfaceSpec};
-use metrics::Trace;
+use metrics::{DemoLockSample, StageStarts, Trace};
 use scene::SceneLog;
 
 /// Periods of adaptation a scenario accepts.
@@ -367,6 +368,10 @@ struct DemoFeed {
     demonstrator: Demonstrator,
     next: f64,
     last: f64,
+    /// When the first sample was taken, s.
+    first: Option<f64>,
+    /// Per sample: whether the oscillator was locked to the person.
+    lock: Vec<DemoLockSample>,
 }
 
 /// The coaches of the scenario.
@@ -393,6 +398,7 @@ struct Schedule {
     field_by_phase: Vec<f64>,
     min_freq_ratio: f64,
     last_period_seen: u64,
+    starts: StageStarts,
 }
 
 /// A running scenario.
@@ -470,6 +476,8 @@ impl<'a> WipeRun<'a> {
                 demonstrator,
                 next: 0.0,
                 last: 0.0,
+                first: None,
+                lock: Vec::with_capacity((MAX_DEMO_S * 121.0) as usize),
             },
             coaches: Coaches {
                 push: coach::push_coach(),
@@ -509,6 +517,7 @@ impl<'a> WipeRun<'a> {
                 field_by_phase: vec![0.0; coach::CYCLE_SAMPLES],
                 min_freq_ratio: 1.0,
                 last_period_seen: 0,
+                starts: StageStarts::default(),
             },
         })
     }
@@ -537,6 +546,9 @@ impl<'a> WipeRun<'a> {
             markers: with_markers.then_some(&markers[..]),
         };
         self.control(&feedback_from_sim(t, &st), &inputs);
+        if demo_in.is_some() {
+            self.note_lock(t);
+        }
         if self.step_us.len().is_multiple_of(LOG_EVERY) {
             push_coach(&mut self.log_tx, ns_of(t), &inputs, ext);
         }
@@ -581,6 +593,21 @@ impl<'a> WipeRun<'a> {
             return Err(Error::NoConvergence(MAX_DEMO_S));
         }
         Ok(sample)
+    }
+
+    /// After the controller took the demonstration sample of time `t`:
+    /// whether the oscillator's frequency is within [`DEMO_LOCK_TOLERANCE`]
+    /// of the person's true frequency then.
+    fn note_lock(&mut self, t: f64) {
+        let d = &mut self.demo;
+        let t0 = *d.first.get_or_insert(t);
+        let person = &d.demonstrator;
+        let truth = person.true_frequency_hz(t);
+        let osc = self.controller.learner().frequency() / TAU;
+        d.lock.push(DemoLockSample {
+            periods: (person.true_phase(t) - person.true_phase(t0)) / TAU,
+            locked: (osc - truth).abs() <= DEMO_LOCK_TOLERANCE * truth,
+        });
     }
 
     /// The coach's input of this cycle: an external force on the wrist, a
@@ -783,6 +810,7 @@ impl<'a> WipeRun<'a> {
                 // feed-forward alone (force feedback and learning off, §6).
                 self.trace.mark_final(self.sc.rate_hz(), omega);
                 self.controller.set_feedback(false);
+                s.starts.feed_forward_s = Some(time);
                 s.stage = Stage::FeedForward {
                     start: period,
                     time,
@@ -800,6 +828,7 @@ impl<'a> WipeRun<'a> {
                 s.stage = Stage::Coaching { start: period };
             }
             Stage::Coaching { start } if period >= start + coach_periods(self.sc.coach) => {
+                s.starts.after_coaching_s = Some(time);
                 s.stage = Stage::Settling { start: period };
             }
             Stage::Settling { start } if period >= start + SETTLE_AFTER_COACH => {
@@ -842,6 +871,13 @@ impl<'a> WipeRun<'a> {
             demo_frequency_hz: sc.demo_frequency_hz,
             learned_frequency_hz: self.learned_omega / TAU,
             demo_converged_s: self.controller.learner().converged_at().unwrap_or(f64::NAN),
+            task: TaskMetrics::of(
+                &periods,
+                self.schedule.starts,
+                &self.demo.lock,
+                self.demo.first,
+                self.contact_time.map(|_| self.first_contact_peak),
+            ),
             periods,
             final_: FinalMetrics {
                 force_mean_error_n: fm,
