@@ -20,12 +20,9 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import json
-import os
-import shutil
-import subprocess
 import sys
-import tempfile
-import time
+
+from wipe_common import default_binary, ensure_binary, run_wipe
 
 # (flag, values that must run, values that must be refused up front)
 GRID = [
@@ -44,40 +41,35 @@ LONG = [("--periods", ["1000"], [])]
 
 
 def run(binary: str, robot: str, flag: str, value: str, must_run: bool) -> dict:
-    out = tempfile.mkdtemp(prefix="perimo-grid-")
-    target = os.path.join(out, "run")
-    args = [binary, "wipe", "--quiet", "--robot", robot, flag, value, "--out", target]
-    t0 = time.monotonic()
-    p = subprocess.run(args, capture_output=True, text=True, stdin=subprocess.DEVNULL)
-    wall = time.monotonic() - t0
+    r = run_wipe(binary, ["--robot", robot, flag, value])
     rec = {"robot": robot, "flag": flag, "value": value, "expect": "run" if must_run else "refuse",
-           "code": p.returncode, "wall_s": round(wall, 1), "ok": False, "note": ""}
+           "code": r["code"], "wall_s": r["wall_s"], "ok": False, "note": ""}
     if must_run:
         try:
-            with open(os.path.join(target, "metrics.json")) as f:
-                m = json.load(f)
+            m = r["metrics"]
+            if m is None:
+                raise ValueError(r.get("error"))
             fin = m["final"]
             rec["mean_n"] = fin["force_mean_error_n"]
             rec["rms_n"] = fin["force_rms_error_n"]
             rec["contact"] = fin["contact_fraction"]
-            rec["ok"] = p.returncode == 0 and m.get("aborted") is None and isinstance(rec["mean_n"], float)
+            rec["ok"] = r["code"] == 0 and m.get("aborted") is None and isinstance(rec["mean_n"], float)
             if not rec["ok"]:
                 rec["note"] = f"aborted={m.get('aborted')}"
-        except (OSError, KeyError, ValueError) as e:
-            rec["note"] = f"no metrics ({e}); {p.stderr.strip().splitlines()[-1:] }"
+        except (KeyError, ValueError) as e:
+            rec["note"] = f"no metrics ({e}); {r['stderr'].strip().splitlines()[-1:] }"
     else:
-        rec["ok"] = p.returncode == 2 and not os.path.exists(target)
-        rec["note"] = (p.stderr.strip().splitlines() or [""])[-1][:100]
-    if "panicked" in p.stderr:
+        rec["ok"] = r["code"] == 2 and not r["wrote"]
+        rec["note"] = (r["stderr"].strip().splitlines() or [""])[-1][:100]
+    if "panicked" in r["stderr"]:
         rec["ok"] = False
         rec["note"] = "PANIC " + rec["note"]
-    shutil.rmtree(out, ignore_errors=True)
     return rec
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(os.path.dirname(__file__), "..", "target", "release", "perimo"))
+    ap.add_argument("--bin", default=default_binary())
     ap.add_argument("--robots", default="kuka-lwr4,armar3,cbi")
     ap.add_argument("--long", action="store_true")
     ap.add_argument("--jobs", type=int, default=2)
@@ -93,6 +85,7 @@ def main() -> int:
             points += [(robot, flag, v, True) for v in good]
             points += [(robot, flag, v, False) for v in bad]
     points = points[:: a.sample]
+    ensure_binary(a.bin)
     recs = []
     with cf.ThreadPoolExecutor(a.jobs) as ex:
         for rec in ex.map(lambda p: run(a.bin, *p), points):
