@@ -508,7 +508,7 @@ fn time_to_task_agrees_with_the_period_table() {
     let t = &m.task;
     assert!(m.aborted.is_none(), "{:?}", m.aborted);
     let n = m.periods.len();
-    assert!(n > 8 + 15, "{n} periods");
+    assert!(n >= 8 + 15, "{n} periods");
     let (adaptation, after) = (&m.periods[..n - 8], &m.periods[n - 3..]);
     // The adaptation has the 15 periods it was asked for (more if contact
     // was lost); its last is the `final` block's.
