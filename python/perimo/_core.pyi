@@ -1208,13 +1208,15 @@ def run_wipe(
     allow_foreign_skill: bool = False,
     overwrite: bool = False,
     force_modulation: float = 0.0,
+    wall_clock: bool = False,
 ) -> WipeResult:
     """Runs the ``perimo wipe`` scenario with the CLI's defaults (``force`` N, ``rate`` Hz), GIL
     released; returns a ``WipeResult``. ``skill`` must have been learned on this arm to the end,
     unless ``allow_foreign_skill``. ``out_dir`` holding an earlier run is refused unless
     ``overwrite`` (``--overwrite``). ``force_modulation`` M makes the reference force
-    ``force (1 + M sin φ)`` (Fig. 7, ``--force-modulation``), 0 <= M < 1. A file that cannot be
-    written gives a RuntimeWarning.
+    ``force (1 + M sin φ)`` (Fig. 7, ``--force-modulation``), 0 <= M < 1. ``wall_clock`` stamps
+    run.mcap with UNIX time instead of the simulated time (``--wall-clock``). A file that cannot
+    be written gives a RuntimeWarning.
     """
 def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]:
     """Reads a run's MCAP log (or its directory): ``{topic: {field: array}}``, ``log_time`` in s;

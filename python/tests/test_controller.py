@@ -227,6 +227,20 @@ def test_an_earlier_run_is_replaced_only_with_overwrite(tmp_path: Path) -> None:
     assert json.loads(written)["learned_frequency_hz"] == again.metrics["learned_frequency_hz"]
 
 
+def test_wall_clock_stamps_the_log_with_unix_time(tmp_path: Path) -> None:
+    """As `perimo wipe --wall-clock`: the log's times are UNIX time, not the
+    simulated time from 0."""
+    import time
+
+    start = time.time()
+    perimo.run_wipe(periods=1, coach="none", out_dir=tmp_path / "wall", wall_clock=True)
+    perimo.run_wipe(periods=1, coach="none", out_dir=tmp_path / "sim")
+    wall = perimo.read_log(tmp_path / "wall")["/force"]["log_time"]
+    sim = perimo.read_log(tmp_path / "sim")["/force"]["log_time"]
+    assert start - 1.0 <= wall.min() and wall.max() <= time.time() + 1.0
+    assert sim.min() < 60.0
+
+
 def test_force_modulation_makes_the_reference_force_follow_the_phase() -> None:
     """Fig. 7: the desired force swings force (1 ± M) over the period."""
     run = perimo.run_wipe(periods=2, coach="none", method="direct", force_modulation=0.3)

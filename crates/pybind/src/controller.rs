@@ -155,7 +155,8 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
 /// `--allow-foreign-skill`). An `out_dir` that holds an earlier run is
 /// refused unless `overwrite` (as `--overwrite`). `force_modulation` M makes
 /// the reference force `force (1 + M sin φ)` (Fig. 7, as
-/// `--force-modulation`). A file that cannot be written gives a
+/// `--force-modulation`). `wall_clock` stamps run.mcap with UNIX time
+/// instead of the simulated time (as `--wall-clock`). A file that cannot be written gives a
 /// RuntimeWarning naming where its content went instead. Ctrl-C stops the run
 /// (the log is finished) and raises KeyboardInterrupt.
 #[pyfunction]
@@ -174,10 +175,11 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
         allow_foreign_skill=false,
         overwrite=false,
         force_modulation=0.0,
+        wall_clock=false,
     ),
     text_signature = "(robot='kuka-lwr4', surface='tilted:10', method='change-reference', \
         force=6.0, periods=15, coach='force', rate=500.0, seed=1, out_dir=None, skill=None, \
-        allow_foreign_skill=False, overwrite=False, force_modulation=0.0)"
+        allow_foreign_skill=False, overwrite=False, force_modulation=0.0, wall_clock=False)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn run_wipe(
@@ -196,6 +198,7 @@ pub fn run_wipe(
     allow_foreign_skill: bool,
     #[pyo3(from_py_with = crate::convert::arg::flag::overwrite)] overwrite: bool,
     #[pyo3(from_py_with = crate::convert::arg::float::force_modulation)] force_modulation: f64,
+    #[pyo3(from_py_with = crate::convert::arg::flag::wall_clock)] wall_clock: bool,
 ) -> Result<PyWipeResult> {
     let robot = parsed(robot.parse::<perimo_sim::RobotModel>(), "robot")?;
     let surface = parsed(surface.parse::<SurfaceSpec>(), "surface")?;
@@ -234,6 +237,7 @@ pub fn run_wipe(
     sc.skill = start_skill;
     sc.allow_foreign_skill = allow_foreign_skill;
     sc.overwrite = overwrite;
+    sc.log_wall_clock = wall_clock;
     // The checks of `perimo wipe`: the scenario's own, with the argument's name.
     sc.validate().map_err(|e| {
         let arg = match e.key.as_str() {

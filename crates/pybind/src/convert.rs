@@ -559,7 +559,8 @@ pub mod arg {
     }
     /// Bools.
     pub mod flag {
-        converters!(bool_arg -> bool: immediate, feedback, learning, allow_foreign_skill, overwrite);
+        converters!(bool_arg -> bool: immediate, feedback, learning, allow_foreign_skill, overwrite,
+            wall_clock);
     }
     /// Strings.
     pub mod text {
