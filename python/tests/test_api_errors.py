@@ -281,6 +281,24 @@ WRONG_TYPE: dict[str, tuple[Callable[[], object], str]] = {
         lambda: perimo.run_wipe(allow_foreign_skill="yes"), "allow_foreign_skill"
     ),
     "run_fig2-k_env": (lambda: perimo.run_fig2(k_env=S), "k_env"),
+    "run_fig2-method-int": (lambda: perimo.run_fig2(method=3), "method"),
+    # An object of the wrong class where a perimo class is expected.
+    "World-surface": (lambda: perimo.World(surface="flat"), "surface"),
+    "World.set_surface": (lambda: world().set_surface(0.2), "surface"),
+    "gesture_coupling-config": (
+        lambda: perimo.gesture_coupling(
+            {}, perimo.GestureFrame([0, 0, 0], [0, 0, 1], [0, 0, 0], [0, 0, 1]), [0, 0, 0], [0, 0, 0]
+        ),
+        "config",
+    ),
+    "gesture_coupling-frame": (
+        lambda: perimo.gesture_coupling(perimo.GestureConfig(), None, [0, 0, 0], [0, 0, 0]),
+        "frame",
+    ),
+    "JointSpaceMap-kinematics": (lambda: perimo.JointSpaceMap("lwr.urdf"), "kinematics"),
+    "Ilwr.forcing_target-dmp": (lambda: perimo.Ilwr.forcing_target(None, 0, 0, 0, 0), "dmp"),
+    "PushCoach.force_at-t": (lambda: perimo.PushCoach([PULSE]).force_at(S, 0.0), "t"),
+    "robot_urdf_path-int": (lambda: perimo.robot_urdf_path(4), "robot"),
     "PeriodicDmp-n_kernels-float": (lambda: perimo.PeriodicDmp(2, 25.0, 6.0), "n_kernels"),
     "PeriodicDmp-dof-str": (lambda: perimo.PeriodicDmp(S, 25, 6.0), "dof"),
     "PeriodicDmp-frequency_rad_s": (lambda: perimo.PeriodicDmp(2, 25, S), "frequency_rad_s"),

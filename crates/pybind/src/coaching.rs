@@ -590,8 +590,8 @@ impl PyGestureCoupling {
 /// coincide.
 #[pyfunction]
 pub fn gesture_coupling(
-    config: PyRef<'_, PyGestureConfig>,
-    frame: PyRef<'_, PyGestureFrame>,
+    #[pyo3(from_py_with = crate::convert::arg::class::config)] config: PyRef<'_, PyGestureConfig>,
+    #[pyo3(from_py_with = crate::convert::arg::class::frame)] frame: PyRef<'_, PyGestureFrame>,
     x: &Bound<'_, PyAny>,
     xdot: &Bound<'_, PyAny>,
 ) -> Result<Option<PyGestureCoupling>> {
@@ -617,7 +617,10 @@ impl PyJointSpaceMap {
     #[new]
     #[pyo3(signature = (kinematics, damping=0.0))]
     fn new(
-        kinematics: PyRef<'_, PyKinematics>,
+        #[pyo3(from_py_with = crate::convert::arg::class::kinematics)] kinematics: PyRef<
+            '_,
+            PyKinematics,
+        >,
         #[pyo3(from_py_with = crate::convert::arg::float::damping)] damping: f64,
     ) -> Result<Self> {
         let chain = kinematics.chain.clone();

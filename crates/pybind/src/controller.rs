@@ -342,7 +342,7 @@ pub fn robot_names() -> Vec<&'static str> {
 #[allow(clippy::too_many_arguments)]
 pub fn run_fig2<'py>(
     py: Python<'py>,
-    method: Option<&str>,
+    #[pyo3(from_py_with = crate::convert::arg::opt_text::method)] method: Option<String>,
     #[pyo3(from_py_with = crate::convert::arg::int::periods)] periods: i128,
     #[pyo3(from_py_with = crate::convert::arg::float::frequency_hz)] frequency_hz: f64,
     #[pyo3(from_py_with = crate::convert::arg::float::rate_hz)] rate_hz: f64,
@@ -353,7 +353,7 @@ pub fn run_fig2<'py>(
     #[pyo3(from_py_with = crate::convert::arg::float::force_noise_std)] force_noise_std: f64,
     #[pyo3(from_py_with = crate::convert::arg::int::seed)] seed: i128,
 ) -> Result<Bound<'py, PyDict>> {
-    let method = match method {
+    let method = match method.as_deref() {
         None | Some("none") => None,
         Some(m) => Some(
             m.replace('_', "-")

@@ -516,6 +516,32 @@ pub fn triple_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<[f64; 3]> {
     fixed::<3>(obj, what)
 }
 
+/// An instance of the perimo class `T` (its Python name `class`); anything
+/// else is an `InvalidParameterError` naming `what` and the class.
+pub fn instance<'py, T: pyo3::PyClass>(
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+    class: &str,
+) -> Result<PyRef<'py, T>> {
+    let bound = obj.cast::<T>().map_err(|_| {
+        Error::Param(format!(
+            "`{what}` must be a perimo.{class}, got {}",
+            type_name(obj)
+        ))
+    })?;
+    bound
+        .try_borrow()
+        .map_err(|e| Error::Param(format!("`{what}`: {e}")))
+}
+
+/// An optional string: None stays None.
+pub fn opt_str_arg(obj: &Bound<'_, PyAny>, what: &str) -> Result<Option<String>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    str_arg(obj, what).map(Some)
+}
+
 /// One converter per argument name, so the error names the argument:
 /// `#[pyo3(from_py_with = crate::convert::arg::float::dt)] dt: f64`.
 macro_rules! converters {
@@ -570,6 +596,45 @@ pub mod arg {
     /// Paths.
     pub mod path {
         converters!(path_arg -> std::path::PathBuf: path, urdf_path);
+    }
+    /// Optional strings (None stays None).
+    pub mod opt_text {
+        converters!(opt_str_arg -> Option<String>: method);
+    }
+    /// Instances of perimo's classes, by argument name.
+    pub mod class {
+        use crate::coaching::{PyGestureConfig, PyGestureFrame};
+        use crate::dmp::PyDmp;
+        use crate::kinematics::PyKinematics;
+        use crate::sim::PySurface;
+        use pyo3::prelude::*;
+
+        macro_rules! classes {
+            ($($name:ident: $t:ty = $class:literal),* $(,)?) => {
+                $(
+                    pub fn $name<'py>(obj: &Bound<'py, PyAny>) -> PyResult<PyRef<'py, $t>> {
+                        Ok(super::super::instance::<$t>(obj, stringify!($name), $class)?)
+                    }
+                )*
+            };
+        }
+        classes!(
+            surface: PySurface = "Surface",
+            config: PyGestureConfig = "GestureConfig",
+            frame: PyGestureFrame = "GestureFrame",
+            kinematics: PyKinematics = "Kinematics",
+            dmp: PyDmp = "PeriodicDmp",
+        );
+
+        /// An optional `Surface` (None stays None).
+        pub fn opt_surface<'py>(
+            obj: &Bound<'py, PyAny>,
+        ) -> PyResult<Option<PyRef<'py, PySurface>>> {
+            if obj.is_none() {
+                return Ok(None);
+            }
+            surface(obj).map(Some)
+        }
     }
     /// Optional paths (None stays None).
     pub mod opt_path {

@@ -180,8 +180,8 @@ impl PyPushCoach {
     fn force_at<'py>(
         &self,
         py: Python<'py>,
-        t: f64,
-        phase: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::t)] t: f64,
+        #[pyo3(from_py_with = crate::convert::arg::float::phase)] phase: f64,
     ) -> Result<Bound<'py, PyArray1<f64>>> {
         crate::convert::all_finite(&[t], "t")?;
         crate::convert::all_finite(&[phase], "phase")?;

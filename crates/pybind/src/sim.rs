@@ -90,14 +90,18 @@ fn with_urdf(mut cfg: SimConfig) -> Result<SimConfig> {
 /// Path of a readable URDF file of `robot` ("kuka-lwr4", "armar3", "cbi"),
 /// e.g. for `Kinematics`.
 #[pyfunction]
-pub fn robot_urdf_path(robot: &str) -> Result<String> {
-    Ok(robot_urdf(robot_from_name(robot)?)?.display().to_string())
+pub fn robot_urdf_path(
+    #[pyo3(from_py_with = crate::convert::arg::text::robot)] robot: String,
+) -> Result<String> {
+    Ok(robot_urdf(robot_from_name(&robot)?)?.display().to_string())
 }
 
 /// The URDF text compiled into the extension (for the test suite).
 #[pyfunction]
-pub fn _embedded_urdf(robot: &str) -> Result<&'static str> {
-    Ok(embedded_urdf(robot_from_name(robot)?))
+pub fn _embedded_urdf(
+    #[pyo3(from_py_with = crate::convert::arg::text::robot)] robot: String,
+) -> Result<&'static str> {
+    Ok(embedded_urdf(robot_from_name(&robot)?))
 }
 
 // ---------------------------------------------------------------------------
@@ -516,7 +520,9 @@ impl PyWorld {
     fn new(
         py: Python<'_>,
         #[pyo3(from_py_with = crate::convert::arg::text::robot)] robot: String,
-        surface: Option<PyRef<'_, PySurface>>,
+        #[pyo3(from_py_with = crate::convert::arg::class::opt_surface)] surface: Option<
+            PyRef<'_, PySurface>,
+        >,
         #[pyo3(from_py_with = crate::convert::arg::float::rate_hz)] rate_hz: f64,
         control: Option<&Bound<'_, PyAny>>,
         #[pyo3(from_py_with = crate::convert::arg::int::substeps)] substeps: i128,
@@ -669,7 +675,10 @@ impl PyWorld {
     }
 
     /// Replaces the surface.
-    fn set_surface(&mut self, surface: PyRef<'_, PySurface>) -> Result<()> {
+    fn set_surface(
+        &mut self,
+        #[pyo3(from_py_with = crate::convert::arg::class::surface)] surface: PyRef<'_, PySurface>,
+    ) -> Result<()> {
         let s = surface.inner.clone();
         guard(|| Ok(self.inner.set_surface(s)?))
     }

@@ -152,7 +152,7 @@ impl PyIlwr {
     /// The forcing target of eq. (12) for DOF `dof` of `dmp`.
     #[staticmethod]
     fn forcing_target(
-        dmp: PyRef<'_, PyDmp>,
+        #[pyo3(from_py_with = crate::convert::arg::class::dmp)] dmp: PyRef<'_, PyDmp>,
         #[pyo3(from_py_with = crate::convert::arg::int::dof)] dof: i128,
         #[pyo3(from_py_with = crate::convert::arg::float::y)] y: f64,
         #[pyo3(from_py_with = crate::convert::arg::float::yd)] yd: f64,
