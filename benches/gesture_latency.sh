@@ -19,6 +19,7 @@
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
+. benches/common/bench.sh
 rate="${RATE:-1000}"
 secs="${SECONDS_EACH:-20}"
 out="$repo/target/gesture-latency"
@@ -37,13 +38,9 @@ if [ -z "$python" ]; then
             "$python" -m pip install --quiet --no-build-isolation "$repo"
     fi
 fi
-bin="${PERIMO_BIN:-}"
-if [ -z "$bin" ]; then
-    cargo build --release --bin perimo --quiet
-    bin="${CARGO_TARGET_DIR:-$repo/target}/release/perimo"
-fi
+bin="$(perimo_release_bin)"
 
-echo "==> $(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), $rate Hz, $secs s each"
+echo "==> $(machine_line), $rate Hz, $secs s each"
 prefix="perimo/latency-$$"
 
 # 1. Send to receipt.

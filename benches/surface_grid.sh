@@ -26,6 +26,7 @@
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
+. benches/common/bench.sh
 robots="${ROBOTS:-kuka-lwr4 armar3 cbi}"
 surfaces="${SURFACES:-flat tilted:-15 tilted:-10 tilted:10 tilted:15 curved:0.2 curved:0.5 curved:1 curved:2 curved:5 curved:8 curved:10 step:-0.05 step:-0.02 step:-0.01 step:0 step:0.01 step:0.02}"
 refused="${REFUSED-tilted:15.5 tilted:-30 curved:0.19 curved:10.5 step:0.021 step:0.05 step:-0.051}"
@@ -39,14 +40,10 @@ min_contact="${MIN_CONTACT:-0.99}"
 out="${CARGO_TARGET_DIR:-$repo/target}/surface-grid"
 mkdir -p "$out"
 
-bin="${PERIMO_BIN:-}"
-if [ -z "$bin" ]; then
-    cargo build --release --bin perimo --quiet
-    bin="${CARGO_TARGET_DIR:-$repo/target}/release/perimo"
-fi
+bin="$(perimo_release_bin)"
 
 summary="$out/summary.txt"
-echo "==> $(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), $rate Hz, seed $seed" | tee "$summary"
+echo "==> $(machine_line), $rate Hz, seed $seed" | tee "$summary"
 printf '%-10s %-13s %4s %8s %8s %8s %8s %7s  %s\n' robot surface rc mean_N rms_N contact ff_rms_N wall_s result | tee -a "$summary"
 failed=0
 for robot in $robots; do
