@@ -160,7 +160,10 @@ struct WipeArgs {
     /// Periods of adaptation after contact, 1..=1000.
     #[arg(long, default_value_t = 15)]
     periods: usize,
-    /// The coach: none, force, gesture, markers.
+    /// The coach: none, force (pushes learned from the measured force, eq.
+    /// 26), position-error (the same pushes, the arm compliant across the
+    /// wipe and the push learned from its displacement, eq. 32; not on the
+    /// position-controlled armar3), gesture, markers.
     #[arg(long, default_value = "force")]
     coach: CoachSpec,
     /// Control rate, Hz, in [100, 2000] [default: 500, or the --config file's].

@@ -214,6 +214,49 @@ fn force_coaching_changes_the_pushed_part_and_it_stays() {
     assert!(r.metrics.aborted.is_none());
 }
 
+/// Fig. 8 right, eq. (32): the same pushes on an arm compliant across the
+/// wipe, learned from its displacement. The pushed part of the period moves
+/// by at least 15 mm, the rest by less than 2 mm (over the whole period);
+/// a position-controlled arm, which does not give way, is refused.
+#[test]
+fn position_error_coaching_moves_the_pushed_part_only() {
+    for (robot, surface) in [
+        (RobotModel::KukaLwr4, SurfaceSpec::Flat),
+        (RobotModel::Cbi, SurfaceSpec::Tilted { degrees: 10.0 }),
+    ] {
+        let r = run(
+            robot,
+            surface,
+            Method::ChangeReference,
+            CoachSpec::PositionError,
+        );
+        let c = &r.metrics.coaching;
+        assert!(
+            c.change_inside_m >= 0.015,
+            "{robot:?} {surface}: inside {} m",
+            c.change_inside_m
+        );
+        assert!(
+            c.change_outside_m < 0.002,
+            "{robot:?} {surface}: outside {} m",
+            c.change_outside_m
+        );
+        // Coaching moved the motion towards +x, where the coach pushed.
+        assert!(c.pull_shift_m > 0.0, "{}", c.pull_shift_m);
+        assert!(r.metrics.transitions.iter().any(|t| t.2 == "coach"));
+        check_force(&r, 0.5, 1.0);
+    }
+    let mut sc = Scenario::new(
+        RobotModel::Armar3,
+        SurfaceSpec::Flat,
+        Method::ChangeReference,
+    );
+    sc.coach = CoachSpec::PositionError;
+    let e = sc.validate().unwrap_err().to_string();
+    assert!(e.contains("position-controlled"), "{e}");
+    assert!(run_scenario(&sc, None).is_err());
+}
+
 /// Fig. 12's coaching: one finger moved the centre 5 cm along +y, the open
 /// hand slowed the motion to about half, the pull moved it towards the
 /// coach, and only in its part of the period.

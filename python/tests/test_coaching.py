@@ -45,15 +45,15 @@ def test_force_coaching_eq26_gain_and_batch() -> None:
 
 
 def test_position_error_coaching_eq32() -> None:
-    law = perimo.PositionErrorCoaching()  # x only, gain 300, dead band 5 mm
+    law = perimo.PositionErrorCoaching()  # x only, gain 3000, dead band 2 mm
     desired = np.array([0.5, 0.0, 0.1])
     np.testing.assert_allclose(
-        law.error(desired, [0.52, 0.03, 0.0]), [300.0 * (0.02 - 0.005), 0.0, 0.0], atol=1e-9
+        law.error(desired, [0.52, 0.03, 0.0]), [3000.0 * (0.02 - 0.002), 0.0, 0.0], atol=1e-9
     )
     np.testing.assert_allclose(
-        law.error(desired, [0.48, 0.0, 0.1]), [-300.0 * (0.02 - 0.005), 0.0, 0.0], atol=1e-9
+        law.error(desired, [0.48, 0.0, 0.1]), [-3000.0 * (0.02 - 0.002), 0.0, 0.0], atol=1e-9
     )
-    np.testing.assert_array_equal(law.error(desired, [0.503, 0.0, 0.1]), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(law.error(desired, [0.5015, 0.0, 0.1]), [0.0, 0.0, 0.0])
     both = perimo.PositionErrorCoaching(2, selection=[True, True], gain=2.0, deadband_m=0.0)
     e = both.error([[0.0, 0.0], [1.0, 1.0]], [[0.1, -0.2], [1.0, 1.5]])
     np.testing.assert_allclose(e, [[0.2, -0.4], [0.0, 1.0]], atol=1e-12)

@@ -135,13 +135,14 @@ pub struct PositionErrorCoaching {
 }
 
 impl PositionErrorCoaching {
-    /// Coaching along `x` only (the compliant axis of §5.3), gain 300, dead band 5 mm.
+    /// Coaching along `x` only (the compliant axis of §5.3), gain 3000, dead
+    /// band 2 mm.
     #[must_use]
     pub fn new(dof: usize) -> Self {
         Self {
             selection: (0..dof).map(|j| j == 0).collect(),
-            gain: 300.0,
-            deadband_m: 0.005,
+            gain: 3000.0,
+            deadband_m: 0.002,
         }
     }
 

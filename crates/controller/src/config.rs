@@ -172,7 +172,7 @@ impl ControllerConfig {
             workspace_min: [-1.5, -1.5, -1.5],
             workspace_max: [1.5, 1.5, 1.5],
             stiffness: [2000.0, 2000.0, 2000.0, 150.0, 150.0, 150.0],
-            compliant_stiffness: 200.0,
+            compliant_stiffness: 100.0,
             damping_ratio: 0.9,
             push_coaching: PushCoaching::Force,
             force_coaching: ForceCoaching::new(3),

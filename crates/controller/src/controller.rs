@@ -1,6 +1,7 @@
 //! The controller: demonstrate → reproduce → seek contact → adapt ⇄ coach,
 //! and hold (safe stop), one allocation-free [`Controller::step`] per cycle.
 
+use crate::coach::coaching_error;
 use crate::joint::JointSpace;
 use crate::{
     CartesianCommand, ConfigError, ControllerConfig, Feedback, Inputs, JOINT_SPACE_DAMPING,
@@ -546,30 +547,15 @@ impl Controller {
         coupling: [f64; 3],
         out: &Output,
     ) -> bool {
-        self.coach_err = coupling;
-        let mut e = [0.0; 3];
-        let mut coached = match self.cfg.push_coaching {
-            PushCoaching::Force => self
-                .cfg
-                .force_coaching
-                .error(measured, &mut e)
-                .unwrap_or(false),
-            PushCoaching::PositionError => self
-                .cfg
-                .position_coaching
-                .error(&out.command.position, x, &mut e)
-                .unwrap_or(false),
-        };
-        for (c, e) in self.coach_err.iter_mut().zip(e) {
-            *c += e;
-        }
-        if let Some(markers) = inputs.markers
-            && let Ok(e) = self.cfg.markers.error(x, markers)
-            && e != 0.0
-        {
-            self.coach_err[self.cfg.marker_dof] += e;
-            coached = true;
-        }
+        let (err, coached) = coaching_error(
+            &self.cfg,
+            coupling,
+            measured,
+            &out.command.position,
+            x,
+            inputs.markers,
+        );
+        self.coach_err = err;
         // Never coach the contact direction (it carries the contact force).
         if self.cfg.adaptation.selection[2] {
             self.coach_err[2] = 0.0;

@@ -1,9 +1,9 @@
 //! Joint space (§4.3, eq. (37)): the joint DMP's step, the IK of the
 //! demonstration, and [`JointCommander`] for position-controlled arms.
 
+use crate::coach::coaching_error;
 use crate::{
     CartesianCommand, ConfigError, Controller, ControllerConfig, Feedback, Inputs, Output, Phase,
-    PushCoaching,
 };
 use perimo_adapt::{
     Chain, ChainWorkspace, GestureKind, IkOptions, JointSpaceMap, apply_coaching, gesture_coupling,
@@ -247,39 +247,6 @@ impl JointSpace {
             let _ = apply_coaching(dmp, ilwr, &self.e_q);
         }
     }
-}
-
-/// The coaching error of the joint-space motion in task space: the gesture
-/// field's `c_y` plus the push (26) or (32) and the marker field (27); and
-/// whether a push or the markers coached.
-fn coaching_error(
-    cfg: &ControllerConfig,
-    c_y: [f64; 3],
-    measured: &[f64; 3],
-    commanded: &[f64; 3],
-    x: &[f64; 3],
-    markers: Option<&[[f64; 3]]>,
-) -> ([f64; 3], bool) {
-    let mut err = c_y;
-    let mut e = [0.0; 3];
-    let mut coached = match cfg.push_coaching {
-        PushCoaching::Force => cfg.force_coaching.error(measured, &mut e).unwrap_or(false),
-        PushCoaching::PositionError => cfg
-            .position_coaching
-            .error(commanded, x, &mut e)
-            .unwrap_or(false),
-    };
-    for (a, b) in err.iter_mut().zip(e) {
-        *a += b;
-    }
-    if let Some(markers) = markers
-        && let Ok(e) = cfg.markers.error(x, markers)
-        && e != 0.0
-    {
-        err[cfg.marker_dof] += e;
-        coached = true;
-    }
-    (err, coached)
 }
 
 /// Turns Cartesian commands into joint angles for a position-controlled arm

@@ -34,6 +34,7 @@
 /// array: feedback, commands, messages and logs).
 pub const MAX_JOINTS: usize = 7;
 
+mod coach;
 pub mod config;
 pub mod controller;
 pub mod io;

@@ -146,7 +146,7 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
 /// simulator, GIL released: a simulated person demonstrates, the arm learns
 /// the motion (§2), finds the surface, adapts to it with `method` (Table 1)
 /// at the desired `force` for `periods` periods, is coached by `coach`
-/// ("none", "force", "gesture", "markers"), and the run is measured.
+/// ("none", "force", "position-error", "gesture", "markers"), and the run is measured.
 /// The defaults are those of `perimo wipe`, except `out_dir`: None writes
 /// nothing; a directory gets run.mcap, metrics.json and skill.json, as the
 /// CLI's `--out`. `skill` (a Skill or a skill file) starts from a learned

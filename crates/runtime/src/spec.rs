@@ -149,8 +149,12 @@ impl std::fmt::Display for SurfaceSpec {
 pub enum CoachSpec {
     /// Nobody.
     None,
-    /// Pushes on the wrist at a part of the period (Figs. 8–9).
+    /// Pushes on the wrist at a part of the period, learned from the
+    /// measured force (eq. (26), Figs. 8–9).
     Force,
+    /// The same pushes on an arm made compliant across the wipe, learned
+    /// from its displacement (eq. (32), Fig. 8 right).
+    PositionError,
     /// Gestures: a pull, pointing to a new centre, an open hand (Figs. 10, 12).
     Gesture,
     /// Motion-capture markers near the tool (eq. (27)).
@@ -164,6 +168,7 @@ impl CoachSpec {
         match self {
             CoachSpec::None => "none",
             CoachSpec::Force => "force",
+            CoachSpec::PositionError => "position-error",
             CoachSpec::Gesture => "gesture",
             CoachSpec::Markers => "markers",
         }
@@ -182,9 +187,12 @@ impl std::str::FromStr for CoachSpec {
         match s {
             "none" => Ok(CoachSpec::None),
             "force" => Ok(CoachSpec::Force),
+            "position-error" => Ok(CoachSpec::PositionError),
             "gesture" => Ok(CoachSpec::Gesture),
             "markers" => Ok(CoachSpec::Markers),
-            _ => Err(format!("`{s}` is not one of none, force, gesture, markers")),
+            _ => Err(format!(
+                "`{s}` is not one of none, force, position-error, gesture, markers"
+            )),
         }
     }
 }

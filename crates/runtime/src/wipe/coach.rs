@@ -54,7 +54,7 @@ pub(crate) fn fill_coaching(
     // of its largest (it falls off as exp(−βϕ) with the angle, so a little
     // further it is far weaker still).
     let (lo, hi) = match coach {
-        CoachSpec::Force => (0.15, 0.35),
+        CoachSpec::Force | CoachSpec::PositionError => (0.15, 0.35),
         CoachSpec::Markers => (0.2, 0.35),
         _ => (0.0, 1.0),
     };
@@ -86,6 +86,7 @@ pub(crate) fn fill_coaching(
     m.description = match coach {
         CoachSpec::Force => "15 N pushes along +x (across the wipe) at 15-35 % of the period for 4 periods (Fig. 9)".into(),
         CoachSpec::Gesture => "left hand beside the end of the stroke pulls (two fingers), points to a new centre (one finger), then an open hand (Figs. 10, 12)".into(),
+        CoachSpec::PositionError => "15 N pushes along +x at 15-35 % of the period for 4 periods, the arm compliant along x, learned from its displacement (eq. 32, Fig. 8 right)".into(),
         CoachSpec::Markers => "two markers 6 cm beside the tool at 20-35 % of the period for 4 periods (eq. 27)".into(),
         CoachSpec::None => String::new(),
     };

@@ -26,7 +26,7 @@ use std::time::Instant;
 use perimo_adapt::{GestureConfig, GestureFrame, GestureKind, Method, gesture_coupling};
 use perimo_controller::rtqueue::{self, Producer};
 use perimo_controller::{
-    Controller, ControllerConfig, Inputs, JointCommander, Output, Phase, Transition,
+    Controller, ControllerConfig, Inputs, JointCommander, Output, Phase, PushCoaching, Transition,
 };
 use perimo_log::{LogRecord, LoggerThread, McapLogger, McapLoggerOptions};
 use perimo_sim::{
@@ -188,15 +188,28 @@ impl Scenario {
                 " m",
             ));
         }
-        self.effective_controller().validate()?;
-        sim_config_for(&self.robot, self.surface, self.rate_hz(), self.seed)
-            .and_then(|c| c.validate())
+        let controller = self.effective_controller();
+        controller.validate()?;
+        let sim = sim_config_for(&self.robot, self.surface, self.rate_hz(), self.seed)
+            .and_then(|c| c.validate().map(|()| c))
             .map_err(|e| {
                 perimo_controller::ConfigError::new(
                     "robot",
                     format!("the simulator refuses it: {e}"),
                 )
             })?;
+        if controller.push_coaching == PushCoaching::PositionError
+            && matches!(sim.control, ControlMode::JointPosition { .. })
+        {
+            return Err(perimo_controller::ConfigError::new(
+                "push_coaching",
+                format!(
+                    "position-error coaching (eq. 32) needs an arm that gives way under \
+                     impedance control; {} is position-controlled: coach it by force",
+                    self.robot.name()
+                ),
+            ));
+        }
         if let Some(skill) = &self.skill {
             crate::skills::check(
                 skill,
@@ -212,11 +225,15 @@ impl Scenario {
     /// The controller the run uses: [`Scenario::controller`] with the force
     /// limit raised to at least 3 F_0, so that a large desired force is not
     /// refused for the default limit of 30 N (the limit guards against an
-    /// impact, well above what the contact is asked to hold).
+    /// impact, well above what the contact is asked to hold); with
+    /// [`CoachSpec::PositionError`] the push is learned by (32).
     #[must_use]
     pub fn effective_controller(&self) -> ControllerConfig {
         let mut c = self.controller.clone();
         c.force_limit_n = c.force_limit_n.max(3.0 * c.force_target_n);
+        if self.coach == CoachSpec::PositionError {
+            c.push_coaching = PushCoaching::PositionError;
+        }
         c
     }
 
@@ -625,7 +642,7 @@ impl<'a> WipeRun<'a> {
         };
         let frac = self.controller.dmp().phase() / TAU;
         match self.sc.coach {
-            CoachSpec::Force => (
+            CoachSpec::Force | CoachSpec::PositionError => (
                 self.coaches.push.force_at(st.time, (k as f64 + frac) * TAU),
                 None,
                 false,
