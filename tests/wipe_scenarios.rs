@@ -444,9 +444,22 @@ fn the_marker_field_coaches_where_the_markers_are() {
         Method::ChangeReference,
         CoachSpec::Markers,
     );
+    // The hand is held still beyond the +y end of the stroke: the field
+    // (27) acts where the tool comes within its 10 cm, only part of the
+    // period, and moves that part along +x.
     let c = &r.metrics.coaching;
-    assert!(c.change_inside_m > 0.002, "inside {} m", c.change_inside_m);
-    assert!(c.change_outside_m < 0.5 * c.change_inside_m);
+    assert!(c.change_inside_m > 0.01, "inside {} m", c.change_inside_m);
+    assert!(
+        c.change_outside_m < 0.002,
+        "outside {} m",
+        c.change_outside_m
+    );
+    assert!(
+        (0.2..0.6).contains(&c.coached_fraction),
+        "coached {} of the period",
+        c.coached_fraction
+    );
+    assert!(c.pull_shift_m > 0.0);
 }
 
 #[test]

@@ -1147,11 +1147,16 @@ class PushCoach:
 class GestureCoach:
     """A scripted visual coach (sections 5.3-5.4)."""
 
-    def __new__(cls, segments: list[dict[str, Any]]) -> GestureCoach:
+    def __new__(cls, segments: list[dict[str, Any]], move_s: float = 0.0) -> GestureCoach:
         """``segments``: dicts with start_s, end_s (s), hand ("left"/"right"),
         gesture ("none", "one-finger-point", "two-finger-pull", "fist-push",
-        "open-hand"), wrist, elbow, target (3,) m or None.
+        "open-hand"), wrist, elbow, target (3,) m or None. ``move_s``: how
+        long a hand takes to reach each pose from where it was, and to return
+        to rest after its last segment (showing no gesture), s.
         """
+    @property
+    def move_s(self) -> float:
+        """How long a hand takes to reach a pose and to return to rest, s."""
     def sample(self, t: float) -> dict[str, Any]:
         """The tracker frame at time t s, as a dict: left_wrist, left_elbow,
         right_wrist, right_elbow, kind, target (m), hand (or None)."""

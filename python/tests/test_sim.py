@@ -215,6 +215,19 @@ def test_demonstrator_and_coaches() -> None:
     assert coach.sample(3.0)["kind"] == "none" and coach.sample(3.0)["hand"] is None
     with pytest.raises(perimo.InvalidParameterError, match="gesture"):
         perimo.GestureCoach([{"start_s": 0.0}])
+    # A hand that takes 0.5 s to reach its pose and to go back to rest.
+    segments = coach.segments
+    moving = perimo.GestureCoach(segments, move_s=0.5)
+    assert moving.move_s == 0.5
+    rest = moving.sample(0.5)["right_wrist"]
+    halfway = np.array(moving.sample(1.25)["right_wrist"])
+    assert moving.sample(1.25)["kind"] == "fist-push"
+    assert np.allclose(halfway, (np.array(rest) + [0.8, 0.2, 0.1]) / 2)
+    leaving = moving.sample(2.25)
+    assert leaving["kind"] == "none" and leaving["hand"] == "right"
+    assert moving.sample(2.5)["hand"] is None
+    with pytest.raises(perimo.InvalidParameterError, match="move_s"):
+        perimo.GestureCoach(segments, move_s=-1.0)
 
 
 def test_robot_urdfs_are_compiled_in_and_found() -> None:

@@ -565,7 +565,7 @@ pub mod arg {
             // The simulator, the surfaces and the people (sim.rs, people.rs).
             height, angle_x_rad, angle_y_rad, radius, top_height, axis_yaw_rad,
             step_height, edge_x, amplitude, period_s, x, t, rate_hz, damping_ratio,
-            frequency_drift, drift_period_s, noise_std_m, sample_rate_hz, duration_s,
+            frequency_drift, drift_period_s, noise_std_m, sample_rate_hz, duration_s, move_s,
             // The scenarios (controller.rs).
             force, rate, saw_amplitude, k_env, force_noise_std, force_modulation);
     }

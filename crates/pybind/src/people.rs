@@ -234,12 +234,25 @@ impl PyGestureCoach {
     /// `segments`: dicts with keys start_s, end_s, hand ("left"/"right"),
     /// gesture ("none", "one-finger-point", "two-finger-pull", "fist-push",
     /// "open-hand"), wrist (3,), elbow (3,), target (3,) or None.
+    /// `move_s`: how long a hand takes to reach each pose from where it
+    /// was and to return to rest afterwards (showing no gesture), s; 0: it
+    /// is at the pose throughout its segment.
     #[new]
-    fn new(segments: &Bound<'_, PyAny>) -> Result<Self> {
+    #[pyo3(signature = (segments, move_s = 0.0))]
+    fn new(
+        segments: &Bound<'_, PyAny>,
+        #[pyo3(from_py_with = crate::convert::arg::float::move_s)] move_s: f64,
+    ) -> Result<Self> {
         let segments: Vec<GestureSegment> =
             from_json_value(to_value(segments, "segments")?, "gesture segments")?;
-        let inner = guard(|| Ok(GestureCoach::new(segments)?))?;
+        let inner = guard(|| Ok(GestureCoach::new(segments)?.with_moves(move_s)?))?;
         Ok(Self { inner })
+    }
+
+    /// How long a hand takes to reach a pose and to return to rest, s.
+    #[getter]
+    fn move_s(&self) -> f64 {
+        self.inner.move_s
     }
 
     /// The tracker frame at time t, as a dict: the coaching law's

@@ -295,6 +295,13 @@ pub struct GestureCoach {
     pub rest_left: ([f64; 3], [f64; 3]),
     /// Resting (wrist, elbow) of the right hand.
     pub rest_right: ([f64; 3], [f64; 3]),
+    /// How long a hand takes to reach a segment's pose from where it was
+    /// (its rest, or the previous segment's pose), and to return to its
+    /// rest after the segment, s. While it returns it shows no gesture.
+    /// 0 (the default of [`GestureCoach::new`]): the hand is at the pose
+    /// throughout the segment.
+    #[serde(default)]
+    pub move_s: f64,
 }
 
 impl GestureCoach {
@@ -325,7 +332,50 @@ impl GestureCoach {
             segments,
             rest_left: ([1.2, -0.25, -0.3], [1.25, -0.25, -0.05]),
             rest_right: ([1.2, 0.25, -0.3], [1.25, 0.25, -0.05]),
+            move_s: 0.0,
         })
+    }
+
+    /// The same script with hands that take `move_s` to reach each pose
+    /// and to return to rest ([`GestureCoach::move_s`]).
+    ///
+    /// # Errors
+    /// [`SimError::OutOfRange`] for a negative or non-finite `move_s`.
+    pub fn with_moves(mut self, move_s: f64) -> Result<Self, SimError> {
+        if !(move_s.is_finite() && move_s >= 0.0) {
+            return Err(SimError::OutOfRange {
+                what: "gesture.move_s",
+                value: move_s,
+                min: 0.0,
+                max: f64::INFINITY,
+            });
+        }
+        self.move_s = move_s;
+        Ok(self)
+    }
+
+    fn rest(&self, hand: Hand) -> ([f64; 3], [f64; 3]) {
+        match hand {
+            Hand::Left => self.rest_left,
+            Hand::Right => self.rest_right,
+        }
+    }
+
+    /// The segment of `hand` that ends exactly where `s` starts.
+    fn before(&self, s: &GestureSegment) -> Option<&GestureSegment> {
+        self.segments
+            .iter()
+            .find(|p| p.hand == s.hand && p.end_s == s.start_s && p.start_s < s.start_s)
+    }
+
+    /// Where `hand`'s wrist and elbow are at `t` inside segment `s`: on
+    /// their way from the previous pose during the first `move_s`.
+    fn pose_in(&self, s: &GestureSegment, t: f64) -> ([f64; 3], [f64; 3]) {
+        let from = self
+            .before(s)
+            .map_or_else(|| self.rest(s.hand), |p| (p.wrist, p.elbow));
+        let a = reach(t - s.start_s, self.move_s);
+        (lerp(from.0, s.wrist, a), lerp(from.1, s.elbow, a))
     }
 
     /// The tracker frame at time `t`: the active segment's hand, gesture
@@ -342,21 +392,122 @@ impl GestureCoach {
             target: self.rest_left.0,
             hand: None,
         };
-        if let Some(s) = self.segments.iter().find(|s| s.start_s <= t && t < s.end_s) {
-            frame.hand = Some(s.hand);
+        let active = self.segments.iter().find(|s| s.start_s <= t && t < s.end_s);
+        // A hand on its way back to rest after a segment nothing follows.
+        let leaving = || {
+            self.segments.iter().find(|s| {
+                s.end_s <= t
+                    && t < s.end_s + self.move_s
+                    && !self
+                        .segments
+                        .iter()
+                        .any(|n| n.hand == s.hand && n.start_s == s.end_s && n.end_s > n.start_s)
+            })
+        };
+        let (hand, pose) = if let Some(s) = active {
             frame.kind = s.gesture;
-            match s.hand {
-                Hand::Left => {
-                    frame.left_wrist = s.wrist;
-                    frame.left_elbow = s.elbow;
-                }
-                Hand::Right => {
-                    frame.right_wrist = s.wrist;
-                    frame.right_elbow = s.elbow;
-                }
-            }
-            frame.target = s.target.unwrap_or(frame.left_wrist);
+            (s.hand, self.pose_in(s, t))
+        } else if let Some(s) = leaving() {
+            let rest = self.rest(s.hand);
+            let a = reach(t - s.end_s, self.move_s);
+            (s.hand, (lerp(s.wrist, rest.0, a), lerp(s.elbow, rest.1, a)))
+        } else {
+            return frame;
+        };
+        frame.hand = Some(hand);
+        match hand {
+            Hand::Left => (frame.left_wrist, frame.left_elbow) = pose,
+            Hand::Right => (frame.right_wrist, frame.right_elbow) = pose,
         }
+        frame.target = active.and_then(|s| s.target).unwrap_or(frame.left_wrist);
         frame
     }
+}
+
+/// A coach's hand carrying two motion-capture markers (eq. (27)): from its
+/// rest it reaches a pose beside the tool's path over `move_s`, from
+/// `start_s`; holds it until `end_s`, and returns to rest over `move_s`.
+/// The markers sit at `offsets` from the hand; which is higher decides the
+/// field's branch. Times are on the caller's clock (seconds, or, as in
+/// `perimo wipe`, periods of the motion).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MarkerHand {
+    /// Where the hand rests, m (base frame).
+    pub rest: [f64; 3],
+    /// Where it is held, m (base frame).
+    pub pose: [f64; 3],
+    /// The two markers from the hand, m.
+    pub offsets: [[f64; 3]; 2],
+    /// When it sets off from rest.
+    pub start_s: f64,
+    /// When it sets off back.
+    pub end_s: f64,
+    /// How long each way takes.
+    pub move_s: f64,
+}
+
+impl MarkerHand {
+    /// Checks the numbers: finite, `start_s ≤ end_s`, `move_s ≥ 0`.
+    ///
+    /// # Errors
+    /// [`SimError::NonFinite`] / [`SimError::OutOfRange`].
+    pub fn validate(&self) -> Result<(), SimError> {
+        crate::config::finite("markers.rest", &self.rest)?;
+        crate::config::finite("markers.pose", &self.pose)?;
+        crate::config::finite("markers.offsets", &self.offsets[0])?;
+        crate::config::finite("markers.offsets", &self.offsets[1])?;
+        crate::config::finite("markers.time", &[self.start_s, self.end_s, self.move_s])?;
+        if self.end_s < self.start_s || self.move_s < 0.0 {
+            return Err(SimError::OutOfRange {
+                what: "markers.end_s",
+                value: self.end_s,
+                min: self.start_s,
+                max: f64::INFINITY,
+            });
+        }
+        Ok(())
+    }
+
+    /// The markers at `t` (m, base frame) while the hand is out, from
+    /// `start_s` until it is back at rest; `None` before and after.
+    #[must_use]
+    pub fn markers_at(&self, t: f64) -> Option<[[f64; 3]; 2]> {
+        if t < self.start_s || t >= self.end_s + self.move_s {
+            return None;
+        }
+        let a = if t < self.end_s {
+            reach(t - self.start_s, self.move_s)
+        } else {
+            1.0 - reach(t - self.end_s, self.move_s)
+        };
+        let hand = lerp(self.rest, self.pose, a);
+        Some(
+            self.offsets
+                .map(|o| [hand[0] + o[0], hand[1] + o[1], hand[2] + o[2]]),
+        )
+    }
+}
+
+/// How far along a hand is, `elapsed` into a move of `move_s`: 0 to 1, a
+/// smoothstep (no jerk at either end); 1 when `move_s` is 0.
+#[must_use]
+fn reach(elapsed: f64, move_s: f64) -> f64 {
+    if move_s <= 0.0 {
+        return 1.0;
+    }
+    let a = (elapsed / move_s).clamp(0.0, 1.0);
+    a * a * (3.0 - 2.0 * a)
+}
+
+/// `a + (b − a) s`; exactly `b` from `s = 1` on.
+#[must_use]
+fn lerp(a: [f64; 3], b: [f64; 3], s: f64) -> [f64; 3] {
+    if s >= 1.0 {
+        return b;
+    }
+    [
+        a[0] + (b[0] - a[0]) * s,
+        a[1] + (b[1] - a[1]) * s,
+        a[2] + (b[2] - a[2]) * s,
+    ]
 }

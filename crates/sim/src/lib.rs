@@ -59,7 +59,8 @@ mod world;
 pub use config::{ControlMode, SensorParams, SimConfig, SpongeParams};
 pub use error::SimError;
 pub use human::{
-    Demonstrator, GestureCoach, GestureSegment, PushCoach, PushPulse, Recording, WipingPattern,
+    Demonstrator, GestureCoach, GestureSegment, MarkerHand, PushCoach, PushPulse, Recording,
+    WipingPattern,
 };
 pub use robot::{
     Arm, ArmKinematics, ArmSpec, JOINT_NAMES, LINK_NAMES, MAX_DOF, MIN_LINK_INERTIA,

@@ -2,7 +2,9 @@
 #![allow(clippy::needless_range_loop)] // index loops over several parallel arrays
 
 use perimo_adapt::{GestureKind, Hand};
-use perimo_sim::{Demonstrator, GestureCoach, GestureSegment, PushCoach, PushPulse, WipingPattern};
+use perimo_sim::{
+    Demonstrator, GestureCoach, GestureSegment, MarkerHand, PushCoach, PushPulse, WipingPattern,
+};
 
 #[test]
 fn demonstrator_frequency_drift_and_noise() {
@@ -157,4 +159,97 @@ fn gesture_coach_script() {
     let mut bad = seg;
     bad.wrist[0] = f64::NAN;
     assert!(GestureCoach::new(vec![bad]).is_err());
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// With `move_s`, a hand reaches its pose from rest (showing its gesture on
+/// the way), goes straight on to the next segment's pose when one follows,
+/// and after the last one returns to rest showing no gesture.
+#[test]
+fn gesture_hands_approach_and_withdraw() {
+    let pull = GestureSegment {
+        start_s: 1.0,
+        end_s: 4.0,
+        hand: Hand::Left,
+        gesture: GestureKind::TwoFingerPull,
+        wrist: [0.8, -0.1, 0.0],
+        elbow: [1.0, -0.15, -0.1],
+        target: None,
+    };
+    let open = GestureSegment {
+        start_s: 4.0,
+        end_s: 6.0,
+        gesture: GestureKind::OpenHand,
+        wrist: [0.7, -0.1, 0.1],
+        ..pull
+    };
+    let coach = GestureCoach::new(vec![pull, open])
+        .unwrap()
+        .with_moves(0.5)
+        .unwrap();
+    let rest = coach.rest_left.0;
+    assert_eq!(coach.sample(0.9).hand, None);
+    // On the way in: the gesture is shown, the wrist between rest and pose,
+    // moving monotonically closer.
+    let mut last = dist(rest, pull.wrist);
+    for t in [1.0, 1.1, 1.25, 1.4, 1.5] {
+        let f = coach.sample(t);
+        assert_eq!(f.kind, GestureKind::TwoFingerPull);
+        let d = dist(f.left_wrist, pull.wrist);
+        assert!(d <= last + 1e-12, "t {t}: {d} after {last}");
+        last = d;
+    }
+    assert!(dist(coach.sample(1.0).left_wrist, rest) < 1e-12);
+    assert!(dist(coach.sample(1.25).left_wrist, rest) > 0.1);
+    assert_eq!(coach.sample(2.0).left_wrist, pull.wrist);
+    // From one pose to the next, not through rest.
+    let mid = coach.sample(4.25).left_wrist;
+    assert!(dist(mid, pull.wrist) < 0.15 && dist(mid, open.wrist) < 0.15);
+    assert_eq!(coach.sample(4.25).kind, GestureKind::OpenHand);
+    assert_eq!(coach.sample(5.0).left_wrist, open.wrist);
+    // Going back: tracked, no gesture, reaching rest after move_s.
+    let f = coach.sample(6.25);
+    assert_eq!((f.hand, f.kind), (Some(Hand::Left), GestureKind::None));
+    assert!(dist(f.left_wrist, rest) > 0.05 && dist(f.left_wrist, open.wrist) > 0.05);
+    assert_eq!(coach.sample(6.5).hand, None);
+    assert_eq!(coach.sample(6.5).left_wrist, rest);
+    assert!(coach.clone().with_moves(-1.0).is_err());
+    assert!(coach.with_moves(f64::NAN).is_err());
+}
+
+/// The marker hand: nothing before it sets off, on its way for `move_s`,
+/// still at its pose, back to rest, then nothing.
+#[test]
+fn marker_hand_reaches_holds_and_withdraws() {
+    let h = MarkerHand {
+        rest: [1.0, 0.0, -0.3],
+        pose: [0.55, 0.1, 0.05],
+        offsets: [[0.0, 0.0, 0.0], [0.0, 0.0, -0.03]],
+        start_s: 0.0,
+        end_s: 3.5,
+        move_s: 0.5,
+    };
+    h.validate().unwrap();
+    assert!(h.markers_at(-0.1).is_none());
+    assert_eq!(h.markers_at(0.0).unwrap()[0], h.rest);
+    let half = h.markers_at(0.25).unwrap()[0];
+    assert!((dist(half, h.rest) - dist(half, h.pose)).abs() < 1e-9);
+    for t in [0.5, 2.0, 3.49] {
+        let m = h.markers_at(t).unwrap();
+        assert_eq!(m[0], h.pose);
+        assert!((m[1][2] - (h.pose[2] - 0.03)).abs() < 1e-12);
+    }
+    let back = h.markers_at(3.75).unwrap()[0];
+    assert!((dist(back, h.rest) - dist(back, h.pose)).abs() < 1e-9);
+    assert!(h.markers_at(4.0).is_none());
+    let bad = MarkerHand { end_s: -1.0, ..h };
+    assert!(bad.validate().is_err());
+    let bad = MarkerHand {
+        pose: [f64::NAN, 0.0, 0.0],
+        ..h
+    };
+    assert!(bad.validate().is_err());
 }

@@ -4,7 +4,7 @@
 use super::metrics::CoachingMetrics;
 use crate::CoachSpec;
 use perimo_adapt::{GestureKind, Hand};
-use perimo_sim::{GestureCoach, GestureSegment, PushCoach, PushPulse};
+use perimo_sim::{GestureCoach, GestureSegment, MarkerHand, PushCoach, PushPulse};
 
 /// The push of `--coach force`: 15 N along +x (across the wipe) at 15–35 %
 /// of the period, for 4 periods (Fig. 9).
@@ -38,6 +38,35 @@ pub(crate) fn limit_cycle(dmp: &perimo_dmp::PeriodicDmp) -> Vec<f64> {
     cyc.chunks(3).map(|r| r[d]).collect()
 }
 
+/// Where in the period the tool reaches the +y end of the stroke
+/// (fraction of the period), the point the marker hand is held beyond.
+const MARKER_PHASE: f64 = 0.25;
+
+/// The marker hand of `--coach markers`, on a clock of periods from the
+/// start of coaching: it reaches in half a period from the coach's side
+/// (0.5 m towards +x, 0.3 m lower) to 3 cm beyond the +y end of the path,
+/// with its markers 1 and 4 cm above it; holds still there while the tool
+/// comes and goes, and withdraws in the last half period. The field (27)
+/// then acts where the tool passes within 10 cm of the lower marker, about
+/// the third of the period around the end of the stroke, strongest at the
+/// end (3.2 cm). The upper marker is the hand's first: the branch of (27)
+/// that moves the motion along +x (towards the coach), with no step at
+/// the field's 10 cm edge.
+pub(crate) fn marker_hand(dmp: &perimo_dmp::PeriodicDmp) -> MarkerHand {
+    let mut cyc = vec![0.0; CYCLE_SAMPLES * 3];
+    let _ = dmp.limit_cycle(3, &mut cyc);
+    let k = 3 * (MARKER_PHASE * CYCLE_SAMPLES as f64) as usize;
+    let pose = [cyc[k], cyc[k + 1] + 0.03, cyc[k + 2] + 0.04];
+    MarkerHand {
+        rest: [pose[0] + 0.5, pose[1], pose[2] - 0.3],
+        pose,
+        offsets: [[0.0, 0.0, 0.0], [0.0, 0.0, -0.03]],
+        start_s: 0.0,
+        end_s: super::COACH_PERIODS as f64 - 0.5,
+        move_s: 0.5,
+    }
+}
+
 pub(crate) fn fill_coaching(
     m: &mut CoachingMetrics,
     coach: CoachSpec,
@@ -50,12 +79,11 @@ pub(crate) fn fill_coaching(
     let n = before.len();
     // The coached part of the period, from 5 % before to 10 % after where
     // the coach acted (the motion answers a little late): the pushes' and
-    // the markers' windows; for gestures, where the field was at least 10 %
-    // of its largest (it falls off as exp(−βϕ) with the angle, so a little
-    // further it is far weaker still).
+    // for gestures and markers, where their field was at least 10 % of its
+    // largest (the gesture field falls off as exp(−βϕ) with the angle, the
+    // markers' as 1/p², so a little further they are far weaker still).
     let (lo, hi) = match coach {
         CoachSpec::Force | CoachSpec::PositionError => (0.15, 0.35),
-        CoachSpec::Markers => (0.2, 0.35),
         _ => (0.0, 1.0),
     };
     let strongest = field_by_phase.iter().fold(0.0f64, |m, v| m.max(*v));
@@ -64,7 +92,7 @@ pub(crate) fn fill_coaching(
     };
     let inside = |k: usize| {
         let f = k as f64 / n as f64;
-        if coach == CoachSpec::Gesture {
+        if matches!(coach, CoachSpec::Gesture | CoachSpec::Markers) {
             let (before, after) = (n / 10, n / 20);
             (0..=before + after).any(|i| acted((k + n + i - before) % n))
         } else {
@@ -85,9 +113,9 @@ pub(crate) fn fill_coaching(
     m.pull_shift_m = diff.iter().sum::<f64>() / n as f64;
     m.description = match coach {
         CoachSpec::Force => "15 N pushes along +x (across the wipe) at 15-35 % of the period for 4 periods (Fig. 9)".into(),
-        CoachSpec::Gesture => "left hand beside the end of the stroke pulls (two fingers), points to a new centre (one finger), then an open hand (Figs. 10, 12)".into(),
+        CoachSpec::Gesture => "left hand reaches beside the end of the stroke and pulls (two fingers), points to a new centre (one finger), shows an open hand and withdraws (Figs. 10, 12)".into(),
         CoachSpec::PositionError => "15 N pushes along +x at 15-35 % of the period for 4 periods, the arm compliant along x, learned from its displacement (eq. 32, Fig. 8 right)".into(),
-        CoachSpec::Markers => "two markers 6 cm beside the tool at 20-35 % of the period for 4 periods (eq. 27)".into(),
+        CoachSpec::Markers => "a hand with two markers reaches from the coach's side to 2.5 cm beside the path near the +y end of the stroke, holds still there for 3 periods and withdraws; the path gives way from it (eq. 27)".into(),
         CoachSpec::None => String::new(),
     };
 }
@@ -101,9 +129,15 @@ pub(crate) fn fill_coaching(
 /// coach (there the tool moves straight away from the centre, ϕ ≈ π) and
 /// leaves the stroke towards it alone (ϕ ≈ 0, `e^{−10}` of that). Then one
 /// finger points to a centre 5 cm towards +y, then the open hand slows the
-/// motion. `xi_m` is the controller's `ξ_L`; `held` is the gesture the hand
+/// motion, and the hand goes back to rest. The hand takes
+/// [`GESTURE_MOVE_S`] (a quarter period) to reach from rest, showing its
+/// gesture on the way, and as long to withdraw, showing none. `xi_m` is the controller's `ξ_L`; `held` is the gesture the hand
 /// shows beside the stroke (a fist pushes from the same place; `none`
 /// coaches nothing).
+/// How long the coach's hand takes to reach its pose and to withdraw, s of
+/// the gesture script's clock (2 s a period).
+const GESTURE_MOVE_S: f64 = 0.5;
+
 pub(crate) fn gesture_script(
     c: [f64; 3],
     reach_m: f64,
@@ -133,7 +167,8 @@ pub(crate) fn gesture_script(
             GestureKind::OneFingerPoint,
             Some([c[0], c[1] + 0.05, c[2]]),
         ),
-        seg(10.0, 12.0, GestureKind::OpenHand, None),
+        seg(10.0, 11.5, GestureKind::OpenHand, None),
     ])
+    .and_then(|g| g.with_moves(GESTURE_MOVE_S))
     .expect("the script's numbers are finite and ordered")
 }

@@ -23,14 +23,17 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use perimo_adapt::{GestureConfig, GestureFrame, GestureKind, Method, gesture_coupling};
+use perimo_adapt::{
+    GestureConfig, GestureFrame, GestureKind, MarkerField, Method, gesture_coupling,
+};
 use perimo_controller::rtqueue::{self, Producer};
 use perimo_controller::{
     Controller, ControllerConfig, Inputs, JointCommander, Output, Phase, PushCoaching, Transition,
 };
 use perimo_log::{LogRecord, LoggerThread, McapLogger, McapLoggerOptions};
 use perimo_sim::{
-    ControlMode, Demonstrator, GestureCoach, PushCoach, Robot, RobotState, WipingPattern, World,
+    ControlMode, Demonstrator, GestureCoach, MarkerHand, PushCoach, Robot, RobotState,
+    WipingPattern, World,
 };
 
 use crate::bridge::{feedback_from_sim, sim_command, sim_config_for};
@@ -397,10 +400,13 @@ struct DemoFeed {
 struct Coaches {
     push: PushCoach,
     gestures: GestureCoach,
-    markers: [[f64; 3]; 2],
-    /// The gesture field's parameters (the controller's), to tell where in
-    /// the period the field acted.
+    /// The hand with the markers, placed beside the path when coaching
+    /// starts.
+    markers: Option<MarkerHand>,
+    /// The gesture and marker fields' parameters (the controller's), to
+    /// tell where in the period the fields acted.
     gesture_cfg: GestureConfig,
+    marker_field: MarkerField,
 }
 
 /// What the schedule measures: the feed-forward check, and the motion
@@ -454,6 +460,7 @@ impl<'a> WipeRun<'a> {
     fn new(sc: &'a Scenario) -> Result<Self, Error> {
         let ccfg = sc.effective_controller();
         let gesture_cfg = ccfg.gesture.clone();
+        let marker_field = ccfg.markers;
         let sim_cfg = sim_config_for(&sc.robot, sc.surface, sc.rate_hz(), sc.seed)?;
         let position_mode = matches!(sim_cfg.control, ControlMode::JointPosition { .. });
         let world = World::new(sim_cfg.clone())?;
@@ -505,8 +512,9 @@ impl<'a> WipeRun<'a> {
                     gesture_cfg.xi_left,
                     sc.gesture_held,
                 ),
-                markers: [[-0.02, 0.0, 0.03], [-0.02, 0.0, 0.0]],
+                markers: None,
                 gesture_cfg,
+                marker_field,
             },
             log_tx,
             logger,
@@ -558,6 +566,10 @@ impl<'a> WipeRun<'a> {
         self.world.set_external_force(ext)?;
         if let Some(g) = &gesture {
             self.note_field(g, &st);
+        }
+        if with_markers {
+            let e = self.coaches.marker_field.error(&st.tool_position, &markers);
+            self.note_field_value(e.unwrap_or(0.0).abs());
         }
         let inputs = Inputs {
             demo: demo_in,
@@ -653,22 +665,24 @@ impl<'a> WipeRun<'a> {
                 let f = self.coaches.gestures.sample(local_t * 12.0);
                 ([0.0; 3], f.hand.is_some().then_some(f), false)
             }
-            CoachSpec::Markers if (0.2..0.35).contains(&frac) => {
-                for (m, o) in markers.iter_mut().zip(&self.coaches.markers) {
-                    *m = [
-                        st.tool_position[0] + o[0],
-                        st.tool_position[1] + o[1],
-                        st.tool_position[2] + o[2],
-                    ];
+            CoachSpec::Markers => match self
+                .coaches
+                .markers
+                .and_then(|h| h.markers_at(k as f64 + frac))
+            {
+                Some(m) => {
+                    *markers = m;
+                    ([0.0; 3], None, true)
                 }
-                ([0.0; 3], None, true)
-            }
-            CoachSpec::Markers | CoachSpec::None => ([0.0; 3], None, false),
+                None => ([0.0; 3], None, false),
+            },
+            CoachSpec::None => ([0.0; 3], None, false),
         }
     }
 
     /// Where in the period the gesture field acts: `‖C_y‖` in x, y at the
-    /// tool (what the controller's coach computes from the same frame).
+    /// tool (what the controller's coach computes from the same frame); the
+    /// marker field's `|e|` (27) likewise.
     fn note_field(&mut self, g: &GestureFrame, st: &RobotState) {
         let v = [
             st.tool_velocity[0],
@@ -679,10 +693,14 @@ impl<'a> WipeRun<'a> {
         else {
             return;
         };
+        self.note_field_value(f.c_y[0].hypot(f.c_y[1]));
+    }
+
+    /// The strongest coaching field seen at this part of the period.
+    fn note_field_value(&mut self, c: f64) {
         let n = self.schedule.field_by_phase.len();
         let frac = self.controller.dmp().phase() / TAU;
         let k = ((frac * n as f64) as usize).min(n - 1);
-        let c = f.c_y[0].hypot(f.c_y[1]);
         let slot = &mut self.schedule.field_by_phase[k];
         *slot = slot.max(c);
     }
@@ -844,6 +862,9 @@ impl<'a> WipeRun<'a> {
                 let dmp = self.controller.dmp();
                 s.before_coach = coach::limit_cycle(dmp);
                 s.goal_before = [dmp.goal()[0], dmp.goal()[1], dmp.goal()[2]];
+                if self.sc.coach == CoachSpec::Markers {
+                    self.coaches.markers = Some(coach::marker_hand(dmp));
+                }
                 s.stage = Stage::Coaching { start: period };
             }
             Stage::Coaching { start } if period >= start + coach_periods(self.sc.coach) => {
