@@ -139,6 +139,12 @@ struct WipeArgs {
     /// directories); may be repeated.
     #[arg(long, value_name = "DIR")]
     package_dir: Vec<std::path::PathBuf>,
+    /// With a URDF --robot: how the arm is driven, torque-impedance (joint
+    /// torques with a Cartesian impedance at the tool) or joint-position (a
+    /// stiff joint servo; the commands go through IK) [default:
+    /// torque-impedance].
+    #[arg(long, value_name = "MODE")]
+    control: Option<String>,
     /// The surface: flat, tilted:DEG (|DEG| <= 15), curved:RADIUS_M (0.2-10 m),
     /// step:HEIGHT_M (-0.05 to 0.02 m; the edge under the wiping centre,
     /// along the wipe, the far side higher by HEIGHT_M).
@@ -287,6 +293,7 @@ fn robot_of(a: &WipeArgs) -> Result<perimo_sim::Robot, String> {
         flange_link: a.flange_link.as_deref(),
         tool_mount: a.tool_mount.as_deref(),
         package_dirs: &a.package_dir,
+        control: a.control.as_deref(),
     })
 }
 

@@ -813,6 +813,53 @@ fn published_arms_wipe_flat_tilted_and_curved_surfaces() {
     }
 }
 
+/// Published arms under a joint position servo (`--control joint-position`):
+/// the commands go through IK, for the 6-joint UR5 as for the 7-joint
+/// Panda; they hold the force on the tilted table and the UR5 is coached
+/// by force on the flat one.
+#[test]
+fn published_arms_under_joint_position_control() {
+    use perimo_test_support::arms::PUBLISHED_ARMS;
+    for (name, surface, coach) in [
+        (
+            "ur5",
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            CoachSpec::None,
+        ),
+        ("ur5", SurfaceSpec::Flat, CoachSpec::Force),
+        (
+            "panda",
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            CoachSpec::None,
+        ),
+    ] {
+        let a = PUBLISHED_ARMS.iter().find(|a| a.name == name).unwrap();
+        let mut spec = perimo_sim::ArmSpec::new(a.urdf_path(), a.base_link, a.flange_link);
+        spec.control = perimo_sim::ArmControl::JointPosition;
+        let mut sc = Scenario::new(spec, surface, Method::ChangeReference);
+        sc.coach = coach;
+        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{name} {surface}: {e}"));
+        check_force(&r, 0.5, 1.0);
+        if coach == CoachSpec::Force {
+            let c = &r.metrics.coaching;
+            assert!(
+                c.change_inside_m > 0.01,
+                "{name}: inside {}",
+                c.change_inside_m
+            );
+            assert!(
+                c.change_outside_m < 0.002,
+                "{name}: outside {}",
+                c.change_outside_m
+            );
+        }
+        // Position-error coaching needs an arm that gives way.
+        let mut sc = sc.clone();
+        sc.coach = CoachSpec::PositionError;
+        assert!(sc.validate().is_err());
+    }
+}
+
 /// Gesture coaching (Fig. 12) on an arm from its published URDF (the Jaco 2:
 /// 6 joints, 3 continuous): the pull acts on its part of the period, one
 /// finger moves the centre 5 cm along +y, the open hand halves the speed.

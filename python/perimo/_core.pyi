@@ -1224,12 +1224,14 @@ def run_wipe(
     flange_link: Optional[str] = None,
     tool_mount: Optional[Sequence[float]] = None,
     package_dirs: Sequence[_Path] = ...,
+    control: Optional[str] = None,
 ) -> WipeResult:
     """Runs the ``perimo wipe`` scenario with the CLI's defaults (``force`` N, ``rate`` Hz), GIL
     released; returns a ``WipeResult``. ``robot`` is a preset's name, or the path of a URDF file
     with ``base_link`` and ``flange_link`` (the sensor and sponge are mounted at the flange,
     ``tool_mount`` = x y z roll pitch yaw from it; ``package_dirs`` resolve ``package://``
-    meshes); such an arm is placed over the surface by inverse kinematics. ``skill`` must have been learned on this arm to the end,
+    meshes, ``control`` = "torque-impedance" (default) or "joint-position"); such an arm is
+    placed over the surface by inverse kinematics. ``skill`` must have been learned on this arm to the end,
     unless ``allow_foreign_skill``. ``out_dir`` holding an earlier run is refused unless
     ``overwrite`` (``--overwrite``). ``force_modulation`` M makes the reference force
     ``force (1 + M sin φ)`` (Fig. 7, ``--force-modulation``), 0 <= M < 1. ``wall_clock`` stamps

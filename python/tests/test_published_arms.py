@@ -49,6 +49,28 @@ def test_run_wipe_on_a_published_arm_holds_the_force() -> None:
     assert m["final"]["contact_fraction"] >= 0.99
 
 
+def test_run_wipe_drives_a_six_joint_arm_by_joint_position() -> None:
+    """``control="joint-position"``: a joint servo, the commands through IK."""
+    path, base, flange = JACO
+    r = perimo.run_wipe(
+        robot=str(path),
+        base_link=base,
+        flange_link=flange,
+        control="joint-position",
+        surface="flat",
+        coach="none",
+        periods=5,
+    )
+    m = r.metrics
+    assert m["final"]["force_mean_error_n"] <= 0.5
+    assert m["final"]["contact_fraction"] >= 0.99
+    with pytest.raises(perimo.InvalidParameterError, match="position-controlled"):
+        perimo.run_wipe(
+            robot=str(path), base_link=base, flange_link=flange, control="joint-position",
+            coach="position-error",
+        )
+
+
 def test_bad_arm_arguments_are_named() -> None:
     path, base, flange = UR5
     with pytest.raises(perimo.InvalidParameterError, match="base_link and flange_link"):
@@ -59,6 +81,8 @@ def test_bad_arm_arguments_are_named() -> None:
         perimo.run_wipe(
             robot=str(path), base_link=base, flange_link=flange, tool_mount=[0, 0, float("nan"), 0, 0, 0]
         )
+    with pytest.raises(perimo.InvalidParameterError, match="torque_impedance, joint_position"):
+        perimo.run_wipe(robot=str(path), base_link=base, flange_link=flange, control="velocity")
     with pytest.raises(perimo.PerimoError, match="no_such_link"):
         perimo.run_wipe(robot=str(path), base_link=base, flange_link="no_such_link")
     with pytest.raises(perimo.PerimoError, match="does-not-exist"):

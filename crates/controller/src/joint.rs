@@ -260,12 +260,17 @@ pub struct JointCommander {
 }
 
 impl JointCommander {
-    /// For `chain` (7 DOF, base to tool).
+    /// For `chain` (base to tool) of 6 or 7 joints; the joint arrays of
+    /// [`JointCommander::solve`] are [`crate::MAX_JOINTS`] long, a 6-joint
+    /// arm's in the first six (the seventh is 0).
     pub fn new(chain: Chain) -> Result<Self, ConfigError> {
-        if chain.dof() != 7 {
+        if !(6..=crate::MAX_JOINTS).contains(&chain.dof()) {
             return Err(ConfigError::new(
                 "robot",
-                format!("expected a 7-DOF chain, got {}", chain.dof()),
+                format!(
+                    "joint-position control needs a chain of 6 or 7 joints, got {}",
+                    chain.dof()
+                ),
             ));
         }
         let ws = chain.workspace();
@@ -288,12 +293,13 @@ impl JointCommander {
     /// the joint limits).
     pub fn solve(&mut self, cmd: &CartesianCommand, q_now: &[f64; 7]) -> [f64; 7] {
         let target = target_pose(&cmd.position, cmd.orientation);
+        let n = self.chain.dof();
         match self.chain.inverse_kinematics(
             &target,
-            q_now,
+            &q_now[..n],
             &self.options,
             &mut self.ws,
-            &mut self.q,
+            &mut self.q[..n],
         ) {
             Ok(_) | Err(perimo_adapt::AdaptError::IkNotConverged { .. }) => self.q,
             Err(_) => *q_now,

@@ -180,11 +180,12 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
         flange_link=None,
         tool_mount=None,
         package_dirs=Vec::new(),
+        control=None,
     ),
     text_signature = "(robot='kuka-lwr4', surface='tilted:10', method='change-reference', \
         force=6.0, periods=15, coach='force', rate=500.0, seed=1, out_dir=None, skill=None, \
         allow_foreign_skill=False, overwrite=False, force_modulation=0.0, wall_clock=False, \
-        base_link=None, flange_link=None, tool_mount=None, package_dirs=[])"
+        base_link=None, flange_link=None, tool_mount=None, package_dirs=[], control=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn run_wipe(
@@ -208,6 +209,7 @@ pub fn run_wipe(
     flange_link: Option<String>,
     tool_mount: Option<[f64; 6]>,
     package_dirs: Vec<PathBuf>,
+    control: Option<String>,
 ) -> Result<PyWipeResult> {
     let mount = tool_mount.map(|m| m.map(|v| v.to_string()).join(" "));
     let robot = perimo_runtime::robot_of(&perimo_runtime::RobotArgs {
@@ -216,6 +218,7 @@ pub fn run_wipe(
         flange_link: flange_link.as_deref(),
         tool_mount: mount.as_deref(),
         package_dirs: &package_dirs,
+        control: control.as_deref(),
     })
     .map_err(|e| Error::Param(format!("invalid `robot`: {}", e.replace('-', "_"))))?;
     let surface = parsed(surface.parse::<SurfaceSpec>(), "surface")?;

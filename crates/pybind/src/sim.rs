@@ -453,15 +453,18 @@ impl Record {
 
 fn control_from(obj: &Bound<'_, PyAny>, robot: RobotModel) -> Result<ControlMode> {
     if let Ok(name) = obj.extract::<String>() {
-        return match name.as_str() {
-            "default" => Ok(robot.default_control_mode()),
-            "joint_position" => Ok(ControlMode::default_joint_position()),
-            "torque_impedance" => Ok(ControlMode::default_torque_impedance()),
-            other => Err(Error::Param(format!(
-                "unknown control `{other}`, expected default, joint_position, \
-                 torque_impedance, or a dict such as {{'JointPosition': {{...}}}}"
-            ))),
-        };
+        if name == "default" {
+            return Ok(robot.default_control_mode());
+        }
+        return name
+            .parse::<perimo_sim::ArmControl>()
+            .map(perimo_sim::ArmControl::mode)
+            .map_err(|_| {
+                Error::Param(format!(
+                    "unknown control `{name}`, expected default, joint_position, \
+                     torque_impedance, or a dict such as {{'JointPosition': {{...}}}}"
+                ))
+            });
     }
     from_json_value(to_value(obj, "control")?, "control")
 }

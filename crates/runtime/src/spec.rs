@@ -228,6 +228,53 @@ mod tests {
             assert!(e.contains(says), "{bad}: {e}");
         }
     }
+
+    /// `control` reaches the arm's spec in either spelling; it is refused
+    /// with a preset (whose mode is the paper's) and when it names no mode.
+    #[test]
+    fn an_arm_s_control_mode_is_parsed_once() {
+        let args = |control| RobotArgs {
+            robot: "arm.urdf",
+            base_link: Some("base"),
+            flange_link: Some("tool0"),
+            tool_mount: None,
+            package_dirs: &[],
+            control,
+        };
+        for (given, want) in [
+            (None, perimo_sim::ArmControl::TorqueImpedance),
+            (
+                Some("joint-position"),
+                perimo_sim::ArmControl::JointPosition,
+            ),
+            (
+                Some("joint_position"),
+                perimo_sim::ArmControl::JointPosition,
+            ),
+            (
+                Some("torque-impedance"),
+                perimo_sim::ArmControl::TorqueImpedance,
+            ),
+        ] {
+            let Ok(perimo_sim::Robot::Urdf(spec)) = robot_of(&args(given)) else {
+                panic!("{given:?}");
+            };
+            assert_eq!(spec.control, want);
+        }
+        let e = robot_of(&args(Some("velocity"))).unwrap_err();
+        assert!(e.contains("torque-impedance, joint-position"), "{e}");
+        let preset = RobotArgs {
+            robot: "armar3",
+            base_link: None,
+            flange_link: None,
+            ..args(Some("joint-position"))
+        };
+        assert!(
+            robot_of(&preset)
+                .unwrap_err()
+                .contains("control is for an arm")
+        );
+    }
 }
 
 /// How a user names an arm (`perimo wipe --robot`, `run_wipe(robot=...)`):
@@ -244,6 +291,8 @@ pub struct RobotArgs<'a> {
     pub tool_mount: Option<&'a str>,
     /// Where `package://` meshes are looked up.
     pub package_dirs: &'a [std::path::PathBuf],
+    /// How the arm is driven: `torque-impedance` or `joint-position`.
+    pub control: Option<&'a str>,
 }
 
 /// The arm `a` names.
@@ -257,6 +306,7 @@ pub fn robot_of(a: &RobotArgs) -> Result<perimo_sim::Robot, String> {
         ("flange-link", a.flange_link.is_some()),
         ("tool-mount", a.tool_mount.is_some()),
         ("package-dir", !a.package_dirs.is_empty()),
+        ("control", a.control.is_some()),
     ];
     if let Ok(m) = a.robot.parse::<perimo_sim::RobotModel>() {
         if let Some((opt, _)) = urdf_only.iter().find(|(_, given)| *given) {
@@ -303,5 +353,8 @@ pub fn robot_of(a: &RobotArgs) -> Result<perimo_sim::Robot, String> {
         spec.tool_mount = m;
     }
     spec.package_dirs = a.package_dirs.to_vec();
+    if let Some(c) = a.control {
+        spec.control = c.parse()?;
+    }
     Ok(spec.into())
 }

@@ -55,6 +55,60 @@ impl ControlMode {
     }
 }
 
+/// How an arm from its URDF is driven: the kind of [`ControlMode`], with
+/// its default gains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArmControl {
+    /// Joint torques with a Cartesian impedance at the tool
+    /// ([`ControlMode::default_torque_impedance`]).
+    #[default]
+    TorqueImpedance,
+    /// A stiff joint position servo
+    /// ([`ControlMode::default_joint_position`]).
+    JointPosition,
+}
+
+impl ArmControl {
+    /// The name in configuration files and on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            ArmControl::TorqueImpedance => "torque-impedance",
+            ArmControl::JointPosition => "joint-position",
+        }
+    }
+
+    /// The control mode, with the default gains.
+    #[must_use]
+    pub fn mode(self) -> ControlMode {
+        match self {
+            ArmControl::TorqueImpedance => ControlMode::default_torque_impedance(),
+            ArmControl::JointPosition => ControlMode::default_joint_position(),
+        }
+    }
+}
+
+impl std::fmt::Display for ArmControl {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ArmControl {
+    type Err = String;
+    /// `torque-impedance` or `joint-position` (`_` for `-` too).
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.replace('_', "-").as_str() {
+            "torque-impedance" => Ok(ArmControl::TorqueImpedance),
+            "joint-position" => Ok(ArmControl::JointPosition),
+            _ => Err(format!(
+                "control `{s}` is not one of torque-impedance, joint-position"
+            )),
+        }
+    }
+}
+
 /// The compliant sponge on the tool: a prismatic spring–damper along the
 /// tool axis at `sponge_joint`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -56,7 +56,7 @@ mod robot;
 mod surface;
 mod world;
 
-pub use config::{ControlMode, SensorParams, SimConfig, SpongeParams};
+pub use config::{ArmControl, ControlMode, SensorParams, SimConfig, SpongeParams};
 pub use error::SimError;
 pub use human::{
     Demonstrator, GestureCoach, GestureSegment, MarkerHand, PushCoach, PushPulse, Recording,

@@ -78,8 +78,8 @@ pub struct RobotSection {
     /// Seed of the simulator's sensor noise (driver = simulator only).
     pub seed: u64,
     /// An arm from its URDF instead of `model` (`[robot.arm]`: `urdf_path`,
-    /// `base_link`, `flange_link`, optionally `tool_mount` and
-    /// `package_dirs`; see the README's "Your own arm").
+    /// `base_link`, `flange_link`, optionally `tool_mount`, `package_dirs`
+    /// and `control`; see the README's "Your own arm").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub arm: Option<perimo_sim::ArmSpec>,
 }

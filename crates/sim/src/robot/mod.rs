@@ -8,7 +8,7 @@ pub(crate) mod urdf;
 
 use std::path::{Path, PathBuf};
 
-use crate::config::ControlMode;
+use crate::config::{ArmControl, ControlMode};
 
 pub use kinematics::{ArmKinematics, ToolFrames};
 pub use placement::{PATTERN_HALF_EXTENT_M, Placement};
@@ -244,6 +244,10 @@ pub struct ArmSpec {
     /// (besides `ROS_PACKAGE_PATH` and the directories above the URDF).
     #[serde(default)]
     pub package_dirs: Vec<PathBuf>,
+    /// How the arm is driven: torque with a Cartesian impedance (default),
+    /// or a joint position servo (the commands then go through IK).
+    #[serde(default)]
+    pub control: ArmControl,
 }
 
 impl ArmSpec {
@@ -256,6 +260,7 @@ impl ArmSpec {
             flange_link: flange_link.to_string(),
             tool_mount: [0.0; 6],
             package_dirs: Vec::new(),
+            control: ArmControl::default(),
         }
     }
 }
@@ -332,13 +337,13 @@ impl Robot {
         }
     }
 
-    /// A preset's control mode in the paper; torque with Cartesian
-    /// impedance for an arm from its URDF.
+    /// A preset's control mode in the paper; an arm from its URDF's
+    /// [`ArmSpec::control`].
     #[must_use]
     pub fn default_control_mode(&self) -> ControlMode {
         match self {
             Robot::Preset(m) => m.default_control_mode(),
-            Robot::Urdf(_) => ControlMode::default_torque_impedance(),
+            Robot::Urdf(s) => s.control.mode(),
         }
     }
 }
