@@ -11,7 +11,7 @@ use perimo_controller::{
     Controller, ControllerConfig, Feedback, Inputs, MotionSpace, Output, Phase,
 };
 use perimo_runtime::SurfaceSpec;
-use perimo_runtime::bridge::sim_config;
+use perimo_runtime::bridge::{sim_config, sim_config_for};
 use perimo_sim::{Command, Demonstrator, ImpedanceCommand, RobotModel, WipingPattern, World};
 use std::f64::consts::TAU;
 
@@ -46,21 +46,23 @@ fn joint_config() -> ControllerConfig {
 }
 
 impl Rig {
-    /// The CB-i (torque controlled, Cartesian impedance to the FK of the
+    /// `robot` (torque controlled, Cartesian impedance to the FK of the
     /// joint DMP), the table 10 cm below the demonstrated wipe.
-    fn learned() -> Self {
-        let robot = RobotModel::Cbi;
-        let mut sc = sim_config(robot, SurfaceSpec::Flat, RATE, 3);
+    fn learned(robot: &perimo_sim::Robot) -> Self {
+        let mut sc = sim_config_for(robot, SurfaceSpec::Flat, RATE, 3).unwrap();
         if let perimo_sim::Surface::Flat { height } = &mut sc.surface {
             *height -= 0.1;
         }
-        let chain = Chain::from_urdf_file(sc.urdf(), "base_link", "tool_tip").unwrap();
+        let centre = match robot {
+            perimo_sim::Robot::Preset(m) => m.nominal_wiping_center(),
+            perimo_sim::Robot::Urdf(_) => sc.wiping_center.unwrap(),
+        };
         let mut world = World::new(sc).unwrap();
+        let chain = world.arm().tool_chain().unwrap();
         let mut c = Controller::new(joint_config())
             .unwrap()
             .with_kinematics(chain.clone())
             .unwrap();
-        let centre = robot.nominal_wiping_center();
         let mut demo = Demonstrator::new(
             WipingPattern::LeftRight,
             [centre[0], centre[1], centre[2] + 0.03],
@@ -94,7 +96,7 @@ impl Rig {
             );
         }
         assert_eq!(c.phase(), Phase::Reproduce);
-        assert_eq!(c.dmp().dof(), 7);
+        assert_eq!(c.dmp().dof(), chain.dof());
         let mut rig = Self {
             world,
             chain,
@@ -212,7 +214,50 @@ fn dist_xy(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 
 #[test]
 fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
-    let mut rig = Rig::learned();
+    let mut rig = Rig::learned(&RobotModel::Cbi.into());
+    check_joint_space_coaching(&mut rig, "CB-i");
+    // The skill is a 7-DOF joint-space skill that a joint-space controller
+    // loads and a task-space one refuses.
+    let skill = rig.c.skill();
+    assert_eq!(skill.dmp.dof, 7);
+    assert!(Controller::from_skill(joint_config(), &skill).is_ok());
+    let err = Controller::from_skill(ControllerConfig::new(Method::ChangeReference, RATE), &skill)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("7"), "{err}");
+}
+
+/// The same on the 6-joint UR5 from its published URDF: a 6-DOF joint DMP,
+/// and its skill refused by a 7-joint arm.
+#[test]
+fn gesture_coaching_in_joint_space_on_a_six_joint_published_arm() {
+    let ur5 = perimo_test_support::arms::PUBLISHED_ARMS
+        .iter()
+        .find(|a| a.name == "ur5")
+        .unwrap();
+    let robot = perimo_sim::ArmSpec::new(ur5.urdf_path(), ur5.base_link, ur5.flange_link).into();
+    let mut rig = Rig::learned(&robot);
+    assert_eq!(rig.c.dmp().dof(), 6);
+    check_joint_space_coaching(&mut rig, "UR5");
+    let skill = rig.c.skill();
+    assert_eq!(skill.dmp.dof, 6);
+    let cbi = Chain::from_urdf_file(
+        sim_config(RobotModel::Cbi, SurfaceSpec::Flat, RATE, 1).urdf(),
+        "base_link",
+        "tool_tip",
+    )
+    .unwrap();
+    let e = Controller::from_skill(joint_config(), &skill)
+        .unwrap()
+        .with_kinematics(cbi)
+        .unwrap_err();
+    assert!(e.to_string().contains("6 joints, the arm 7"), "{e}");
+}
+
+/// Gesture coaching in joint space: a pull moves its part of the period
+/// towards the hand (and the joint trajectories with it), pointing moves
+/// the centre, the open hand slows the motion while shown.
+fn check_joint_space_coaching(rig: &mut Rig, arm: &str) {
     let before = rig.run(1.0, |_, _| None);
     let omega = rig.c.dmp().frequency();
 
@@ -247,11 +292,11 @@ fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
     let mm: Vec<String> = closer.iter().map(|v| format!("{:.1}", v * 1e3)).collect();
     assert!(
         mean_inside > 0.004,
-        "coached part moved {mean_inside} m towards the hand: {mm:?}"
+        "{arm}: coached part moved {mean_inside} m towards the hand: {mm:?}"
     );
     assert!(
         max_opposite < 0.002,
-        "the opposite part moved {max_opposite} m: {mm:?}"
+        "{arm}: the opposite part moved {max_opposite} m: {mm:?}"
     );
     // The joint trajectories carry the change (eq. (37)).
     let qb = binned(&before, |r| r.2);
@@ -285,23 +330,13 @@ fn gesture_coaching_in_joint_space_on_the_cbi_arm() {
     rig.run(2.0, |_, _| None);
     let back = rig.c.dmp().frequency() / omega;
     eprintln!(
-        "joint space, CB-i: pull {:.1} mm towards the hand inside, {:.2} mm at most opposite; \
+        "joint space, {arm}: pull {:.1} mm towards the hand inside, {:.2} mm at most opposite; \
          largest joint change {dq:.4} rad; centre moved {:.1} mm along y; open hand {slow:.2}, after {back:.3}",
         mean_inside * 1e3,
         max_opposite * 1e3,
         (c1[1] - c0[1]) * 1e3
     );
     assert!((back - 1.0).abs() < 0.03, "frequency ratio after {back}");
-
-    // The skill is a 7-DOF joint-space skill that a joint-space controller
-    // loads and a task-space one refuses.
-    let skill = rig.c.skill();
-    assert_eq!(skill.dmp.dof, 7);
-    assert!(Controller::from_skill(joint_config(), &skill).is_ok());
-    let err = Controller::from_skill(ControllerConfig::new(Method::ChangeReference, RATE), &skill)
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("7"), "{err}");
     let _ = rig.chain.dof();
 }
 
@@ -328,7 +363,7 @@ fn joint_space_without_kinematics_holds_and_says_why() {
     c.step(&fb, &Inputs::default(), &mut out);
     assert_eq!(c.phase(), Phase::Hold);
     assert!(c.hold_reason().unwrap().contains("kinematics"));
-    // A chain that is not a 7-joint arm is refused.
+    // A chain of fewer than 6 joints is refused.
     let two = r#"<robot name="r"><link name="b"/><link name="l"/><link name="t"/>
       <joint name="j1" type="revolute"><parent link="b"/><child link="l"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
       <joint name="j2" type="revolute"><parent link="l"/><child link="t"/><origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
@@ -338,7 +373,7 @@ fn joint_space_without_kinematics_holds_and_says_why() {
         .unwrap()
         .with_kinematics(chain)
         .unwrap_err();
-    assert!(e.to_string().contains("7-DOF"), "{e}");
+    assert!(e.to_string().contains("6 or 7 joints"), "{e}");
 }
 
 /// Tracked hands without a recognised gesture do not coach, in joint space
@@ -346,7 +381,7 @@ fn joint_space_without_kinematics_holds_and_says_why() {
 /// changes the motion by less than 1 mm.
 #[test]
 fn tracked_hands_without_a_gesture_do_not_coach_in_joint_space() {
-    let mut rig = Rig::learned();
+    let mut rig = Rig::learned(&RobotModel::Cbi.into());
     let before = rig.run(1.0, |_, _| None);
     let hand = Rig::hand_behind(&before, 0.1);
     let none = rig.frame(GestureKind::None, [0.0; 3], hand);

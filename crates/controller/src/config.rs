@@ -71,7 +71,8 @@ pub enum MotionSpace {
 }
 
 impl MotionSpace {
-    /// DOFs of the DMP.
+    /// DOFs of the DMP: 3, or in joint space 7 until the arm's kinematics
+    /// give its joint count ([`crate::Controller::with_kinematics`]).
     #[must_use]
     pub fn dof(self) -> usize {
         match self {
@@ -80,6 +81,9 @@ impl MotionSpace {
         }
     }
 }
+
+/// The joint counts joint space takes.
+pub const JOINT_DOFS: std::ops::RangeInclusive<usize> = 6..=7;
 
 /// Damping λ of the pseudo-inverse `Jᵀ(JJᵀ + λ²I)⁻¹` of eq. (37), m.
 pub const JOINT_SPACE_DAMPING: f64 = 0.01;

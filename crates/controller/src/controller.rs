@@ -4,8 +4,8 @@
 use crate::coach::coaching_error;
 use crate::joint::JointSpace;
 use crate::{
-    CartesianCommand, ConfigError, ControllerConfig, Feedback, Inputs, JOINT_SPACE_DAMPING,
-    MotionSpace, Output, Phase, PushCoaching, Transition,
+    CartesianCommand, ConfigError, ControllerConfig, Feedback, Inputs, JOINT_DOFS,
+    JOINT_SPACE_DAMPING, MotionSpace, Output, Phase, PushCoaching, Transition,
 };
 use perimo_adapt::{
     Chain, ForceAdaptation, ForceSample, GestureCoach, GestureKind, IkOptions, JointSpaceMap,
@@ -50,6 +50,12 @@ impl Controller {
         let mut cfg = config;
         cfg.learner.dmp.n_kernels = cfg.n_kernels;
         cfg.learner.dmp.dof = cfg.space.dof();
+        Self::build(cfg)
+    }
+
+    /// The controller of `cfg`, its learner and DMP of
+    /// `cfg.learner.dmp.dof` DOFs.
+    fn build(cfg: ControllerConfig) -> Result<Self, ConfigError> {
         cfg.validate()?;
         let learner = Learner::new(cfg.learner.clone())
             .map_err(|e| ConfigError::new("learner", e.to_string()))?;
@@ -95,21 +101,40 @@ impl Controller {
         })
     }
 
-    /// Gives the controller the arm's kinematics (base to tool, 7 joints),
-    /// which [`MotionSpace::Joint`] needs: inverse kinematics of the
+    /// Gives the controller the arm's kinematics (base to tool, 6 or 7
+    /// joints), which [`MotionSpace::Joint`] needs: inverse kinematics of the
     /// demonstration, forward kinematics of the command, and `J†` of eq. (37).
-    /// A joint-space controller without it holds at its first step; a
-    /// task-space controller ignores it.
+    /// The joint DMP gets one DOF per joint (a controller from a skill: the
+    /// skill's must match). A joint-space controller without it holds at its
+    /// first step; a task-space controller ignores it.
     pub fn with_kinematics(mut self, chain: Chain) -> Result<Self, ConfigError> {
         if self.cfg.space == MotionSpace::Task {
             // The task-space controller commands tool positions: nothing to map.
             return Ok(self);
         }
-        if chain.dof() != 7 {
+        let n = chain.dof();
+        if !JOINT_DOFS.contains(&n) {
             return Err(ConfigError::new(
                 "robot",
-                format!("expected a 7-DOF chain, got {}", chain.dof()),
+                format!("joint space needs a chain of 6 or 7 joints, got {n}"),
             ));
+        }
+        if self.dmp.dof() != n {
+            if self.has_skill {
+                return Err(ConfigError::new(
+                    "skill",
+                    format!(
+                        "the joint-space skill has {} joints, the arm {n}",
+                        self.dmp.dof()
+                    ),
+                ));
+            }
+            // Set-up, not the loop: the learner and the DMP for n joints.
+            let mut cfg = self.cfg.clone();
+            cfg.learner.dmp.dof = n;
+            let fresh = Self::build(cfg)?;
+            (self.learner, self.dmp, self.ilwr) = (fresh.learner, fresh.dmp, fresh.ilwr);
+            self.cfg.learner.dmp.dof = n;
         }
         let ws = chain.workspace();
         let map = JointSpaceMap::new(chain, JOINT_SPACE_DAMPING)
@@ -135,7 +160,12 @@ impl Controller {
     /// A controller that starts from a skill learned earlier (no demonstration).
     pub fn from_skill(config: ControllerConfig, skill: &Skill) -> Result<Self, ConfigError> {
         let mut c = Self::new(config)?;
-        if skill.dmp.dof != c.cfg.space.dof() {
+        let fits = match c.cfg.space {
+            MotionSpace::Task => skill.dmp.dof == c.cfg.space.dof(),
+            // The arm's kinematics, given next, must have as many joints.
+            MotionSpace::Joint => JOINT_DOFS.contains(&skill.dmp.dof),
+        };
+        if !fits {
             return Err(ConfigError::new(
                 "skill",
                 format!(
@@ -144,11 +174,15 @@ impl Controller {
                         MotionSpace::Task => "task-space",
                         MotionSpace::Joint => "joint-space",
                     },
-                    c.cfg.space.dof(),
+                    match c.cfg.space {
+                        MotionSpace::Task => "3",
+                        MotionSpace::Joint => "6 or 7",
+                    },
                     skill.dmp.dof
                 ),
             ));
         }
+        c.cfg.learner.dmp.dof = skill.dmp.dof;
         let dmp = skill
             .to_dmp()
             .map_err(|e| ConfigError::new("skill", e.to_string()))?;
@@ -383,7 +417,7 @@ impl Controller {
                     // the previous sample's, at the start orientation).
                     let start = j.demo_q.unwrap_or(fb.q);
                     if j.solve(&sample, self.orientation, &start) {
-                        let _ = self.learner.update(&j.q_buf, dt);
+                        let _ = self.learner.update(&j.q_buf[..j.dof()], dt);
                         j.demo_q = Some(j.q_buf);
                     }
                 }
@@ -617,7 +651,7 @@ impl Controller {
         let n = self.dmp.dof();
         // Where the arm is: the tool position, or the joint angles.
         let here: &[f64] = if self.joint.is_some() {
-            &fb.q
+            &fb.q[..n]
         } else {
             &fb.tool_position
         };

@@ -33,19 +33,25 @@ fn target_pose(p: &[f64; 3], o: [f64; 4]) -> nalgebra::Isometry3<f64> {
 }
 
 impl JointSpace {
+    /// The arm's joints (the first entries of the joint arrays).
+    pub(crate) fn dof(&self) -> usize {
+        self.map.chain().dof()
+    }
+
     /// IK of the tool position `p` at orientation `o` (`[x, y, z, w]`) from
     /// `start`, into `q_buf`. False if it failed (non-finite input); a
     /// configuration that did not fully converge is kept (the best found
     /// within the joint limits).
     pub(crate) fn solve(&mut self, p: &[f64; 3], o: [f64; 4], start: &[f64; 7]) -> bool {
         let target = target_pose(p, o);
+        let n = self.dof();
         matches!(
             self.map.chain().inverse_kinematics(
                 &target,
-                start,
+                &start[..n],
                 &self.ik,
                 &mut self.ws,
-                &mut self.q_buf,
+                &mut self.q_buf[..n],
             ),
             Ok(_) | Err(perimo_adapt::AdaptError::IkNotConverged { .. })
         )
@@ -108,10 +114,11 @@ impl Controller {
             settled,
         );
         // The command: the DMP's joint angles and their forward kinematics.
+        let n = j.dof();
         let mut qd = [0.0; 7];
-        qd.copy_from_slice(self.dmp.y());
+        qd[..n].copy_from_slice(self.dmp.y());
         out.joint_position = Some(qd);
-        let (p, o) = match j.map.chain().forward_kinematics(&qd, &mut j.ws) {
+        let (p, o) = match j.map.chain().forward_kinematics(&qd[..n], &mut j.ws) {
             Ok(t) => {
                 let r = t.rotation.quaternion();
                 (
@@ -188,9 +195,14 @@ impl JointSpace {
             GestureKind::OneFingerPoint if g.target.iter().all(|v| v.is_finite()) => {
                 // The joint goal whose tool position is the target in the
                 // selected directions (the others keep the goal's).
+                let n = self.dof();
                 let mut start = [0.0; 7];
-                start.copy_from_slice(dmp.goal());
-                if let Ok(tip) = self.map.chain().forward_kinematics(&start, &mut self.ws) {
+                start[..n].copy_from_slice(dmp.goal());
+                if let Ok(tip) = self
+                    .map
+                    .chain()
+                    .forward_kinematics(&start[..n], &mut self.ws)
+                {
                     let mut p = [tip.translation.x, tip.translation.y, tip.translation.z];
                     for (k, sel) in cfg.gesture.goal_selection.iter().enumerate() {
                         if *sel && k < 3 {
@@ -198,7 +210,7 @@ impl JointSpace {
                         }
                     }
                     if self.solve(&p, orientation, &start) {
-                        let _ = dmp.set_goal(&self.q_buf);
+                        let _ = dmp.set_goal(&self.q_buf[..n]);
                     }
                 }
                 ([0.0; 3], true)
@@ -226,25 +238,26 @@ impl JointSpace {
         settled: bool,
     ) {
         // Eq. (37): C_q = J† C_y, for the coupling and for the learning error.
-        let ok = self.map.map(q, c_y, &mut self.c_q).is_ok()
-            && self.map.map(q, err, &mut self.e_q).is_ok();
+        let n = self.dof();
+        let ok = self.map.map(&q[..n], c_y, &mut self.c_q[..n]).is_ok()
+            && self.map.map(&q[..n], err, &mut self.e_q[..n]).is_ok();
         if !ok {
             self.c_q = [0.0; 7];
             self.e_q = [0.0; 7];
         }
-        let _ = dmp.step(dt, &self.c_q);
+        let _ = dmp.step(dt, &self.c_q[..n]);
         if !settled {
             let mut y = [0.0; 7];
             let mut yd = [0.0; 7];
             let mut ydd = [0.0; 7];
-            for k in 0..7 {
+            for k in 0..n {
                 y[k] = dmp.y()[k];
                 yd[k] = dmp.velocity(k);
                 ydd[k] = dmp.acceleration(k);
             }
-            let _ = ilwr.update_imitation(dmp, &y, &yd, &ydd);
-        } else if self.e_q.iter().any(|e| *e != 0.0) {
-            let _ = apply_coaching(dmp, ilwr, &self.e_q);
+            let _ = ilwr.update_imitation(dmp, &y[..n], &yd[..n], &ydd[..n]);
+        } else if self.e_q[..n].iter().any(|e| *e != 0.0) {
+            let _ = apply_coaching(dmp, ilwr, &self.e_q[..n]);
         }
     }
 }

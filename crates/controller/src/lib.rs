@@ -13,7 +13,7 @@
 //! By default ([`MotionSpace::Task`]) the DMP is 3-DOF, on the tool position
 //! in the robot's base frame; the tool keeps the orientation it had when the
 //! controller started (pointing down). In [`MotionSpace::Joint`] the DMP
-//! encodes the arm's 7 joint angles (§4.3): the demonstration's tool
+//! encodes the arm's 6 or 7 joint angles (§4.3): the demonstration's tool
 //! positions are turned into joint angles by inverse kinematics (as if the
 //! arm had been guided kinesthetically), and the coach's task-space coupling
 //! and coaching errors reach the joint DMP through the damped pseudo-inverse
@@ -43,7 +43,7 @@ pub mod phase;
 pub mod rtqueue;
 
 pub use config::{
-    ConfigError, ControllerConfig, JOINT_SPACE_DAMPING, KERNEL_NEIGHBOUR_OVERLAP,
+    ConfigError, ControllerConfig, JOINT_DOFS, JOINT_SPACE_DAMPING, KERNEL_NEIGHBOUR_OVERLAP,
     MAX_FORCE_TARGET_N, MAX_STIFFNESS_N_PER_M, MAX_STIFFNESS_NM_PER_RAD, MotionSpace, PushCoaching,
     RATE_RANGE_HZ, kernel_width_range,
 };
