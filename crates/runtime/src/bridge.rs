@@ -129,11 +129,12 @@ pub fn sim_command(out: &Output, joints: Option<&mut JointCommander>, q: &[f64; 
 /// A driver's command message for a controller's output, as
 /// [`sim_command`] decides it: joint positions for a position-controlled
 /// arm, a Cartesian impedance target (stiffness clamped to what a message
-/// may carry) otherwise.
+/// may carry) otherwise; for an arm of `dof` joints.
 pub fn command_msg(
     out: &Output,
     joints: Option<&mut JointCommander>,
     q: &[f64; 7],
+    dof: u32,
     now_ns: u64,
     sequence: u64,
 ) -> RobotCommandMsg {
@@ -141,7 +142,7 @@ pub fn command_msg(
     let mut m = RobotCommandMsg {
         timestamp_ns: now_ns,
         sequence,
-        dof: 7,
+        dof,
         target_position: cmd.position,
         target_orientation: cmd.orientation,
         ..RobotCommandMsg::default()
@@ -192,7 +193,7 @@ mod tests {
             command: cmd,
             ..Output::default()
         };
-        let m = command_msg(&out, None, &[0.0; 7], 1_000, 3);
+        let m = command_msg(&out, None, &[0.0; 7], 7, 1_000, 3);
         m.validate(1_000, 1_000_000).unwrap();
         assert_eq!(m.mode, CommandMode::CartesianImpedance as u32);
         assert_eq!(m.stiffness, [STIFFNESS_LIMIT; 6]);

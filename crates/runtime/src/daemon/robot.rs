@@ -71,16 +71,20 @@ impl Robot {
                     ext.last = Some(m);
                     ext.last_ns = now;
                 }
+                let n = ext.chain.dof();
                 match ext.last {
+                    Some(m) if m.dof as usize != n => {
+                        // A driver of another arm: its joints mean nothing here.
+                        controller.hold("robot driver's joint count is not the arm's", out);
+                        None
+                    }
                     Some(m) if now.saturating_sub(ext.last_ns) <= timeout_ns => {
                         let q = joints_of(&m.q, m.dof);
                         // Tool velocity: the first three rows of J(q) q̇.
                         let mut v = [0.0; 3];
-                        if m.dof as usize >= MAX_JOINTS
-                            && let Ok(j) = ext.chain.jacobian(&q, &mut ext.ws)
-                        {
+                        if let Ok(j) = ext.chain.jacobian(&q[..n], &mut ext.ws) {
                             for (r, vr) in v.iter_mut().enumerate() {
-                                *vr = (0..MAX_JOINTS).map(|i| j[(r, i)] * m.qd[i]).sum();
+                                *vr = (0..n).map(|i| j[(r, i)] * m.qd[i]).sum();
                             }
                         }
                         Some((feedback_from_msg(t, &m, v), joints_of(&m.qd, m.dof)))
@@ -114,7 +118,8 @@ impl Robot {
             }
             Robot::External(ext) => {
                 if let Some(st) = &ext.last {
-                    let msg = command_msg(out, joints, &st.q, now, ext.seq);
+                    let dof = ext.chain.dof() as u32;
+                    let msg = command_msg(out, joints, &st.q, dof, now, ext.seq);
                     ext.seq += 1;
                     let _ = ext.cmd.publish(&msg);
                 }
