@@ -519,6 +519,7 @@ mod tests {
             "robot.arm.flange_link",
             "robot.arm.tool_mount",
             "robot.arm.package_dirs",
+            "robot.arm.control",
         ];
         for (key, _) in &documented {
             assert!(
