@@ -498,6 +498,15 @@ fn robot_arm_table_names_an_arm_from_its_urdf() {
     let cfg = DaemonConfig::from_toml_str(&table(jaco.flange_link)).expect("valid");
     assert!(matches!(cfg.robot.robot(), perimo_sim::Robot::Urdf(_)));
     assert_eq!(cfg.robot.robot().name(), "kinova");
+    let servo = format!("{}control = \"joint-position\"\n", table(jaco.flange_link));
+    let cfg = DaemonConfig::from_toml_str(&servo).expect("valid");
+    assert!(matches!(
+        cfg.robot.robot().default_control_mode(),
+        perimo_sim::ControlMode::JointPosition { .. }
+    ));
+    let bad = format!("{}control = \"velocity\"\n", table(jaco.flange_link));
+    let e = DaemonConfig::from_toml_str(&bad).unwrap_err();
+    assert!(e.to_string().contains("control"), "{e}");
     let e = DaemonConfig::from_toml_str(&table("no_such_flange")).unwrap_err();
     assert!(e.to_string().contains("no_such_flange"), "{e}");
     let path = std::env::temp_dir().join(format!("perimo-arm-{}.toml", std::process::id()));
