@@ -308,19 +308,40 @@ fn check_joint_space_coaching(rig: &mut Rig, arm: &str) {
         .fold(0.0f64, f64::max);
     assert!(dq > 0.005, "largest joint change {dq} rad");
 
-    // Point with one finger to a centre 5 cm along +y.
+    // Point with one finger to a centre 5 cm along +y: the joint goal
+    // becomes the IK of the target (its tool position is the target in x,
+    // y), and the path moves with its goal. (The path's mean is not its
+    // goal's tool position, the kinematics being nonlinear, so the path
+    // moves by the goal's shift, not by exactly 5 cm.)
+    let goal_tip = |rig: &Rig| {
+        let mut ws = rig.chain.workspace();
+        let t = rig
+            .chain
+            .forward_kinematics(rig.c.dmp().goal(), &mut ws)
+            .unwrap();
+        [t.translation.x, t.translation.y, t.translation.z]
+    };
     let c0: [f64; 3] = mean(&after);
+    let g0 = goal_tip(rig);
     let target = [c0[0], c0[1] + 0.05, c0[2]];
     let point = rig.frame(GestureKind::OneFingerPoint, target, hand);
     rig.run(3.0, |_, _| Some(point));
     rig.run(1.0, |_, _| None);
     let moved = rig.run(1.0, |_, _| None);
     let c1 = mean(&moved);
+    let g1 = goal_tip(rig);
     assert!(
-        (c1[1] - c0[1] - 0.05).abs() < 0.01,
-        "centre {c0:?} -> {c1:?}"
+        dist_xy(&g1, &target) < 0.005,
+        "{arm}: goal at {g1:?}, target {target:?}"
     );
-    assert!((c1[0] - c0[0]).abs() < 0.01, "centre {c0:?} -> {c1:?}");
+    for k in 0..2 {
+        let (path, goal) = (c1[k] - c0[k], g1[k] - g0[k]);
+        assert!(
+            (path - goal).abs() < 0.01,
+            "{arm}: axis {k}: the path moved {path} m, its goal {goal} m"
+        );
+    }
+    assert!(c1[1] - c0[1] > 0.03, "centre {c0:?} -> {c1:?}");
 
     // The open hand halves the frequency while shown; it comes back.
     let open = rig.frame(GestureKind::OpenHand, [0.0; 3], hand);

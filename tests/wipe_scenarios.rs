@@ -134,7 +134,10 @@ fn the_three_methods_on_the_tilted_surface() {
         CoachSpec::None,
     );
     check_force(&direct, 0.7, 1.0);
-    assert!(derived.metrics.final_.force_rms_error_n < direct.metrics.final_.force_rms_error_n);
+    // Which of the two is lower after 15 periods depends on how fast each
+    // learns (at λ = 0.998 Direct's 0.16 N RMS is below Derived's 0.32 N);
+    // Table 1's claim, that Derived cancels the error and Direct keeps a
+    // residual, is a steady-state one: crates/adapt/tests/fig2_experiment.rs.
 }
 
 /// Direct learns the force error period after period (iterative learning):
@@ -781,14 +784,7 @@ fn published_arms_wipe_flat_tilted_and_curved_surfaces() {
             let mut sc = Scenario::new(robot.clone(), surface, Method::ChangeReference);
             sc.coach = coach;
             let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{} {surface}: {e}", a.name));
-            // The UR5 on the tilted table is still converging after 15
-            // periods (0.62 N): the known gap of issue 15, not a pass.
-            let mean = if a.name == "ur5" && matches!(surface, SurfaceSpec::Tilted { .. }) {
-                0.7
-            } else {
-                0.5
-            };
-            check_force(&r, mean, 1.0);
+            check_force(&r, 0.5, 1.0);
             assert_eq!(
                 r.metrics.robot,
                 a.file.rsplit('/').next().unwrap().trim_end_matches(".urdf")

@@ -165,7 +165,7 @@ impl ControllerConfig {
             space: MotionSpace::Task,
             n_kernels: 40,
             learner,
-            adaptation_forgetting_factor: 0.999,
+            adaptation_forgetting_factor: 0.998,
             force_target_n: 6.0,
             force_modulation: 0.0,
             adaptation,
