@@ -669,6 +669,22 @@ impl PeriodicDmp {
         Ok(())
     }
 
+    /// The goal, amplitude and frequency the DMP runs towards (the
+    /// targets of its modulation).
+    pub(crate) fn targets(&self) -> (&[f64], &[f64], f64) {
+        (&self.goal_target, &self.amplitude_target, self.omega_target)
+    }
+
+    /// The targets of [`PeriodicDmp::targets`], to set (finite, amplitude
+    /// and frequency positive: the caller's values came from a DMP).
+    pub(crate) fn targets_mut(&mut self) -> (&mut [f64], &mut [f64], &mut f64) {
+        (
+            &mut self.goal_target,
+            &mut self.amplitude_target,
+            &mut self.omega_target,
+        )
+    }
+
     /// The weights of one DOF.
     #[must_use]
     pub fn weights_of(&self, dof: usize) -> &[f64] {

@@ -8,6 +8,8 @@
 //!   with a generic error-signal entry point for adaptation and coaching.
 //! - [`Learner`] / [`learn_offline`]: learning from a demonstration, streaming or recorded.
 //! - [`Skill`]: the result, saved and loaded as versioned JSON.
+//! - [`Pattern`]: a DMP's motion pattern kept aside and put back (Fig. 10's
+//!   return to the original pattern after coaching).
 //!
 //! Everything called once per control cycle ([`PeriodicDmp::step`],
 //! [`Ilwr::update_imitation`], [`Ilwr::update_with_error`],
@@ -24,6 +26,7 @@ pub mod ilwr;
 pub mod kernels;
 pub mod learn;
 pub mod oscillator;
+pub mod pattern;
 pub mod skill;
 
 pub use dmp::{DmpConfig, PeriodicDmp};
@@ -35,4 +38,5 @@ pub use learn::{
     learn_offline,
 };
 pub use oscillator::{AdaptiveOscillator, OscillatorConfig};
+pub use pattern::Pattern;
 pub use skill::{Origin, SKILL_FORMAT, SKILL_VERSION, Skill};
