@@ -1,6 +1,7 @@
 //! The controller's step allocates nothing, in every phase: a counting global
 //! allocator (installed in `main.rs`) watches, on this test's thread, the demonstration, the reproduction, seeking, adapting
-//! and coaching (gestures, pushes, markers) against a simple elastic table.
+//! and coaching (gestures, pushes, markers) against a simple elastic table,
+//! and so does a restore of the original pattern between two steps.
 
 use perimo_adapt::{GestureFrame, GestureKind, Method};
 use perimo_controller::{Controller, ControllerConfig, Feedback, Inputs, Output, Phase};
@@ -64,11 +65,22 @@ fn every_phase_of_the_control_step_allocates_nothing() {
     };
     // Every step is counted, from the first one of a fresh controller
     // (construction allocates; stepping must not, in any phase).
+    let mut restores = 0;
     for k in 0..200_000 {
         let ((), n) = count(|| step(k, &mut c, &mut out));
         seen.insert(c.phase());
         if n > 0 {
             *alloc_in.entry(c.phase()).or_insert(0u64) += n;
+        }
+        // The coach restores the original pattern now and then (Fig. 10),
+        // between two steps as a daemon does.
+        if matches!(c.phase(), Phase::Adapt | Phase::Coach) && k % 1700 == 0 {
+            let (restored, n) = count(|| c.restore_original());
+            assert!(restored);
+            restores += 1;
+            if n > 0 {
+                *alloc_in.entry(c.phase()).or_insert(0u64) += n;
+            }
         }
         if c.adapted_periods() > 12 {
             break;
@@ -81,6 +93,7 @@ fn every_phase_of_the_control_step_allocates_nothing() {
         "{seen:?}"
     );
     assert!(seen.contains(&Phase::Coach), "coaching never ran: {seen:?}");
+    assert!(restores >= 2, "restored {restores} times");
     assert!(alloc_in.is_empty(), "allocations per phase: {alloc_in:?}");
 }
 
@@ -133,6 +146,7 @@ fn the_joint_space_step_allocates_nothing() {
     let mut prev = p0;
     let mut seen = std::collections::BTreeSet::new();
     let mut allocs = 0u64;
+    let mut restores = 0;
     for k in 0..40_000usize {
         let t = (k + 1) as f64 * dt;
         let (p, o) = tip(&q, &mut ws);
@@ -164,6 +178,12 @@ fn the_joint_space_step_allocates_nothing() {
         };
         allocs += count(|| c.step(&fb, &inputs, &mut out)).1;
         seen.insert(c.phase());
+        if coach && k % 1900 == 0 {
+            let (restored, n) = count(|| c.restore_original());
+            assert!(restored);
+            restores += 1;
+            allocs += n;
+        }
         if let Some(qc) = out.joint_position {
             q = qc;
         }
@@ -175,5 +195,9 @@ fn the_joint_space_step_allocates_nothing() {
             && seen.contains(&Phase::Coach),
         "{seen:?}"
     );
-    assert_eq!(allocs, 0, "allocations in the joint-space steps");
+    assert!(restores >= 2, "restored {restores} times");
+    assert_eq!(
+        allocs, 0,
+        "allocations in the joint-space steps and restores"
+    );
 }

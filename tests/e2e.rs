@@ -15,6 +15,7 @@ mod support;
 mod cli_exits;
 mod config_file;
 mod controller_alloc;
+mod controller_restore;
 mod controller_safety;
 mod fault_sim;
 mod fuzz_config_skill;

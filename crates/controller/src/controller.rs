@@ -10,7 +10,7 @@ use perimo_adapt::{
     Chain, ForceAdaptation, ForceSample, GestureCoach, GestureKind, IkOptions, JointSpaceMap,
     apply_coaching,
 };
-use perimo_dmp::{Ilwr, IlwrConfig, Learner, PeriodicDmp, Skill};
+use perimo_dmp::{Ilwr, IlwrConfig, Learner, Pattern, PeriodicDmp, Skill};
 
 /// The controller. Construct with [`Controller::new`], call [`Controller::step`]
 /// once per cycle; nothing allocates after construction.
@@ -41,6 +41,12 @@ pub struct Controller {
     pub(crate) feedback_enabled: bool,
     pub(crate) hold_reason: Option<&'static str>,
     pub(crate) joint: Option<Box<JointSpace>>,
+    /// The original pattern (see [`Controller::restore_original`]), sized
+    /// at construction; valid once `has_original`, final once
+    /// `original_fixed` (coaching became possible).
+    pub(crate) original: Pattern,
+    pub(crate) has_original: bool,
+    pub(crate) original_fixed: bool,
 }
 
 impl Controller {
@@ -67,6 +73,9 @@ impl Controller {
         let gesture = GestureCoach::new(cfg.gesture.clone(), 3)
             .map_err(|e| ConfigError::new("gesture", e.to_string()))?;
         Ok(Self {
+            original: Pattern::of(&dmp),
+            has_original: false,
+            original_fixed: false,
             dt: 1.0 / cfg.rate_hz,
             phase: Phase::Demonstrate,
             time: 0.0,
@@ -159,6 +168,7 @@ impl Controller {
             },
         )
         .map_err(|e| ConfigError::new("skill", e.to_string()))?;
+        c.original = Pattern::of(&dmp);
         c.dmp = dmp;
         c.phase = Phase::Reproduce;
         c.has_skill = true;
@@ -217,6 +227,46 @@ impl Controller {
     #[must_use]
     pub fn hold_reason(&self) -> Option<&'static str> {
         self.hold_reason
+    }
+
+    /// Switches the motion back to its original pattern, as the coach of
+    /// the paper's Fig. 10 does after coaching ("switched back to the
+    /// original motion pattern"). The original is the skill as it was when
+    /// coaching became possible, before any coach: at the first contact in
+    /// task space (the learned or loaded skill, after the free-space
+    /// reproduction and the approach), when the reproduction has settled
+    /// in joint space; until then, the skill as it started to run. Only the DOFs that
+    /// coaching changes are restored: in task space those the force law does
+    /// not adapt (`adaptation.selection` false: x and y for a table), so
+    /// that the adaptation to the surface is neither undone nor stopped; in
+    /// joint space every joint. Their weights change at once (the DMP's
+    /// dynamics smooth the motion), their goal, amplitude and the frequency
+    /// glide back with the modulation time constant.
+    ///
+    /// Returns false, changing nothing, while there is no original (before
+    /// the skill runs: demonstrating, or a hold that came first). Copies
+    /// into buffers sized at construction: allocation-free, callable between
+    /// any two steps of a control loop; a later coach's input changes the
+    /// restored motion again.
+    pub fn restore_original(&mut self) -> bool {
+        if !self.has_original {
+            return false;
+        }
+        let n = self.dmp.dof();
+        let mut dofs = [true; crate::MAX_JOINTS];
+        if self.cfg.space == MotionSpace::Task {
+            for (on, adapted) in dofs.iter_mut().zip(&self.cfg.adaptation.selection) {
+                *on = !adapted;
+            }
+        }
+        self.original.restore(&mut self.dmp, &dofs[..n]).is_ok()
+    }
+
+    /// The original pattern that [`Controller::restore_original`] returns
+    /// to, once the skill runs.
+    #[must_use]
+    pub fn original(&self) -> Option<&Pattern> {
+        self.has_original.then_some(&self.original)
     }
 
     /// Switches the force feedback and learning off (or back on): the command
@@ -510,6 +560,7 @@ impl Controller {
                 let contact = status.in_contact;
                 match self.phase {
                     Phase::SeekContact if contact => {
+                        self.fix_original();
                         self.periods_at_adapt = self.dmp.periods();
                         self.no_contact_since = None;
                         self.transition(Phase::Adapt, "contact found", out);
@@ -659,6 +710,19 @@ impl Controller {
         self.reproduce_until = fb.time + self.cfg.reproduce_periods * period;
         self.reproduce_started = true;
         self.has_skill = true;
+        // The original pattern, until coaching becomes possible: the skill
+        // as it starts to run (same sizes: a copy, no allocation).
+        self.has_original = self.original.capture(&self.dmp).is_ok();
+    }
+
+    /// Coaching becomes possible (first contact; in joint space, the
+    /// reproduction settled): the skill as it is now is the original, for
+    /// good (a copy, no allocation).
+    pub(crate) fn fix_original(&mut self) {
+        if self.reproduce_started && !self.original_fixed {
+            self.has_original = self.original.capture(&self.dmp).is_ok();
+            self.original_fixed = true;
+        }
     }
 }
 

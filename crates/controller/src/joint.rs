@@ -67,6 +67,10 @@ impl Controller {
         wrench: &[f64; 6],
         out: &mut Output,
     ) {
+        if fb.time >= self.reproduce_until {
+            // Coaching becomes possible: the original pattern, for good.
+            self.fix_original();
+        }
         let Some(j) = self.joint.as_deref_mut() else {
             return;
         };
