@@ -176,6 +176,15 @@ impl Accepted for MarkersMsg {
     }
 }
 
+impl Accepted for RestoreMsg {
+    fn usable(&self) -> bool {
+        self.reserved0 == 0
+    }
+    fn version(&self) -> u32 {
+        self.version
+    }
+}
+
 impl Accepted for DemoPoseMsg {
     fn usable(&self) -> bool {
         self.reserved0 == 0 && pos_ok(&self.position) && quat_ok(&self.orientation)
@@ -323,6 +332,7 @@ proptest! {
     fn random_bytes_as_any_message_never_panic(bytes in prop::collection::vec(any::<u8>(), 240)) {
         check(&from_bytes::<GestureMsg>(&bytes[..size_of::<GestureMsg>()]))?;
         check(&from_bytes::<MarkersMsg>(&bytes[..size_of::<MarkersMsg>()]))?;
+        check(&from_bytes::<RestoreMsg>(&bytes[..size_of::<RestoreMsg>()]))?;
         check(&from_bytes::<DemoPoseMsg>(&bytes[..size_of::<DemoPoseMsg>()]))?;
         check(&from_bytes::<StateMsg>(&bytes[..size_of::<StateMsg>()]))?;
         check(&from_bytes::<RobotStateMsg>(&bytes[..size_of::<RobotStateMsg>()]))?;
@@ -342,6 +352,7 @@ proptest! {
         let ts = NOW - MAX_AGE + ahead;
         check(&header::<GestureMsg>(&bytes, ts))?;
         check(&header::<MarkersMsg>(&bytes, ts))?;
+        check(&header::<RestoreMsg>(&bytes, ts))?;
         check(&header::<DemoPoseMsg>(&bytes, ts))?;
         check(&header::<StateMsg>(&bytes, ts))?;
         check(&header::<RobotStateMsg>(&bytes, ts))?;
@@ -353,6 +364,7 @@ proptest! {
         let hit = |b: Vec<u8>| mutate(b, &f, &w, &u);
         check(&from_bytes::<GestureMsg>(&hit(to_bytes(&gesture(NOW)))))?;
         check(&from_bytes::<MarkersMsg>(&hit(to_bytes(&markers(NOW)))))?;
+        check(&from_bytes::<RestoreMsg>(&hit(to_bytes(&RestoreMsg { timestamp_ns: NOW, sequence: 7, ..RestoreMsg::default() }))))?;
         check(&from_bytes::<DemoPoseMsg>(&hit(to_bytes(&demo(NOW)))))?;
         check(&from_bytes::<StateMsg>(&hit(to_bytes(&state(NOW)))))?;
         check(&from_bytes::<RobotStateMsg>(&hit(to_bytes(&robot_state(NOW)))))?;

@@ -66,6 +66,7 @@ fn python_ctypes_layouts_equal_the_rust_layouts() {
         [
             ("GestureMsg", 144),
             ("MarkersMsg", 208),
+            ("RestoreMsg", 24),
             ("DemoPoseMsg", 80),
             ("StateMsg", 144),
             ("RobotStateMsg", 240),

@@ -156,6 +156,19 @@ class MarkersMsg(_Msg):
     ]
 
 
+class RestoreMsg(_Msg):
+    """The coach's request to switch the motion back to its original pattern
+    (``perimo/coach/restore``, the paper's Fig. 10); one message, one restore."""
+
+    SERVICE = "coach/restore"
+    _fields_ = [
+        ("version", _u32),
+        ("reserved0", _u32),
+        ("timestamp_ns", _u64),
+        ("sequence", _u64),
+    ]
+
+
 class DemoPoseMsg(_Msg):
     """Demonstrated tool pose from motion capture (``perimo/demo/pose``)."""
 
@@ -226,7 +239,15 @@ class RobotCommandMsg(_Msg):
     ]
 
 
-ALL_MESSAGES = (GestureMsg, MarkersMsg, DemoPoseMsg, StateMsg, RobotStateMsg, RobotCommandMsg)
+ALL_MESSAGES = (
+    GestureMsg,
+    MarkersMsg,
+    RestoreMsg,
+    DemoPoseMsg,
+    StateMsg,
+    RobotStateMsg,
+    RobotCommandMsg,
+)
 
 
 def service_name(cls, prefix: str = DEFAULT_PREFIX) -> str:

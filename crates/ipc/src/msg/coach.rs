@@ -1,4 +1,5 @@
-//! The coach's and demonstrator's messages: gestures, markers, demonstration poses.
+//! The coach's and demonstrator's messages: gestures, markers, the return
+//! to the original pattern, demonstration poses.
 
 use super::checks::*;
 use super::{MAX_MARKERS, MSG_VERSION, Message, MsgError, codes};
@@ -155,6 +156,56 @@ impl Message for MarkersMsg {
             check_position("positions", p)?;
         }
         Ok(())
+    }
+}
+
+// ----------------------------------------------------------------------------
+// RestoreMsg
+// ----------------------------------------------------------------------------
+
+/// The coach's request to switch the motion back to its original pattern,
+/// the learned skill before coaching (service `perimo/coach/restore`; the
+/// paper's Fig. 10: "switched back to the original motion pattern"). One
+/// message is one request: the controller acts on it once, in the next
+/// cycle; several in one cycle are one restore. Stale after
+/// `transport.gesture_max_age_ms`, as a gesture. 24 bytes, alignment 8.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("perimo::RestoreMsg")]
+#[repr(C)]
+pub struct RestoreMsg {
+    /// Offset 0: [`MSG_VERSION`].
+    pub version: u32,
+    /// Offset 4: padding, must be 0.
+    pub reserved0: u32,
+    /// Offset 8: CLOCK_MONOTONIC time of the request, ns.
+    pub timestamp_ns: u64,
+    /// Offset 16: the sender's number of the request (logged with it).
+    pub sequence: u64,
+}
+
+impl Default for RestoreMsg {
+    fn default() -> Self {
+        Self {
+            version: MSG_VERSION,
+            reserved0: 0,
+            timestamp_ns: 0,
+            sequence: 0,
+        }
+    }
+}
+
+impl Message for RestoreMsg {
+    const SERVICE: &'static str = "coach/restore";
+    const TYPE_NAME: &'static str = "perimo::RestoreMsg";
+
+    fn timestamp_ns(&self) -> u64 {
+        self.timestamp_ns
+    }
+
+    fn validate(&self, now_ns: u64, max_age_ns: u64) -> Result<(), MsgError> {
+        check_version(self.version)?;
+        check_time(self.timestamp_ns, now_ns, max_age_ns)?;
+        check_reserved("reserved0", self.reserved0.into())
     }
 }
 

@@ -2,8 +2,8 @@
 //! (the Python ctypes mirrors are checked against them).
 
 use super::{
-    DemoPoseMsg, GestureMsg, MAX_JOINTS, MAX_MARKERS, MarkersMsg, Message, RobotCommandMsg,
-    RobotStateMsg, StateMsg,
+    DemoPoseMsg, GestureMsg, MAX_JOINTS, MAX_MARKERS, MarkersMsg, Message, RestoreMsg,
+    RobotCommandMsg, RobotStateMsg, StateMsg,
 };
 use core::mem::{align_of, offset_of, size_of};
 
@@ -60,7 +60,7 @@ macro_rules! layout {
     }};
 }
 
-const LAYOUTS: [MessageLayout; 6] = [
+const LAYOUTS: [MessageLayout; 7] = [
     layout!(GestureMsg {
         version: u32,
         gesture: u32,
@@ -78,6 +78,12 @@ const LAYOUTS: [MessageLayout; 6] = [
         count: u32,
         timestamp_ns: u64,
         positions: [[f64; 3]; MAX_MARKERS],
+    }),
+    layout!(RestoreMsg {
+        version: u32,
+        reserved0: u32,
+        timestamp_ns: u64,
+        sequence: u64,
     }),
     layout!(DemoPoseMsg {
         version: u32,
@@ -151,6 +157,7 @@ const fn tiles_exactly(layout: &MessageLayout) -> bool {
 const _: () = {
     assert!(size_of::<GestureMsg>() == 144);
     assert!(size_of::<MarkersMsg>() == 208);
+    assert!(size_of::<RestoreMsg>() == 24);
     assert!(size_of::<DemoPoseMsg>() == 80);
     assert!(size_of::<StateMsg>() == 144);
     assert!(size_of::<RobotStateMsg>() == 240);
@@ -159,6 +166,7 @@ const _: () = {
     assert!(offset_of!(GestureMsg, left_wrist) == 24);
     assert!(offset_of!(GestureMsg, target) == 120);
     assert!(offset_of!(MarkersMsg, positions) == 16);
+    assert!(offset_of!(RestoreMsg, sequence) == 16);
     assert!(offset_of!(DemoPoseMsg, orientation) == 48);
     assert!(offset_of!(StateMsg, force) == 88);
     assert!(offset_of!(StateMsg, dropped_log_records) == 136);

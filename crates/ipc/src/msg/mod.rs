@@ -39,7 +39,7 @@ mod robot;
 #[cfg(test)]
 mod tests;
 
-pub use coach::{DemoPoseMsg, GestureMsg, MarkersMsg};
+pub use coach::{DemoPoseMsg, GestureMsg, MarkersMsg, RestoreMsg};
 pub use layout::{FieldLayout, MessageLayout, layouts};
 pub use robot::{RobotCommandMsg, RobotStateMsg, StateMsg};
 

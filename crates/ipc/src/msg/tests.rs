@@ -11,6 +11,7 @@ fn type_names_match_the_derive_attribute() {
     unsafe {
         assert_eq!(GestureMsg::type_name(), GestureMsg::TYPE_NAME);
         assert_eq!(MarkersMsg::type_name(), MarkersMsg::TYPE_NAME);
+        assert_eq!(RestoreMsg::type_name(), RestoreMsg::TYPE_NAME);
         assert_eq!(DemoPoseMsg::type_name(), DemoPoseMsg::TYPE_NAME);
         assert_eq!(StateMsg::type_name(), StateMsg::TYPE_NAME);
         assert_eq!(RobotStateMsg::type_name(), RobotStateMsg::TYPE_NAME);
@@ -39,6 +40,24 @@ fn defaults_are_valid_when_fresh() {
         ..Default::default()
     };
     assert_eq!(m.validate(NOW, MAX_AGE), Ok(()));
+    let mut q = RestoreMsg {
+        timestamp_ns: NOW,
+        ..Default::default()
+    };
+    assert_eq!(q.validate(NOW, MAX_AGE), Ok(()));
+    q.reserved0 = 1;
+    assert_eq!(
+        q.validate(NOW, MAX_AGE),
+        Err(MsgError::ReservedNonZero {
+            field: "reserved0",
+            value: 1
+        })
+    );
+    q.reserved0 = 0;
+    assert!(matches!(
+        q.validate(NOW + 2 * MAX_AGE, MAX_AGE),
+        Err(MsgError::Stale { .. })
+    ));
     let d = DemoPoseMsg {
         timestamp_ns: NOW,
         ..Default::default()
