@@ -127,7 +127,8 @@ pub struct AdaptationRecord {
     pub feedback_share: f64,
 }
 
-/// A coach input (gesture or physical push).
+/// A coach input (gesture, physical push, markers, or a request for the
+/// original pattern).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CoachRecord {
     /// Log time, ns.
@@ -153,16 +154,33 @@ pub enum CoachSource {
     Gesture,
     /// Motion-capture markers (the marker field (27)).
     Markers,
+    /// The coach asked for the original pattern, and the motion was
+    /// switched back to it (Fig. 10).
+    Restore,
+    /// The coach asked for the original pattern while there was none (the
+    /// skill was not running yet): nothing changed.
+    RestoreRefused,
 }
 
 impl CoachSource {
-    /// `push`, `gesture` or `markers`.
+    /// Every source, in the order of [`CoachSource::name`]'s list.
+    pub const ALL: [CoachSource; 5] = [
+        CoachSource::Push,
+        CoachSource::Gesture,
+        CoachSource::Markers,
+        CoachSource::Restore,
+        CoachSource::RestoreRefused,
+    ];
+
+    /// `push`, `gesture`, `markers`, `restore` or `restore-refused`.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             CoachSource::Push => "push",
             CoachSource::Gesture => "gesture",
             CoachSource::Markers => "markers",
+            CoachSource::Restore => "restore",
+            CoachSource::RestoreRefused => "restore-refused",
         }
     }
 }

@@ -4,6 +4,7 @@
 //! commit), perimo's own `perimo.*` types, and `std_msgs/String` for
 //! `/robot_description` (ROS's convention, which Foxglove's URDF layer reads).
 
+use crate::records::CoachSource;
 use serde_json::{Value, json};
 
 /// The official `foxglove.*` JSON schemas, verbatim.
@@ -113,10 +114,13 @@ pub(crate) fn adaptation() -> Value {
 pub(crate) fn coach_input() -> Value {
     object(
         "perimo.CoachInput",
-        "A coach input: a push, a gesture or markers",
+        "A coach input: a push, a gesture, markers, or a request for the original pattern",
         json!({
             "timestamp": time("Timestamp"),
-            "source": {"type": "string", "enum": ["push", "gesture", "markers"]},
+            "source": {
+                "type": "string",
+                "enum": CoachSource::ALL.map(CoachSource::name)
+            },
             "gesture": {"type": "string"},
             "hand": {"type": ["string", "null"]},
             "target": numbers("Target [x, y, z], m"),

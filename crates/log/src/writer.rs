@@ -14,8 +14,8 @@ use serde_json::{Value, json};
 use crate::robot::LinkTree;
 use crate::schema::{TOPIC_COUNT, TOPICS, Topic, schema_bytes};
 use crate::{
-    JointStateRecord, LogAttachment, LogLevel, LogRecord, MAX_LOG_WEIGHTS, MAX_PATH_POINTS,
-    MAX_SCENE_LINKS, McapLogError, McapLoggerOptions, SceneRecord,
+    CoachSource, JointStateRecord, LogAttachment, LogLevel, LogRecord, MAX_LOG_WEIGHTS,
+    MAX_PATH_POINTS, MAX_SCENE_LINKS, McapLogError, McapLoggerOptions, SceneRecord,
 };
 
 /// What a finished log holds.
@@ -372,6 +372,21 @@ impl McapLogger {
                     "hand": r.hand.map(Hand::name), "target": r.target, "force": r.force
                 });
                 self.emit(Topic::Coach, t, &v)?;
+                // A request for the original pattern is an event a reader
+                // looks for in the log panel too.
+                match r.source {
+                    CoachSource::Restore => self.emit_log(
+                        t,
+                        LogLevel::Info,
+                        "coach: the motion was switched back to the original pattern",
+                    )?,
+                    CoachSource::RestoreRefused => self.emit_log(
+                        t,
+                        LogLevel::Warning,
+                        "coach: asked for the original pattern, but the skill is not running yet",
+                    )?,
+                    _ => {}
+                }
             }
             LogRecord::Scene(r) => {
                 let v = self.scene_update(t, r);

@@ -228,6 +228,23 @@ pub(crate) fn push_coach(
     }
 }
 
+/// A coach's request for the original pattern on `/coach` (and the log
+/// panel): `restored`, or refused because there was none yet.
+pub(crate) fn push_restore(tx: &mut Producer<LogRecord>, t_ns: u64, restored: bool) {
+    tx.push(LogRecord::Coach(CoachRecord {
+        timestamp_ns: t_ns,
+        source: if restored {
+            CoachSource::Restore
+        } else {
+            CoachSource::RestoreRefused
+        },
+        gesture: GestureKind::None,
+        hand: None,
+        target: [0.0; 3],
+        force: [0.0; 3],
+    }));
+}
+
 /// Says on stderr, once, that the logger thread failed to write (a full
 /// disk): the run goes on without its log. Polled by the loops; an atomic
 /// load while nothing has failed.

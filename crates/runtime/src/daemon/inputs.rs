@@ -1,8 +1,11 @@
-//! The daemon's inputs besides the robot: the coach's gestures and markers,
-//! and the demonstration (a `demo/pose` stream or the built-in person).
+//! The daemon's inputs besides the robot: the coach's gestures, markers and
+//! requests for the original pattern, and the demonstration (a `demo/pose`
+//! stream or the built-in person).
 
 use perimo_adapt::GestureFrame;
-use perimo_ipc::msg::{DemoPoseMsg, GestureMsg, MAX_MARKERS, MarkersMsg, monotonic_now_ns};
+use perimo_ipc::msg::{
+    DemoPoseMsg, GestureMsg, MAX_MARKERS, MarkersMsg, RestoreMsg, monotonic_now_ns,
+};
 use perimo_ipc::transport::Subscriber;
 use perimo_sim::Demonstrator;
 
@@ -35,10 +38,16 @@ impl DemoFrom {
 }
 
 /// The coach's newest gesture and markers, while younger than their
-/// maximum ages.
+/// maximum ages, and whether the coach asked for the original pattern.
 pub(crate) struct CoachFeed {
     pub(crate) gestures: Subscriber<GestureMsg>,
     pub(crate) markers_sub: Subscriber<MarkersMsg>,
+    pub(crate) restores: Subscriber<RestoreMsg>,
+    /// A valid restore request arrived and was not taken yet.
+    restore_asked: bool,
+    /// Cycles in which a valid restore request arrived (several in one
+    /// cycle are one request).
+    pub(crate) restore_requests: u64,
     gesture: Option<(GestureFrame, u64)>,
     markers: [[f64; 3]; MAX_MARKERS],
     markers_n: usize,
@@ -54,12 +63,16 @@ impl CoachFeed {
     pub(crate) fn new(
         gestures: Subscriber<GestureMsg>,
         markers_sub: Subscriber<MarkersMsg>,
+        restores: Subscriber<RestoreMsg>,
         gesture_age_ns: u64,
         markers_age_ns: u64,
     ) -> Self {
         Self {
             gestures,
             markers_sub,
+            restores,
+            restore_asked: false,
+            restore_requests: 0,
             gesture: None,
             markers: [[0.0; 3]; MAX_MARKERS],
             markers_n: 0,
@@ -87,6 +100,21 @@ impl CoachFeed {
             self.markers_ns = m.timestamp_ns;
             self.markers_received += 1;
         }
+        if self.restores.latest(now).is_some() {
+            self.restore_asked = true;
+            self.restore_requests += 1;
+        }
+    }
+
+    /// Whether the coach asked for the original pattern since the last call.
+    pub(crate) fn take_restore(&mut self) -> bool {
+        std::mem::take(&mut self.restore_asked)
+    }
+
+    /// Restore requests refused as invalid or stale.
+    pub(crate) fn restores_rejected(&self) -> u64 {
+        let c = self.restores.counters();
+        c.rejected + c.stale
     }
 
     /// The gesture, if young enough at `now`.

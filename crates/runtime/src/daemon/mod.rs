@@ -17,7 +17,10 @@
 //!    hold command keeps being published;
 //! 2. the inputs: the newest `GestureMsg` and `MarkersMsg` while younger than
 //!    their maximum age, and during the demonstration the `DemoPoseMsg`
-//!    stream or the built-in demonstrator (see [`DemoSource`]);
+//!    stream or the built-in demonstrator (see [`DemoSource`]); a
+//!    `RestoreMsg` on `{prefix}/coach/restore` switches the motion back to
+//!    its original pattern ([`Controller::restore_original`]) before the
+//!    step, logged on `/coach` and in the summary;
 //! 3. one [`Controller::step`];
 //! 4. the command: a step of the built-in simulator, or a published
 //!    `RobotCommandMsg` (joint positions through [`JointCommander`] for a
@@ -75,8 +78,8 @@ use crate::bridge::{phase_estimate, sim_config_for};
 use crate::clock::{Pacer, node_name, unix_now_ns};
 use crate::config::{DaemonConfig, DemoSource, Driver};
 use crate::cycle_log::{
-    LogClock, push_coach, push_dense, push_transition, push_weights, robot_description,
-    run_metadata, say_log_failure_once,
+    LogClock, push_coach, push_dense, push_restore, push_transition, push_weights,
+    robot_description, run_metadata, say_log_failure_once,
 };
 use crate::out_dir::OutDir;
 use crate::stats::ForcePeriods;
@@ -154,6 +157,10 @@ struct Daemon<'a> {
     fb: Feedback,
     qd: [f64; MAX_JOINTS],
     transition_log: Vec<Transition>,
+    /// Controller times of the restores of the original pattern.
+    restores: Vec<f64>,
+    /// Restore requests that came while there was no original.
+    restores_refused: u64,
     learned: bool,
     force_periods: ForcePeriods,
     force_period_index: u64,
@@ -229,6 +236,8 @@ impl<'a> Daemon<'a> {
         let coach = CoachFeed::new(
             transport.subscriber(ms(t.gesture_max_age_ms))?,
             transport.subscriber(ms(t.markers_max_age_ms))?,
+            // A restore request is a coach's input: as old as a gesture may be.
+            transport.subscriber(ms(t.gesture_max_age_ms))?,
             ms(t.gesture_max_age_ms),
             ms(t.markers_max_age_ms),
         );
@@ -288,6 +297,8 @@ impl<'a> Daemon<'a> {
             fb: Feedback::default(),
             qd: [0.0; MAX_JOINTS],
             transition_log: Vec::with_capacity(1024),
+            restores: Vec::with_capacity(1024),
+            restores_refused: 0,
             learned: false,
             // Room for some 3 hours of periods at 0.8 Hz; beyond, the last is kept.
             force_periods: ForcePeriods::new(8192, cfg.controller.adaptation.contact_threshold_n),
@@ -358,6 +369,9 @@ impl<'a> Daemon<'a> {
         }
         // 2. Inputs.
         self.coach.receive(now);
+        if self.coach.take_restore() {
+            self.restore();
+        }
         let demo_in = if self.controller.phase() == Phase::Demonstrate && have_state {
             self.demo.sample(&self.cfg.demo, now, self.fb.time)
         } else {
@@ -399,6 +413,23 @@ impl<'a> Daemon<'a> {
         // 5. Published state and log.
         self.publish(now, have_state);
         Ok(())
+    }
+
+    /// The coach asked for the original pattern: switch back to it if there
+    /// is one, and log what happened (allocation-free: the list of restores
+    /// keeps its first 1024).
+    fn restore(&mut self) {
+        let restored = self.controller.restore_original();
+        if !restored {
+            self.restores_refused += 1;
+        } else if self.restores.len() < self.restores.capacity() {
+            self.restores.push(self.fb.time);
+        }
+        push_restore(
+            &mut self.threads.log_tx,
+            self.clock.ns(self.fb.time),
+            restored,
+        );
     }
 
     /// Force statistics per DMP period of contact.
@@ -564,6 +595,10 @@ impl<'a> Daemon<'a> {
             gesture_age_at_use: self.coach.gesture_age.summary(),
             force: self.force_periods.summary(),
             markers_received: self.coach.markers_received,
+            restore_requests: self.coach.restore_requests,
+            restores: self.restores.clone(),
+            restores_refused: self.restores_refused,
+            restore_messages_rejected: self.coach.restores_rejected(),
             log_records_dropped,
             log_messages: stats.messages,
             log_file: cfg.log.mcap.then(|| cfg.log.out_dir.join("run.mcap")),

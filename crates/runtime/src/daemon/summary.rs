@@ -58,6 +58,17 @@ pub struct DaemonSummary {
     pub force: ForceSummary,
     /// Valid marker messages received.
     pub markers_received: u64,
+    /// Cycles in which a valid request for the original pattern arrived on
+    /// `{prefix}/coach/restore` (several in one cycle are one request).
+    pub restore_requests: u64,
+    /// Controller time of each restore of the original pattern, s (the
+    /// first 1024).
+    pub restores: Vec<f64>,
+    /// Restore requests refused because there was no original yet (the
+    /// skill was not running).
+    pub restores_refused: u64,
+    /// Messages on `{prefix}/coach/restore` refused as invalid or stale.
+    pub restore_messages_rejected: u64,
     /// Log records dropped because the queue was full.
     pub log_records_dropped: u64,
     /// MCAP messages written.
@@ -116,6 +127,20 @@ pub fn summary_text(s: &DaemonSummary) -> String {
         "  coach              {} gestures, {} marker sets\n",
         s.gestures_received, s.markers_received
     );
+    if s.restore_requests + s.restore_messages_rejected > 0 {
+        let at: Vec<String> = s.restores.iter().map(|t| format!("{t:.2} s")).collect();
+        t += &format!(
+            "  original pattern   {} restores{}; {} requests refused (not running yet), {} messages rejected\n",
+            s.restores.len(),
+            if at.is_empty() {
+                String::new()
+            } else {
+                format!(" (at {})", at.join(", "))
+            },
+            s.restores_refused,
+            s.restore_messages_rejected
+        );
+    }
     if s.gesture_age_at_use.count > 0 {
         let g = &s.gesture_age_at_use;
         t += &format!(
