@@ -181,6 +181,12 @@ struct WipeArgs {
     /// the simulated time from 0 (`log.wall_clock` of `perimo run`).
     #[arg(long)]
     wall_clock: bool,
+    /// After the coaching, switch the motion back to the original pattern
+    /// (the paper's Fig. 10), run 2 more periods and report how far the
+    /// motion is from the one before coaching (metrics.json: coaching,
+    /// restored_distance_m).
+    #[arg(long)]
+    restore_after_coaching: bool,
     /// Start from a saved skill instead of a demonstration. It must have
     /// been learned on this arm, in task space, to the end (see
     /// --allow-foreign-skill), and stay in the workspace when replayed.
@@ -327,6 +333,7 @@ fn scenario_of(a: &WipeArgs) -> Result<Scenario, String> {
     }
     sc.allow_foreign_skill = a.allow_foreign_skill;
     sc.log_wall_clock = a.wall_clock;
+    sc.restore_after_coaching = a.restore_after_coaching;
     sc.validate()
         .map_err(|e| flag_error(&e, a.config.is_some()))?;
     Ok(sc)

@@ -65,6 +65,50 @@ pub struct CoachingMetrics {
     pub slow_down_ratio: f64,
     /// Mean displacement of the motion towards the pulling hand, m.
     pub pull_shift_m: f64,
+    /// With `--restore-after-coaching`: the largest distance in the
+    /// surface's plane (x, y) over the period between the limit cycle
+    /// before coaching and the one after coaching and settling, just
+    /// before the restore, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coached_distance_m: Option<f64>,
+    /// With `--restore-after-coaching`: controller time of the restore, s
+    /// (`null`: there was nothing to restore).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restored_at_s: Option<f64>,
+    /// With `--restore-after-coaching`: the same distance for the restored
+    /// motion, `RESTORED_PERIODS` periods after the restore, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restored_distance_m: Option<f64>,
+}
+
+/// Samples of [`limit_cycle_xyz`] over a period.
+const CYCLE_XYZ_SAMPLES: usize = 200;
+
+/// The DMP's limit cycle (its first 3 DOFs: the tool position of a
+/// task-space DMP), [`CYCLE_XYZ_SAMPLES`] samples from phase 0, settled
+/// from phase 0 on a copy: two cycles are sampled at exactly the same
+/// phases, whatever the phase of the DMP when each was taken.
+pub(crate) fn limit_cycle_xyz(dmp: &perimo_dmp::PeriodicDmp) -> Vec<[f64; 3]> {
+    let d = dmp.dof();
+    let mut cyc = vec![0.0; CYCLE_XYZ_SAMPLES * d];
+    let mut from_zero = dmp.clone();
+    let _ = from_zero.set_phase(0.0);
+    let _ = from_zero.limit_cycle(3, &mut cyc);
+    cyc.chunks(d).map(|r| [r[0], r[1], r[2]]).collect()
+}
+
+/// The largest distance in the surface's plane (x, y: the DOFs the coach
+/// changes and the restore brings back; z is the force law's) between two
+/// limit cycles sampled at the same phases, m; NaN for cycles of
+/// different lengths.
+pub(crate) fn planar_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    if a.len() != b.len() || a.is_empty() {
+        return f64::NAN;
+    }
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .fold(0.0, f64::max)
 }
 
 /// The oscillator is locked to the demonstration when its frequency is
@@ -425,6 +469,13 @@ pub fn summary_table(m: &Metrics, out_dir: Option<&Path>) -> String {
                 1e3 * c.goal_shift_m[0],
                 1e3 * c.goal_shift_m[1],
                 100.0 * c.slow_down_ratio
+            ));
+        }
+        if let (Some(coached), Some(restored)) = (c.coached_distance_m, c.restored_distance_m) {
+            s.push_str(&format!(
+                "  original pattern   restored after coaching: {:.2} mm from the motion before coaching (coached: {:.1} mm; x-y, whole period)\n",
+                1e3 * restored,
+                1e3 * coached
             ));
         }
     }

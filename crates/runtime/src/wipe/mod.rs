@@ -35,8 +35,8 @@ use perimo_sim::{
 
 use crate::bridge::{feedback_from_sim, sim_command, sim_config_for};
 use crate::cycle_log::{
-    LogClock, push_coach, push_dense, push_transition, push_weights, robot_description,
-    run_metadata, say_log_failure_once,
+    LogClock, push_coach, push_dense, push_restore, push_transition, push_weights,
+    robot_description, run_metadata, say_log_failure_once,
 };
 use crate::out_dir::OutDir;
 use crate::{CoachSpec, Error, SurfaceSpec};
@@ -96,6 +96,13 @@ pub struct Scenario {
     /// tracker sees that makes no gesture (it coaches nothing). Pointing and
     /// the open hand follow it as scripted.
     pub gesture_held: GestureKind,
+    /// After the coaching and its settling, switch the motion back to the
+    /// original pattern ([`Controller::restore_original`], Fig. 10), run
+    /// [`RESTORED_PERIODS`] more periods and measure how far the motion is
+    /// from the one before coaching (`metrics.json`: `coaching`,
+    /// `coached_distance_m` and `restored_distance_m`); `perimo wipe
+    /// --restore-after-coaching`. Default false.
+    pub restore_after_coaching: bool,
 }
 
 /// The error of a scenario value outside its range, naming the key.
@@ -140,6 +147,7 @@ impl Scenario {
             log_wall_clock: false,
             gesture_reach_m: 0.02,
             gesture_held: GestureKind::TwoFingerPull,
+            restore_after_coaching: false,
         }
     }
 
@@ -225,8 +233,14 @@ impl Scenario {
     /// re-seeking period takes longer), and a minute to find the surface.
     #[must_use]
     pub fn time_limit_s(&self) -> f64 {
+        let restored = if self.restore_after_coaching {
+            RESTORED_PERIODS
+        } else {
+            0
+        };
         let periods =
-            (self.periods as u64 + 1 + coach_periods(self.coach) + SETTLE_AFTER_COACH) as f64;
+            (self.periods as u64 + 1 + coach_periods(self.coach) + SETTLE_AFTER_COACH + restored)
+                as f64;
         let f = match &self.skill {
             Some(s) => (s.frequency / TAU).min(self.demo_frequency_hz),
             None => self.demo_frequency_hz,
@@ -313,6 +327,9 @@ fn coach_periods(coach: CoachSpec) -> u64 {
     }
 }
 const SETTLE_AFTER_COACH: u64 = 3;
+/// Periods the restored motion runs before it is measured
+/// ([`Scenario::restore_after_coaching`]).
+pub const RESTORED_PERIODS: u64 = 2;
 /// The dense topics are logged every 4th cycle, the scene every 25th.
 const LOG_EVERY: usize = 4;
 const SCENE_EVERY: usize = 25;
@@ -363,6 +380,8 @@ enum Stage {
     Coaching { start: u64 },
     /// The coach has left; the motion runs on before it is measured.
     Settling { start: u64 },
+    /// Switched back to the original pattern; it runs on before it is measured.
+    Restored { start: u64 },
 }
 
 /// The simulated person's demonstration, sampled at 120 Hz.
@@ -392,6 +411,9 @@ struct Schedule {
     stage: Stage,
     ff_rms: f64,
     before_coach: Vec<f64>,
+    /// With [`Scenario::restore_after_coaching`]: the whole limit cycle
+    /// before coaching.
+    before_coach_xyz: Vec<[f64; 3]>,
     goal_before: [f64; 3],
     coaching: CoachingMetrics,
     /// Per part of the period (as many as the limit cycle's samples): the
@@ -511,6 +533,7 @@ impl<'a> WipeRun<'a> {
                 stage: Stage::Adapting,
                 ff_rms: f64::NAN,
                 before_coach: Vec::new(),
+                before_coach_xyz: Vec::new(),
                 goal_before: [0.0; 3],
                 coaching: CoachingMetrics {
                     kind: sc.coach.name().into(),
@@ -826,6 +849,9 @@ impl<'a> WipeRun<'a> {
                 }
                 let dmp = self.controller.dmp();
                 s.before_coach = coach::limit_cycle(dmp);
+                if self.sc.restore_after_coaching {
+                    s.before_coach_xyz = metrics::limit_cycle_xyz(dmp);
+                }
                 s.goal_before = [dmp.goal()[0], dmp.goal()[1], dmp.goal()[2]];
                 s.stage = Stage::Coaching { start: period };
             }
@@ -845,6 +871,24 @@ impl<'a> WipeRun<'a> {
                     dmp.goal(),
                     &s.field_by_phase,
                 );
+                if !self.sc.restore_after_coaching {
+                    return Flow::Stop;
+                }
+                // Fig. 10: "switched back to the original motion pattern".
+                s.coaching.coached_distance_m = Some(metrics::planar_distance(
+                    &s.before_coach_xyz,
+                    &metrics::limit_cycle_xyz(dmp),
+                ));
+                let restored = self.controller.restore_original();
+                push_restore(&mut self.log_tx, self.clock.ns(time), restored);
+                s.coaching.restored_at_s = restored.then_some(time);
+                s.stage = Stage::Restored { start: period };
+            }
+            Stage::Restored { start } if period >= start + RESTORED_PERIODS => {
+                s.coaching.restored_distance_m = Some(metrics::planar_distance(
+                    &s.before_coach_xyz,
+                    &metrics::limit_cycle_xyz(self.controller.dmp()),
+                ));
                 return Flow::Stop;
             }
             _ => {}
@@ -976,6 +1020,7 @@ fn start_log(
         "log_wall_clock": sc.log_wall_clock,
         "gesture_reach_m": sc.gesture_reach_m,
         "gesture_held": sc.gesture_held.name(),
+        "restore_after_coaching": sc.restore_after_coaching,
         "controller": sc.effective_controller(),
     });
     let metadata = run_metadata(
