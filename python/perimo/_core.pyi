@@ -1215,6 +1215,7 @@ def run_wipe(
     overwrite: bool = False,
     force_modulation: float = 0.0,
     wall_clock: bool = False,
+    restore_after_coaching: bool = False,
     base_link: Optional[str] = None,
     flange_link: Optional[str] = None,
     tool_mount: Optional[Sequence[float]] = None,
@@ -1228,7 +1229,10 @@ def run_wipe(
     unless ``allow_foreign_skill``. ``out_dir`` holding an earlier run is refused unless
     ``overwrite`` (``--overwrite``). ``force_modulation`` M makes the reference force
     ``force (1 + M sin φ)`` (Fig. 7, ``--force-modulation``), 0 <= M < 1. ``wall_clock`` stamps
-    run.mcap with UNIX time instead of the simulated time (``--wall-clock``). A file that cannot
+    run.mcap with UNIX time instead of the simulated time (``--wall-clock``).
+    ``restore_after_coaching`` switches the motion back to the original pattern after the
+    coaching (Fig. 10, ``--restore-after-coaching``): ``metrics["coaching"]`` then has
+    ``coached_distance_m``, ``restored_at_s`` and ``restored_distance_m``. A file that cannot
     be written gives a RuntimeWarning.
     """
 def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]:

@@ -92,8 +92,12 @@ def short_run(tmp_path_factory: pytest.TempPathFactory) -> perimo.WipeResult:
                 "--seed", "3",
             ],
         ),
+        (
+            {"periods": 2, "restore_after_coaching": True},
+            ["--periods", "2", "--restore-after-coaching"],
+        ),
     ],
-    ids=["defaults", "armar3-flat-direct"],
+    ids=["defaults", "armar3-flat-direct", "restore-after-coaching"],
 )
 def test_metrics_equal_the_cli(
     tmp_path: Path, kwargs: dict[str, object], args: list[str]
@@ -294,3 +298,16 @@ def test_ctrl_c_stops_run_wipe_and_finishes_the_log(tmp_path: Path) -> None:
     assert float(seconds) < 3.0  # 1000 periods would take minutes
     log = perimo.read_log(tmp_path / "run.mcap")
     assert len(log["/force"]["log_time"]) > 10
+
+
+def test_restore_after_coaching_returns_to_the_original_pattern() -> None:
+    """Fig. 10: the force coach changes the motion, then it is switched back
+    to the original pattern; over the whole period the restored motion is
+    within 1 mm of the one before coaching (in the table's plane)."""
+    r = perimo.run_wipe(periods=6, restore_after_coaching=True)
+    c = r.metrics["coaching"]
+    assert c["coached_distance_m"] >= 0.010, c
+    assert c["restored_distance_m"] <= 0.001, c
+    assert c["restored_at_s"] > 0.0, c
+    # Without the flag the metrics do not have these keys.
+    assert "restored_distance_m" not in perimo.run_wipe(periods=1, coach="none").metrics["coaching"]

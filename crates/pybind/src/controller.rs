@@ -156,7 +156,10 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
 /// refused unless `overwrite` (as `--overwrite`). `force_modulation` M makes
 /// the reference force `force (1 + M sin φ)` (Fig. 7, as
 /// `--force-modulation`). `wall_clock` stamps run.mcap with UNIX time
-/// instead of the simulated time (as `--wall-clock`). A file that cannot be written gives a
+/// instead of the simulated time (as `--wall-clock`). `restore_after_coaching`
+/// switches the motion back to the original pattern after the coaching
+/// (Fig. 10, as `--restore-after-coaching`): `metrics["coaching"]` then has
+/// `coached_distance_m`, `restored_at_s` and `restored_distance_m`. A file that cannot be written gives a
 /// RuntimeWarning naming where its content went instead. Ctrl-C stops the run
 /// (the log is finished) and raises KeyboardInterrupt.
 #[pyfunction]
@@ -176,6 +179,7 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
         overwrite=false,
         force_modulation=0.0,
         wall_clock=false,
+        restore_after_coaching=false,
         base_link=None,
         flange_link=None,
         tool_mount=None,
@@ -184,7 +188,7 @@ fn parsed<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
     text_signature = "(robot='kuka-lwr4', surface='tilted:10', method='change-reference', \
         force=6.0, periods=15, coach='force', rate=500.0, seed=1, out_dir=None, skill=None, \
         allow_foreign_skill=False, overwrite=False, force_modulation=0.0, wall_clock=False, \
-        base_link=None, flange_link=None, tool_mount=None, package_dirs=[])"
+        restore_after_coaching=False, base_link=None, flange_link=None, tool_mount=None, package_dirs=[])"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn run_wipe(
@@ -204,6 +208,8 @@ pub fn run_wipe(
     #[pyo3(from_py_with = crate::convert::arg::flag::overwrite)] overwrite: bool,
     #[pyo3(from_py_with = crate::convert::arg::float::force_modulation)] force_modulation: f64,
     #[pyo3(from_py_with = crate::convert::arg::flag::wall_clock)] wall_clock: bool,
+    #[pyo3(from_py_with = crate::convert::arg::flag::restore_after_coaching)]
+    restore_after_coaching: bool,
     base_link: Option<String>,
     flange_link: Option<String>,
     tool_mount: Option<[f64; 6]>,
@@ -250,6 +256,7 @@ pub fn run_wipe(
     sc.allow_foreign_skill = allow_foreign_skill;
     sc.overwrite = overwrite;
     sc.log_wall_clock = wall_clock;
+    sc.restore_after_coaching = restore_after_coaching;
     // The checks of `perimo wipe`: the scenario's own, with the argument's name.
     sc.validate().map_err(|e| {
         let arg = match e.key.as_str() {

@@ -586,7 +586,7 @@ pub mod arg {
     /// Bools.
     pub mod flag {
         converters!(bool_arg -> bool: immediate, feedback, learning, allow_foreign_skill, overwrite,
-            wall_clock);
+            wall_clock, restore_after_coaching);
     }
     /// Strings.
     pub mod text {
