@@ -23,6 +23,11 @@ centre of wiping it saw (the mean tool position over that period):
   pointed target;
 - ``OPEN_HAND``: the motion slows down while the hand is shown.
 
+:meth:`Coach.restore` switches the motion back to its original pattern, the
+skill before coaching (the paper's Fig. 10: "switched back to the original
+motion pattern"), with a ``RestoreMsg`` on ``{prefix}/coach/restore``; in a
+session, a :class:`Step` with ``restore=True`` does it as the step starts.
+
 Run a scripted session against a daemon (``perimo run``) that is wiping::
 
     python -m perimo.coach --prefix perimo --script fig12 --record session.npz
@@ -58,6 +63,7 @@ from perimo._msgs import (
     GestureKind,
     GestureMsg,
     Hand,
+    RestoreMsg,
     StateMsg,
     service_name,
 )
@@ -114,10 +120,12 @@ class Coach:
             self._gesture = (
                 self._open(iox, GestureMsg).publisher_builder().create()
             )
+            self._restore = self._open(iox, RestoreMsg).publisher_builder().create()
             self._state = self._open(iox, StateMsg).subscriber_builder().create()
         except Exception as e:  # iceoryx2 raises its own exception classes
             raise TransportError(f"perimo.coach: cannot open {prefix}/*: {e}") from e
         self.sent = 0
+        self.restores_sent = 0
         self.latest: Optional[StateMsg] = None
 
     def _open(self, iox: Any, cls: type) -> Any:
@@ -142,7 +150,7 @@ class Coach:
 
     def close(self) -> None:
         """Releases the ports and the node."""
-        for attr in ("_gesture", "_state", "_node"):
+        for attr in ("_gesture", "_restore", "_state", "_node"):
             port = getattr(self, attr, None)
             if port is not None and hasattr(port, "delete"):
                 port.delete()
@@ -198,13 +206,35 @@ class Coach:
         self.sent += 1
         return msg
 
+    def restore(self, *, timestamp_ns: Optional[int] = None) -> RestoreMsg:
+        """Asks the daemon to switch the motion back to its original pattern
+        (the learned skill before coaching, Fig. 10): one ``RestoreMsg`` on
+        ``{prefix}/coach/restore``, numbered by ``restores_sent``, stamped now
+        unless ``timestamp_ns`` is given. The daemon acts on it in its next
+        cycle, once the skill runs (while it is still learning there is
+        nothing to restore: it refuses and logs that), and logs it on
+        ``/coach`` and in ``summary.json`` (``restores``). Only the directions
+        the coach changes are restored; the adaptation to the surface stays."""
+        fields: Dict[str, Any] = {"sequence": self.restores_sent + 1}
+        if timestamp_ns is not None:
+            fields["timestamp_ns"] = int(timestamp_ns)
+        msg = RestoreMsg.new(**fields)
+        try:
+            self._restore.send_copy(msg)
+        except Exception as e:
+            raise TransportError(f"perimo.coach: send failed: {e}") from e
+        self.restores_sent += 1
+        return msg
+
 
 @dataclasses.dataclass(frozen=True)
 class Step:
     """One step of a session: ``gesture`` for ``duration_s`` seconds (none:
     the coach only watches), shown only while the period's fraction
     ``phi / 2 pi`` lies in ``window`` (if given). ``target_offset`` (for
-    pointing) is relative to the observed centre of wiping, m."""
+    pointing) is relative to the observed centre of wiping, m. ``restore``:
+    as the step starts, the coach asks for the original pattern
+    (:meth:`Coach.restore`)."""
 
     name: str
     duration_s: float
@@ -212,6 +242,7 @@ class Step:
     window: Optional[Tuple[float, float]] = None
     hand: Hand = Hand.LEFT
     target_offset: Optional[Vec3] = None
+    restore: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
@@ -530,6 +561,8 @@ def play(
             if step.target_offset is not None
             else wrist
         )
+        if step.restore:
+            coach.restore()
         end = time.monotonic() + step.duration_s
         next_t = time.monotonic()
         while time.monotonic() < end:
@@ -605,6 +638,12 @@ SESSIONS: Dict[str, Callable[[float], List[Step]]] = {
         Step("point", 3 * p, GestureKind.ONE_FINGER_POINT, target_offset=(0.0, 0.05, 0.0))
     ],
     "open-hand": lambda p: [Step("open_hand", 3 * p, GestureKind.OPEN_HAND)],
+    # Fig. 10: coach a part of the motion, then switch back to the original.
+    "pull-restore": lambda p: [
+        Step("pull", 4 * p, GestureKind.TWO_FINGER_PULL, window=(0.1, 0.4)),
+        Step("after_pull", 2.2 * p),
+        Step("restored", 2.2 * p, restore=True),
+    ],
 }
 
 
@@ -640,6 +679,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
             def say(step: Step) -> None:
                 what = step.gesture.name if step.gesture is not None else "watch"
+                if step.restore:
+                    what = "restore the original pattern, then " + what
                 print(f"{step.name:>16}: {what} for {step.duration_s:.1f} s", flush=True)
 
             rec = play(coach, steps, rate_hz=args.rate, timeout_s=args.timeout, on_step=say)

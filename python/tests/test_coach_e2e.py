@@ -19,6 +19,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -179,3 +180,98 @@ def test_bad_sessions_are_refused_before_anything_is_sent() -> None:
         # No daemon on this prefix: waiting for it times out with a clear error.
         with pytest.raises(perimo.TransportError, match="did not reach"):
             play(coach, [Step("a", 1.0)], timeout_s=0.2, geometry=Geometry())
+
+
+def _resting_skill(path: Path) -> None:
+    """A learned LWR-4 task-space skill resting 1 cm above the default
+    wiping centre (weights 0): the daemon runs it from its first cycle."""
+    n = 25
+    skill = {
+        "format": "perimo-skill",
+        "version": 1,
+        "dmp": {
+            "dof": 3,
+            "n_kernels": n,
+            "kernel_width": None,
+            "alpha_z": 48.0,
+            "beta_z": 12.0,
+            "modulation_time_constant": 0.5,
+        },
+        "frequency": 0.8 * 2 * math.pi,
+        "goal": [0.5, 0.0, 0.33],
+        "amplitude": [1.0, 1.0, 1.0],
+        "weights": [[0.0] * n for _ in range(3)],
+        "start_phase": 0.0,
+        "start_y": [0.5, 0.0, 0.33],
+        "start_z": [0.0, 0.0, 0.0],
+        "origin": {"robot": "kuka-lwr4", "space": "task", "learned": True},
+    }
+    path.write_text(json.dumps(skill))
+
+
+def test_a_coach_restores_the_original_pattern(tmp_path: Path) -> None:
+    """`Coach.restore()` publishes a RestoreMsg on `{prefix}/coach/restore`;
+    the daemon switches back to the original pattern (Fig. 10) and logs it
+    on /coach and in summary.json."""
+    from perimo._msgs import ControllerPhase, RestoreMsg
+    from perimo.coach import wait_for_phase
+
+    exe = perimo_bin()
+    _resting_skill(tmp_path / "resting.json")
+    prefix = f"perimo/pytest-restore-{os.getpid()}"
+    default = subprocess.run(
+        [str(exe), "config", "--default"], check=True, capture_output=True, text=True
+    ).stdout
+    cfg = tmp_path / "perimo.toml"
+    cfg.write_text(
+        edited_config(
+            default,
+            {
+                "prefix": f'"{prefix}"',
+                "out_dir": f'"{tmp_path / "out"}"',
+                "load": f'"{tmp_path / "resting.json"}"',
+                "save": f'"{tmp_path / "out" / "skill.json"}"',
+            },
+        )
+    )
+    log = open(tmp_path / "daemon.txt", "w")
+    daemon = subprocess.Popen(
+        [str(exe), "run", "--config", str(cfg), "--duration", "60"],
+        stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+    )
+    try:
+        # The daemon creates its services (with its buffer sizes) before it
+        # opens its log: open the coach's ports after that.
+        deadline = time.monotonic() + 30.0
+        while not (tmp_path / "out" / "run.mcap").exists():
+            assert daemon.poll() is None and time.monotonic() < deadline, (
+                tmp_path / "daemon.txt"
+            ).read_text()
+            time.sleep(0.02)
+        with Coach(prefix) as coach:
+            running = (ControllerPhase.REPRODUCE, ControllerPhase.SEEK_CONTACT,
+                       ControllerPhase.ADAPT, ControllerPhase.COACH)
+            wait_for_phase(coach, running, timeout_s=30)
+            msg = coach.restore()
+            assert isinstance(msg, RestoreMsg)
+            assert (msg.version, msg.sequence, msg.reserved0) == (1, 1, 0)
+            assert coach.restores_sent == 1
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline:
+                coach.states()
+                time.sleep(0.01)
+        daemon.send_signal(signal.SIGINT)
+        daemon.wait(timeout=30)
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+            daemon.wait()
+        log.close()
+    out = (tmp_path / "daemon.txt").read_text()
+    assert daemon.returncode == 0, out
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["restore_requests"] == 1, s
+    assert len(s["restores"]) == 1 and s["restores_refused"] == 0, s
+    assert "original pattern" in out, out
+    coach_log = perimo.read_log(tmp_path / "out" / "run.mcap")["/coach"]
+    assert list(coach_log["source"]) == ["restore"], coach_log
