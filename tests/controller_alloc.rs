@@ -183,6 +183,8 @@ fn the_joint_space_step_allocates_nothing() {
             assert!(restored);
             restores += 1;
             allocs += n;
+            // In joint space every joint is the coach's: all weights are back.
+            assert_eq!(c.dmp().weights(), c.original().unwrap().weights());
         }
         if let Some(qc) = out.joint_position {
             q = qc;

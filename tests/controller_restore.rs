@@ -142,6 +142,7 @@ fn a_restore_undoes_the_coaching_and_keeps_the_adaptation() {
     assert_eq!(&r.c.dmp().weights()[..2 * n], &original.weights()[..2 * n]);
     let restored = cycle(&r.c);
     let now = planar_distance(&before, &restored);
+    eprintln!("the push moved the motion {change:.4} m; restored: {now:.1e} m from the original");
     assert!(now < 1e-9, "restored: {now} m from the original");
     // It stays restored while the motion runs on and adapts, and the
     // contact holds.

@@ -215,53 +215,66 @@ fn force_coaching_changes_the_pushed_part_and_it_stays() {
 }
 
 /// Fig. 10: "the new motion pattern was switched back to the original
-/// motion pattern". After the force coach's pushes have changed the motion
-/// by at least 10 mm, a restore brings the limit cycle within 1 mm of the
-/// one before coaching over the whole period (in the table's plane; z is
-/// the force law's), the contact force holds, and the log says so.
+/// motion pattern". After the coach has changed the motion by at least
+/// 10 mm (the force coach's pushes; the gesture session's pull, pointing
+/// and open hand), a restore brings the limit cycle within 1 mm of the one
+/// before coaching over the whole period (in the table's plane; z is the
+/// force law's), the contact force holds, and the log says so.
 #[test]
 fn after_coaching_a_restore_brings_back_the_original_pattern() {
-    let dir = std::env::temp_dir().join(format!("perimo-wipe-restore-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let mut sc = Scenario::new(
-        RobotModel::KukaLwr4,
-        SurfaceSpec::Tilted { degrees: 10.0 },
-        Method::ChangeReference,
-    );
-    sc.coach = CoachSpec::Force;
-    sc.periods = 8;
-    sc.restore_after_coaching = true;
-    sc.out_dir = Some(dir.clone());
-    let r = run_scenario(&sc, None).unwrap();
-    assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
-    let c = &r.metrics.coaching;
-    let coached = c.coached_distance_m.unwrap();
-    let restored = c.restored_distance_m.unwrap();
-    eprintln!(
-        "coaching moved the motion {:.1} mm; restored: {restored:.1e} m from the original",
-        1e3 * coached
-    );
-    assert!(coached >= 0.010, "coached {coached} m");
-    assert!(restored <= 0.001, "restored {restored} m from the original");
-    let t = c.restored_at_s.expect("there was an original to restore");
-    // The contact holds after the restore: the last period's force.
-    let last = r.metrics.periods.last().unwrap();
-    assert!(last.force_mean_error_n < 1.0, "{last:?}");
-    assert!(last.contact_fraction > 0.99, "{last:?}");
-    assert!(r.time.last().unwrap() > &t);
-    // The log: the restore on /coach.
-    let log = perimo_log::reader::read_columns(&dir.join("run.mcap")).unwrap();
-    let coach = log.get("/coach").expect("a /coach topic");
-    let perimo_log::reader::Column::Texts(source) =
-        &coach.iter().find(|(k, _)| k == "source").unwrap().1
-    else {
-        panic!("source is not text");
-    };
-    assert_eq!(source.iter().filter(|s| *s == "restore").count(), 1);
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
-    assert!(m["coaching"]["restored_distance_m"].as_f64().unwrap() <= 0.001);
-    std::fs::remove_dir_all(&dir).unwrap();
+    for coach in [CoachSpec::Force, CoachSpec::Gesture] {
+        let dir = std::env::temp_dir().join(format!(
+            "perimo-wipe-restore-{}-{}",
+            coach.name(),
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut sc = Scenario::new(
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            Method::ChangeReference,
+        );
+        sc.coach = coach;
+        sc.periods = 8;
+        sc.restore_after_coaching = true;
+        sc.out_dir = Some(dir.clone());
+        let r = run_scenario(&sc, None).unwrap();
+        assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
+        let c = &r.metrics.coaching;
+        let coached = c.coached_distance_m.unwrap();
+        let restored = c.restored_distance_m.unwrap();
+        eprintln!(
+            "{}: coaching moved the motion {:.1} mm; restored: {restored:.1e} m from the original",
+            coach.name(),
+            1e3 * coached
+        );
+        assert!(coached >= 0.010, "{}: coached {coached} m", coach.name());
+        assert!(
+            restored <= 0.001,
+            "{}: restored {restored} m from the original",
+            coach.name()
+        );
+        let t = c.restored_at_s.expect("there was an original to restore");
+        // The contact holds after the restore: the last period's force.
+        let last = r.metrics.periods.last().unwrap();
+        assert!(last.force_mean_error_n < 1.0, "{last:?}");
+        assert!(last.contact_fraction > 0.99, "{last:?}");
+        assert!(r.time.last().unwrap() > &t);
+        // The log: the restore on /coach.
+        let log = perimo_log::reader::read_columns(&dir.join("run.mcap")).unwrap();
+        let topic = log.get("/coach").expect("a /coach topic");
+        let perimo_log::reader::Column::Texts(source) =
+            &topic.iter().find(|(k, _)| k == "source").unwrap().1
+        else {
+            panic!("source is not text");
+        };
+        assert_eq!(source.iter().filter(|s| *s == "restore").count(), 1);
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap())
+                .unwrap();
+        assert!(m["coaching"]["restored_distance_m"].as_f64().unwrap() <= 0.001);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
 
 /// Fig. 12's coaching: one finger moved the centre 5 cm along +y, the open
