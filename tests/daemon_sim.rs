@@ -310,6 +310,56 @@ fn an_unwritable_skill_path_leaves_a_recovered_skill_and_a_summary() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A daemon on `extra`'s configuration in `dir` that gets `requests` (each
+/// stamped when sent, 100 ms apart) on `{prefix}/coach/restore` once it
+/// publishes a state in `phase`, and is stopped 300 ms later: its summary,
+/// its stdout and the `source` of each `/coach` record of its log.
+fn run_with_restores(
+    test: &str,
+    dir: &std::path::Path,
+    extra: &[(&str, String)],
+    phase: Phase,
+    requests: &[perimo_ipc::msg::RestoreMsg],
+) -> (Value, String, Vec<String>) {
+    use perimo_ipc::msg::RestoreMsg;
+    use perimo_log::reader::{Column, read_columns};
+    let p = prefix(TAG, test);
+    let cfg = write_config(dir, &p, extra);
+    let t = Transport::new(
+        &format!("test-daemon-sim-{test}-tx-{}", std::process::id()),
+        TransportConfig::with_prefix(p.clone()),
+    )
+    .unwrap();
+    let mut restore = t.publisher::<RestoreMsg>().unwrap();
+    let (_t, mut sub) = state_subscriber(TAG, test, &p);
+    let mut run = spawn_run(dir, &cfg, None);
+    let s = first_state(&mut sub, Duration::from_secs(20));
+    assert_eq!(codes::phase_of(s.phase), Some(phase));
+    for m in requests {
+        let stamped = RestoreMsg {
+            timestamp_ns: monotonic_now_ns(),
+            ..*m
+        };
+        restore.publish(&stamped).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    run.signal(libc::SIGTERM);
+    assert!(
+        run.wait_for(Duration::from_secs(15)).success(),
+        "{}",
+        outputs(dir)
+    );
+    let log = read_columns(&dir.join("out/run.mcap")).unwrap();
+    let coach = log.get("/coach").expect("a /coach topic");
+    let sources = match &coach.iter().find(|(k, _)| k == "source").unwrap().1 {
+        Column::Texts(s) => s.clone(),
+        _ => panic!("source is not text"),
+    };
+    let stdout = std::fs::read_to_string(dir.join("stdout.txt")).unwrap();
+    (summary(dir), stdout, sources)
+}
+
 /// Fig. 10's return to the original pattern through the daemon: a message
 /// on `{prefix}/coach/restore` is acted on once the skill runs (here a
 /// loaded one, so from the first cycle), refused while the daemon is still
@@ -320,53 +370,27 @@ fn a_restore_request_is_acted_on_logged_and_counted() {
     let _group = group(TAG);
     use perimo_dmp::{DmpConfig, Origin, PeriodicDmp, Skill};
     use perimo_ipc::msg::RestoreMsg;
-    use perimo_log::reader::{Column, read_columns};
-    let restore_sources = |dir: &std::path::Path| -> Vec<String> {
-        let log = read_columns(&dir.join("out/run.mcap")).unwrap();
-        let coach = log.get("/coach").expect("a /coach topic");
-        match &coach.iter().find(|(k, _)| k == "source").unwrap().1 {
-            Column::Texts(s) => s.clone(),
-            _ => panic!("source is not text"),
-        }
+    let request = RestoreMsg {
+        sequence: 1,
+        ..RestoreMsg::default()
     };
     // 1. Learning: nothing to restore yet.
     let dir = scratch(TAG, "restore-learning");
-    let p = prefix(TAG, "restore-learning");
-    let cfg = write_config(&dir, &p, &[]);
-    let t = Transport::new(
-        &format!("test-daemon-sim-restore-tx-{}", std::process::id()),
-        TransportConfig::with_prefix(p.clone()),
-    )
-    .unwrap();
-    let mut restore = t.publisher::<RestoreMsg>().unwrap();
-    let (_t, mut sub) = state_subscriber(TAG, "restore-learning", &p);
-    let mut run = spawn_run(&dir, &cfg, None);
-    let s = first_state(&mut sub, Duration::from_secs(20));
-    assert_eq!(codes::phase_of(s.phase), Some(Phase::Demonstrate));
-    restore
-        .publish(&RestoreMsg {
-            timestamp_ns: monotonic_now_ns(),
-            sequence: 1,
-            ..RestoreMsg::default()
-        })
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    run.signal(libc::SIGTERM);
-    assert!(
-        run.wait_for(Duration::from_secs(15)).success(),
-        "{}",
-        outputs(&dir)
+    let (sm, _, sources) = run_with_restores(
+        "restore-learning",
+        &dir,
+        &[],
+        Phase::Demonstrate,
+        &[request],
     );
-    let sm = summary(&dir);
     assert_eq!(sm["restore_requests"], 1, "{sm}");
     assert_eq!(sm["restores_refused"], 1, "{sm}");
     assert_eq!(sm["restores"], serde_json::json!([]), "{sm}");
-    assert_eq!(restore_sources(&dir), ["restore-refused"]);
+    assert_eq!(sources, ["restore-refused"]);
 
     // 2. A loaded skill runs from the first cycle: the request is acted on;
     // a message with non-zero padding is rejected and changes nothing.
     let dir2 = scratch(TAG, "restore-skill");
-    let p2 = prefix(TAG, "restore-skill");
     let dmp = PeriodicDmp::new(DmpConfig::new(3, 40), 0.8 * std::f64::consts::TAU).unwrap();
     let mut skill = Skill::from_dmp(&dmp);
     skill.goal = vec![0.5, 0.0, 0.33];
@@ -379,40 +403,17 @@ fn a_restore_request_is_acted_on_logged_and_counted() {
     let skill_path = dir2.join("resting.json");
     skill.save(&skill_path).unwrap();
     let load = format!("load = {:?}", skill_path.display().to_string());
-    let cfg2 = write_config(&dir2, &p2, &[("save", load)]);
-    let t2 = Transport::new(
-        &format!("test-daemon-sim-restore-tx2-{}", std::process::id()),
-        TransportConfig::with_prefix(p2.clone()),
-    )
-    .unwrap();
-    let mut restore2 = t2.publisher::<RestoreMsg>().unwrap();
-    let (_t2, mut sub2) = state_subscriber(TAG, "restore-skill", &p2);
-    let mut run2 = spawn_run(&dir2, &cfg2, None);
-    let s = first_state(&mut sub2, Duration::from_secs(20));
-    assert_eq!(codes::phase_of(s.phase), Some(Phase::Reproduce));
-    restore2
-        .publish(&RestoreMsg {
-            timestamp_ns: monotonic_now_ns(),
-            reserved0: 7,
-            ..RestoreMsg::default()
-        })
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(100));
-    restore2
-        .publish(&RestoreMsg {
-            timestamp_ns: monotonic_now_ns(),
-            sequence: 2,
-            ..RestoreMsg::default()
-        })
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    run2.signal(libc::SIGTERM);
-    assert!(
-        run2.wait_for(Duration::from_secs(15)).success(),
-        "{}",
-        outputs(&dir2)
+    let malformed = RestoreMsg {
+        reserved0: 7,
+        ..RestoreMsg::default()
+    };
+    let (sm, stdout, sources) = run_with_restores(
+        "restore-skill",
+        &dir2,
+        &[("save", load)],
+        Phase::Reproduce,
+        &[malformed, request],
     );
-    let sm = summary(&dir2);
     assert_eq!(sm["restore_requests"], 1, "{sm}");
     assert_eq!(sm["restore_messages_rejected"], 1, "{sm}");
     assert_eq!(sm["restores_refused"], 0, "{sm}");
@@ -423,8 +424,7 @@ fn a_restore_request_is_acted_on_logged_and_counted() {
         t_restore > 0.0 && t_restore < sm["controller_time_s"].as_f64().unwrap(),
         "{sm}"
     );
-    assert_eq!(restore_sources(&dir2), ["restore"]);
-    let stdout = std::fs::read_to_string(dir2.join("stdout.txt")).unwrap();
+    assert_eq!(sources, ["restore"]);
     assert!(
         stdout.contains("original pattern   1 restores (at "),
         "{stdout}"

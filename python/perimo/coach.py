@@ -196,13 +196,7 @@ class Coach:
             f"{side}_elbow": e,
             "target": tgt,
         }
-        if timestamp_ns is not None:
-            fields["timestamp_ns"] = int(timestamp_ns)
-        msg = GestureMsg.new(**fields)
-        try:
-            self._gesture.send_copy(msg)
-        except Exception as e:
-            raise TransportError(f"perimo.coach: send failed: {e}") from e
+        msg = self._publish(self._gesture, GestureMsg, fields, timestamp_ns)
         self.sent += 1
         return msg
 
@@ -216,14 +210,21 @@ class Coach:
         ``/coach`` and in ``summary.json`` (``restores``). Only the directions
         the coach changes are restored; the adaptation to the surface stays."""
         fields: Dict[str, Any] = {"sequence": self.restores_sent + 1}
+        msg = self._publish(self._restore, RestoreMsg, fields, timestamp_ns)
+        self.restores_sent += 1
+        return msg
+
+    @staticmethod
+    def _publish(port: Any, cls: Any, fields: Dict[str, Any], timestamp_ns: Optional[int]) -> Any:
+        """One ``cls`` message with ``fields`` on ``port``, stamped now unless
+        ``timestamp_ns`` is given; a failed send is a ``TransportError``."""
         if timestamp_ns is not None:
             fields["timestamp_ns"] = int(timestamp_ns)
-        msg = RestoreMsg.new(**fields)
+        msg = cls.new(**fields)
         try:
-            self._restore.send_copy(msg)
+            port.send_copy(msg)
         except Exception as e:
             raise TransportError(f"perimo.coach: send failed: {e}") from e
-        self.restores_sent += 1
         return msg
 
 

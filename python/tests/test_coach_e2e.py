@@ -21,7 +21,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Iterator
+from typing import IO, Iterator
 
 import numpy as np
 import pytest
@@ -33,6 +33,35 @@ from perimo.coach import Coach, Geometry, GestureKind, Step, fig12_session, play
 
 from conftest import edited_config, perimo_bin
 
+
+
+def start_daemon(
+    exe: Path, tmp: Path, prefix: str, edits: dict, duration_s: float
+) -> tuple[subprocess.Popen, IO[str]]:
+    """`perimo run` on `perimo config --default` with `edits`, on `prefix`,
+    writing into `tmp/out`, its output in `tmp/daemon.txt` (the open file is
+    returned to be closed)."""
+    default = subprocess.run(
+        [str(exe), "config", "--default"], check=True, capture_output=True, text=True
+    ).stdout
+    cfg = tmp / "perimo.toml"
+    cfg.write_text(
+        edited_config(
+            default,
+            {
+                "prefix": f'"{prefix}"',
+                "out_dir": f'"{tmp / "out"}"',
+                "save": f'"{tmp / "out" / "skill.json"}"',
+                **edits,
+            },
+        )
+    )
+    log = open(tmp / "daemon.txt", "w")
+    daemon = subprocess.Popen(
+        [str(exe), "run", "--config", str(cfg), "--duration", str(duration_s)],
+        stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+    )
+    return daemon, log
 
 
 @pytest.fixture(scope="module")
@@ -47,28 +76,12 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict]:
         check=True, capture_output=True, timeout=300,
     )
     prefix = f"perimo/pytest-coach-{os.getpid()}"
-    default = subprocess.run(
-        [str(exe), "config", "--default"], check=True, capture_output=True, text=True
-    ).stdout
-    cfg = tmp / "perimo.toml"
-    cfg.write_text(
-        edited_config(
-            default,
-            {
-                "model": '"armar3"',
-                "surface": '"flat"',
-                "prefix": f'"{prefix}"',
-                "out_dir": f'"{tmp / "out"}"',
-                "load": f'"{tmp / "wipe" / "skill.json"}"',
-                "save": f'"{tmp / "out" / "skill.json"}"',
-            },
-        )
-    )
-    log = open(tmp / "daemon.txt", "w")
-    daemon = subprocess.Popen(
-        [str(exe), "run", "--config", str(cfg), "--duration", "180"],
-        stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-    )
+    edits = {
+        "model": '"armar3"',
+        "surface": '"flat"',
+        "load": f'"{tmp / "wipe" / "skill.json"}"',
+    }
+    daemon, log = start_daemon(exe, tmp, prefix, edits, 180)
     try:
         rec_path = tmp / "session.npz"
         coach = subprocess.run(
@@ -219,26 +232,8 @@ def test_a_coach_restores_the_original_pattern(tmp_path: Path) -> None:
     exe = perimo_bin()
     _resting_skill(tmp_path / "resting.json")
     prefix = f"perimo/pytest-restore-{os.getpid()}"
-    default = subprocess.run(
-        [str(exe), "config", "--default"], check=True, capture_output=True, text=True
-    ).stdout
-    cfg = tmp_path / "perimo.toml"
-    cfg.write_text(
-        edited_config(
-            default,
-            {
-                "prefix": f'"{prefix}"',
-                "out_dir": f'"{tmp_path / "out"}"',
-                "load": f'"{tmp_path / "resting.json"}"',
-                "save": f'"{tmp_path / "out" / "skill.json"}"',
-            },
-        )
-    )
-    log = open(tmp_path / "daemon.txt", "w")
-    daemon = subprocess.Popen(
-        [str(exe), "run", "--config", str(cfg), "--duration", "60"],
-        stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-    )
+    load = {"load": f'"{tmp_path / "resting.json"}"'}
+    daemon, log = start_daemon(exe, tmp_path, prefix, load, 60)
     try:
         # The daemon creates its services (with its buffer sizes) before it
         # opens its log: open the coach's ports after that.
