@@ -239,6 +239,11 @@ fn gesture_coaching_in_joint_space_on_a_six_joint_published_arm() {
     let mut rig = Rig::learned(&robot);
     assert_eq!(rig.c.dmp().dof(), 6);
     check_joint_space_coaching(&mut rig, "UR5");
+    // Back to the pattern before coaching (Fig. 10), every joint.
+    assert!(rig.c.restore_original());
+    let original = rig.c.original().unwrap();
+    assert_eq!(original.goal().len(), 6);
+    assert_eq!(rig.c.dmp().weights(), original.weights());
     let skill = rig.c.skill();
     assert_eq!(skill.dmp.dof, 6);
     let cbi = Chain::from_urdf_file(
