@@ -68,10 +68,8 @@ def config_text(perimo: str, *, driver: str, surface: str, method: str, prefix: 
         'method = "change-reference"': f'method = "{method}"',
     }
     if method == "derived":
-        # The file's k_l (0.3, 1/N) is Direct's; Derived's is in m/N:
-        # ControllerConfig::new(Derived) gives 2 x 5e-4 = 1e-3 m/N. With
-        # 0.3 the first period of contact passes the 30 N force limit.
-        subs["k_l = 0.3"] = "k_l = 0.001"
+        # Derived's own default gain (ControllerConfig::new(Derived): 2 x 0.288).
+        subs["k_l = 0.3"] = "k_l = 0.576"
     for a, b in subs.items():
         if a not in text:
             raise SystemExit(f"the default configuration has no `{a}`")

@@ -100,10 +100,12 @@ pub struct AdaptationConfig {
     /// at exactly `approach_speed` (seeking contact), and Direct and Derived
     /// fold that approach offset into the DMP's goal when contact is made.
     pub contact_threshold_n: f64,
-    /// Direct and Derived: learning gain `k_l` of eqs. (22) and (24). For
-    /// Direct it scales the force error into a forcing-term error (1/N); for
-    /// Derived it turns the force error into the position change it asks for
-    /// (m/N: `1/k_env` would ask for the whole change at once).
+    /// Direct and Derived: learning gain `k_l` of eqs. (22) and (24), in
+    /// forcing-term units per N for both. Direct learns `k_l (F_0 − F)`;
+    /// Derived asks for the position change `k_l (F_0 − F) / (α_z β_z)` (m),
+    /// the change that forcing error would make in steady state, so one
+    /// value means the same for both laws (`α_z β_z / k_env` would ask for
+    /// the whole change at once).
     pub k_l: f64,
     /// Direct: gain `k_fb` of the acceleration-level feedback `d(F)` of eq. (23); 0 for none.
     pub k_fb: f64,
@@ -122,10 +124,11 @@ impl AdaptationConfig {
     /// The gains suit a contact of about 2 kN/m, a DMP with the default gains
     /// and the regression's default forgetting, at 500 Hz: `k_i = 2e-3 m/(N s)`
     /// (6 N of error moves the reference at 12 mm/s), `k_p = 2e-4 m/N`,
-    /// `k_l = 0.15` (Direct) or `5e-4 m/N` (Derived), approach speed 10 mm/s,
+    /// `k_l = 0.15` (Direct and Derived: for Derived 0.26 mm/N of position
+    /// change with the DMP's default `α_z β_z` = 576), approach speed 10 mm/s,
     /// force error clamped to 10 N, derivative filter at 5 Hz. They are the
-    /// gains of the Fig. 2 experiment (`fig2`), where each method is stable
-    /// and shows the paper's behaviour.
+    /// gains of the Fig. 2 experiment (`fig2`, where Derived's `k_l` is
+    /// 0.288), where each method is stable and shows the paper's behaviour.
     #[must_use]
     pub fn new(dof: usize, method: Method) -> Self {
         let mut selection = vec![false; dof];
@@ -140,10 +143,7 @@ impl AdaptationConfig {
             k_p: vec![2e-4; dof],
             approach_speed: 0.01,
             contact_threshold_n: 1.0,
-            k_l: match method {
-                Method::Derived => 5e-4,
-                _ => 0.15,
-            },
+            k_l: 0.15,
             k_fb: 0.0,
             derivative_cutoff_hz: 5.0,
         }
@@ -552,13 +552,14 @@ impl ForceAdaptation {
                     -self.cfg.k_l * e_lp
                 } else {
                     // (24): the force error as a position change, k_2 ȳ = k_l k_env (y_0 − y),
-                    // which for an elastic contact is q = k_l (F_0 − F) up to the sign
-                    // convention, turned into the forcing increment that moves the
+                    // which for an elastic contact is q = k_l (F_0 − F) / (α_z β_z) up to
+                    // the sign convention (k_l in forcing units per N, as for Direct;
+                    // see the README's "Choices"), turned into the forcing increment that moves the
                     // DMP's output by q: δf = q̈/Ω² + α_z q̇/Ω + α_z β_z q (from (1)–(2)
                     // by linearity; the paper's g − k_2 ȳ with g = 0, since q is a change).
-                    let q_raw = -self.cfg.k_l * e_f;
-                    let (q, qd, qdd) = self.filters[j].update(q_raw, dt);
                     let c = dmp.config();
+                    let q_raw = -self.cfg.k_l * e_f / (c.alpha_z * c.beta_z);
+                    let (q, qd, qdd) = self.filters[j].update(q_raw, dt);
                     let omega = dmp.frequency();
                     qdd / (omega * omega) + c.alpha_z * qd / omega + c.alpha_z * c.beta_z * q
                 }

@@ -60,9 +60,14 @@ pub fn fig2_gains(method: Method) -> AdaptationConfig {
     cfg.selection = vec![true];
     cfg.max_force_error = 50.0;
     cfg.approach_speed = 0.2;
-    if method == Method::ChangeReference {
-        cfg.k_i = vec![2.5e-3];
-        cfg.k_p = vec![1e-4];
+    match method {
+        Method::ChangeReference => {
+            cfg.k_i = vec![2.5e-3];
+            cfg.k_p = vec![1e-4];
+        }
+        // 0.5 mm/N of position change with the default α_z β_z = 576.
+        Method::Derived => cfg.k_l = 0.288,
+        Method::Direct => {}
     }
     cfg
 }
