@@ -615,7 +615,7 @@ class ForceCoaching:
         deadband_n: float = ...,
         friction_coefficient: float = ...,
     ) -> ForceCoaching:
-        """``dof`` DOFs (positions first); keyword arguments: ``selection``, ``k_l`` (m/N),
+        """``dof`` DOFs (positions first); keyword arguments: ``selection``, ``k_l`` (1/N),
         ``deadband_n`` (N), ``friction_coefficient``.
         """
     def error(self, force: ArrayLike) -> _F64:
