@@ -149,3 +149,42 @@ fn meshes_resolve_and_are_kept_for_display() {
     assert_eq!(arm2.dof(), 7);
     assert_eq!(arm.joint_names()[6], "panda_joint7");
 }
+
+/// A sponge mounted inside a hand whose fingers reach past it (the Panda at
+/// its `panda_link8` flange) is refused before the run, with how much
+/// further out to mount it; mounted that much further out, the arm rests
+/// where it is put (it moved 0.1 rad in 0.2 s with the fingers on the table).
+#[test]
+fn a_tool_behind_the_fingers_is_refused_and_the_remedy_works() {
+    let panda = PUBLISHED_ARMS.iter().find(|a| a.name == "panda").unwrap();
+    for flange in ["panda_link8", "panda_hand"] {
+        let e = SimConfig::for_arm(ArmSpec::new(panda.urdf_path(), panda.base_link, flange))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("finger"), "{flange}: {e}");
+        assert!(e.contains("further out"), "{flange}: {e}");
+        let need: f64 = e
+            .split("at least ")
+            .nth(1)
+            .and_then(|s| s.split(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("no distance in: {e}"));
+        assert!((0.01..0.1).contains(&need), "{flange}: {need}");
+        let mut spec = ArmSpec::new(panda.urdf_path(), panda.base_link, flange);
+        spec.tool_mount[2] = need + 0.001;
+        let config = SimConfig::for_arm(spec).unwrap_or_else(|e| panic!("{flange}: {e}"));
+        let mut world = World::new(config).unwrap();
+        let s = *world.state();
+        let hold = Command::CartesianImpedance(ImpedanceCommand::hold(
+            s.tool_position,
+            s.tool_orientation,
+        ));
+        for _ in 0..200 {
+            world.step(&hold).unwrap();
+        }
+        let moved = (0..7)
+            .map(|k| (world.state().q[k] - s.q[k]).abs())
+            .fold(0.0, f64::max);
+        assert!(moved < 1e-3, "{flange}: moved {moved} rad at rest");
+    }
+}

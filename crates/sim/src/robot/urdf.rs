@@ -230,6 +230,7 @@ pub(crate) fn prepare(spec: &ArmSpec, text: Option<&str>) -> Result<PreparedArm,
         .map(|&i| robot.joints[i].child.link.clone())
         .collect();
     keep.extend([spec.base_link.clone(), SPONGE.into(), TOOL_TIP.into()]);
+    check_tool_reach(&robot, &spec.flange_link, &keep, &rep)?;
     fold_off_chain(&mut robot, &keep);
     check_links(&mut robot, &link_names, spec, &rep)?;
     Ok(PreparedArm {
@@ -238,6 +239,90 @@ pub(crate) fn prepare(spec: &ArmSpec, text: Option<&str>) -> Result<PreparedArm,
         joint_names,
         link_names,
     })
+}
+
+/// How far behind the sponge's face, along the tool axis, everything that
+/// moves with the flange must stay, m.
+const TOOL_CLEARANCE_M: f64 = 0.005;
+
+/// Refuses a flange whose own collision shapes, or those of the links held
+/// still on it (a hand's fingers), reach along the tool axis to within
+/// [`TOOL_CLEARANCE_M`] of the sponge's face or beyond: they, not the
+/// sponge, would meet the surface. (A Panda's fingers reach 11 cm past its
+/// link 8, where a sponge mounted at the link would end 7 cm out.)
+fn check_tool_reach(
+    robot: &urdf_rs::Robot,
+    flange: &str,
+    keep: &[String],
+    rep: &Report,
+) -> Result<(), SimError> {
+    let joint_to = |link: &str| robot.joints.iter().find(|j| j.child.link == link);
+    let Some(mount) = joint_to(FT_SENSOR).map(|j| pose_of(&j.origin)) else {
+        return Ok(());
+    };
+    let mut tip = mount;
+    for link in [SPONGE, TOOL_TIP] {
+        if let Some(j) = joint_to(link) {
+            tip *= pose_of(&j.origin);
+        }
+    }
+    let axis = mount.rotation * Vector3::z();
+    let face = (tip.translation.vector - mount.translation.vector).dot(&axis);
+    // The furthest-reaching shape, and its link.
+    let mut furthest: Option<(f64, &str)> = None;
+    for link in &robot.links {
+        // The pose in the flange's frame of a link that moves with it.
+        let mut t = Isometry3::identity();
+        let mut at = link.name.as_str();
+        while at != flange && !keep.iter().any(|k| k == at) {
+            let Some(j) = joint_to(at) else { break };
+            t = pose_of(&j.origin) * t;
+            at = j.parent.link.as_str();
+        }
+        if at != flange {
+            continue;
+        }
+        for c in &link.collision {
+            let pose = t * pose_of(&c.origin);
+            let local = pose.rotation.inverse() * axis;
+            let along = |v: f64, k: usize| v * local[k].abs();
+            let half = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => (0..3).map(|k| along(size.0[k] / 2.0, k)).sum(),
+                urdf_rs::Geometry::Sphere { radius } => *radius,
+                urdf_rs::Geometry::Cylinder { radius, length }
+                | urdf_rs::Geometry::Capsule { radius, length } => {
+                    let cap = matches!(c.geometry, urdf_rs::Geometry::Capsule { .. });
+                    along(length / 2.0, 2)
+                        + if cap {
+                            *radius
+                        } else {
+                            radius * (1.0 - local[2] * local[2]).max(0.0).sqrt()
+                        }
+                }
+                // Not given to the physics (see `check_links`).
+                urdf_rs::Geometry::Mesh { .. } => continue,
+            };
+            let reach = (pose.translation.vector - mount.translation.vector).dot(&axis) + half;
+            if furthest.is_none_or(|(r, _)| reach > r) {
+                furthest = Some((reach, link.name.as_str()));
+            }
+        }
+    }
+    if let Some((reach, link)) = furthest
+        && reach > face - TOOL_CLEARANCE_M
+    {
+        return Err(rep.err(
+            format!("link `{link}`"),
+            format!(
+                "its collision shapes reach {reach:.3} m along the tool axis from the \
+                 sensor's mounting face, past the sponge's face at {face:.3} m: they, \
+                 not the sponge, would touch the surface. Mount the tool at least \
+                 {:.3} m further out (tool_mount z), or at a link beyond them",
+                reach - face + TOOL_CLEARANCE_M
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Folds every link not in `keep` into the nearest ancestor in `keep` (all
