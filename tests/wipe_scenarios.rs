@@ -140,6 +140,26 @@ fn the_three_methods_on_the_tilted_surface() {
     // residual, is a steady-state one: crates/adapt/tests/fig2_experiment.rs.
 }
 
+/// On a 15° tilt only the uphill end touches at first. The downhill end,
+/// off the surface, is adapted by the law at its own phases (its force error
+/// is F_0) instead of seeking: seeking there folded each new approach into
+/// the whole period and pressed the uphill end harder at every touch, which
+/// stopped ARMAR-III with Direct at the 30 N limit (peaks of 14-18 N after
+/// period 3 on the other arms).
+#[test]
+fn a_steep_tilt_is_adapted_without_pressing_the_uphill_end() {
+    let r = run(
+        RobotModel::Armar3,
+        SurfaceSpec::Tilted { degrees: 15.0 },
+        Method::Direct,
+        CoachSpec::None,
+    );
+    assert!(r.metrics.aborted.is_none(), "{:?}", r.metrics.aborted);
+    check_force(&r, 0.5, 1.0);
+    let peak = r.metrics.task.max_peak_after_period_3_n.unwrap();
+    assert!(peak <= 2.0 * 6.0 + 0.5, "peak after period 3: {peak} N");
+}
+
 /// Direct learns the force error period after period (iterative learning):
 /// applied at the current phase, a harmonic whose response lags by more than
 /// a quarter period grows, and on the LWR-4 the force limit stopped the run

@@ -332,6 +332,10 @@ pub struct ForceAdaptation {
     offset: Vec<f64>,
     filters: Vec<DerivativeFilter>,
     seeking: Vec<bool>,
+    /// DOFs that have touched the surface since the last reset.
+    touched: Vec<bool>,
+    /// How long each DOF has been out of contact since it last touched, s.
+    out_of_contact_s: Vec<f64>,
     coupling: Vec<f64>,
     command: Vec<f64>,
     feedback_on: bool,
@@ -349,6 +353,8 @@ impl ForceAdaptation {
             offset: vec![0.0; dof],
             filters: vec![filter; dof],
             seeking: vec![false; dof],
+            touched: vec![false; dof],
+            out_of_contact_s: vec![0.0; dof],
             coupling: vec![0.0; dof],
             command: vec![0.0; dof],
             feedback_on: true,
@@ -381,12 +387,21 @@ impl ForceAdaptation {
         }
     }
 
+    /// The surface is lost (the caller decides: the controller after
+    /// `contact_loss_s` without contact): the DOFs out of contact seek it
+    /// again at the approach speed, learning nothing, until they touch it.
+    pub fn seek_again(&mut self) {
+        self.touched.iter_mut().for_each(|s| *s = false);
+    }
+
     /// Forgets the feedback state (integral, filters); the DMP's weights stay.
     pub fn reset(&mut self) {
         self.integral.iter_mut().for_each(|v| *v = 0.0);
         self.offset.iter_mut().for_each(|v| *v = 0.0);
         self.filters.iter_mut().for_each(DerivativeFilter::reset);
         self.seeking.iter_mut().for_each(|s| *s = false);
+        self.touched.iter_mut().for_each(|s| *s = false);
+        self.out_of_contact_s.iter_mut().for_each(|s| *s = 0.0);
     }
 
     /// The position to command, per DOF: the DMP output plus, for Changing the
@@ -445,7 +460,22 @@ impl ForceAdaptation {
             if !self.feedback_on {
                 continue;
             }
-            if !contact {
+            // Out of contact: before the first touch, for longer than a
+            // period, or after `seek_again` (the surface is gone), seek it
+            // without learning; a part of the period off the surface (a
+            // tilted table's downhill end) is adapted by the law like the
+            // rest: its force error is F_0, learned at those phases only.
+            if contact {
+                self.touched[j] = true;
+                self.out_of_contact_s[j] = 0.0;
+            } else {
+                self.out_of_contact_s[j] += dt;
+                let period = std::f64::consts::TAU / dmp.frequency();
+                if self.out_of_contact_s[j] > period {
+                    self.touched[j] = false;
+                }
+            }
+            if !contact && !self.touched[j] {
                 self.seek(dmp, j, force.desired[j], e_f, dt);
                 continue;
             }

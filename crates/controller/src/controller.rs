@@ -605,6 +605,7 @@ impl Controller {
                         let since = *self.no_contact_since.get_or_insert(fb.time);
                         if fb.time - since > self.cfg.contact_loss_s {
                             self.no_contact_since = None;
+                            self.law.seek_again();
                             self.transition(
                                 Phase::SeekContact,
                                 "contact lost longer than contact_loss_s",
