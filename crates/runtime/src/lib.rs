@@ -13,6 +13,7 @@
 //! - [`spec`]: the surfaces and coaches a scenario names,
 //! - [`skills`]: the checks before a run starts from a skill, saving with a fallback,
 //! - [`exit`]: exit codes, and output that never panics,
+//! - [`sweep`]: a grid of `wipe` scenarios on every core, and the table of their metrics,
 //! - [`stats`]: allocation-free force-error and latency statistics of the loop,
 //! - [`Error`]: what can stop any of them.
 #![warn(missing_docs)]
@@ -29,6 +30,7 @@ pub mod sim_server;
 pub mod skills;
 pub mod spec;
 pub mod stats;
+pub mod sweep;
 pub mod wipe;
 
 pub use error::{Error, Role};

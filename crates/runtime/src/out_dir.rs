@@ -27,7 +27,14 @@ pub const LOCK_FILE: &str = ".perimo.lock";
 
 /// The files of a run: an output directory holding one of them holds a run
 /// (finished, or cut short by a crash).
-pub const RUN_FILES: [&str; 3] = ["run.mcap", "summary.json", "metrics.json"];
+/// A sweep's table ([`crate::sweep::CSV_FILE`]) and its Parquet copy count as one.
+pub const RUN_FILES: [&str; 5] = [
+    "run.mcap",
+    "summary.json",
+    "metrics.json",
+    "sweep.csv",
+    "sweep.parquet",
+];
 
 /// An output directory this process holds (see the module docs).
 #[derive(Debug)]
