@@ -30,6 +30,9 @@ struct Cli {
 enum Cmd {
     /// Run a whole wiping scenario on the built-in simulator.
     Wipe(WipeArgs),
+    /// Run a grid of wiping scenarios (robots × surfaces × methods × forces
+    /// × seeds) on every core and write one table of their metrics.
+    Sweep(SweepArgs),
     /// Print the default configuration file, or check one.
     Config(ConfigArgs),
     /// Run the controller daemon (built-in simulator or external robot driver).
@@ -117,12 +120,9 @@ struct SimServerArgs {
     duration: Option<f64>,
 }
 
+/// The options of an arm from its URDF file (`--robot PATH`).
 #[derive(clap::Args, Debug)]
-struct WipeArgs {
-    /// The arm: a preset (kuka-lwr4, armar3, cbi), or the path of a URDF
-    /// file (with --base-link and --flange-link).
-    #[arg(long, default_value = "kuka-lwr4")]
-    robot: String,
+struct UrdfArgs {
     /// With a URDF --robot: the link the arm stands on.
     #[arg(long, value_name = "LINK")]
     base_link: Option<String>,
@@ -139,6 +139,16 @@ struct WipeArgs {
     /// directories); may be repeated.
     #[arg(long, value_name = "DIR")]
     package_dir: Vec<std::path::PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+struct WipeArgs {
+    /// The arm: a preset (kuka-lwr4, armar3, cbi), or the path of a URDF
+    /// file (with --base-link and --flange-link).
+    #[arg(long, default_value = "kuka-lwr4")]
+    robot: String,
+    #[command(flatten)]
+    urdf: UrdfArgs,
     /// The surface: flat, tilted:DEG (|DEG| <= 15), curved:RADIUS_M (0.2-10 m),
     /// step:HEIGHT_M (-0.05 to 0.02 m; the edge under the wiping centre,
     /// along the wipe, the far side higher by HEIGHT_M).
@@ -201,10 +211,58 @@ struct WipeArgs {
     config: Option<PathBuf>,
 }
 
+#[derive(clap::Args, Debug)]
+struct SweepArgs {
+    /// The arms, comma-separated: presets (kuka-lwr4, armar3, cbi) or paths
+    /// of URDF files (with --base-link and --flange-link, which apply to
+    /// every URDF arm of the list).
+    #[arg(long, value_delimiter = ',', default_value = "kuka-lwr4")]
+    robot: Vec<String>,
+    #[command(flatten)]
+    urdf: UrdfArgs,
+    /// The surfaces, comma-separated, each as `perimo wipe --surface`
+    /// names it: flat, tilted:DEG, curved:RADIUS_M, step:HEIGHT_M.
+    #[arg(long, value_delimiter = ',', default_value = "tilted:10")]
+    surface: Vec<String>,
+    /// The adaptation laws, comma-separated: change-reference, direct, derived.
+    #[arg(long, value_delimiter = ',', default_value = "change-reference")]
+    method: Vec<String>,
+    /// Desired contact forces, N, comma-separated, each in [1, 35].
+    #[arg(long, value_delimiter = ',', default_value = "6")]
+    force: Vec<f64>,
+    /// Seeds of the simulated noise, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    seed: Vec<u64>,
+    /// Periods of adaptation after contact, 1..=1000 (every scenario).
+    #[arg(long, default_value_t = 15)]
+    periods: usize,
+    /// The coach of every scenario: none, force, gesture, markers.
+    #[arg(long, default_value = "none")]
+    coach: String,
+    /// Control rate, Hz, in [100, 2000] (every scenario).
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Scenarios run at once, on as many threads [default: the cores available].
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
+    /// Output directory of the table, sweep.csv (default
+    /// runs/sweep-<timestamp>/). Refused if another running process writes
+    /// into it, or if it holds an earlier run or sweep.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the earlier run or sweep in --out.
+    #[arg(long)]
+    overwrite: bool,
+    /// Print nothing but the summary (no line per finished scenario).
+    #[arg(long)]
+    quiet: bool,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Cmd::Wipe(a) => wipe(a),
+        Cmd::Sweep(a) => sweep(a),
         Cmd::Config(a) => config_cmd(a),
         Cmd::Run(a) => run_cmd(a),
         Cmd::SimServer(a) => sim_server_cmd(a),
@@ -280,10 +338,10 @@ fn gesture_probe(a: ProbeArgs) -> ExitCode {
 fn robot_of(a: &WipeArgs) -> Result<perimo_sim::Robot, String> {
     perimo_runtime::robot_of(&perimo_runtime::RobotArgs {
         robot: &a.robot,
-        base_link: a.base_link.as_deref(),
-        flange_link: a.flange_link.as_deref(),
-        tool_mount: a.tool_mount.as_deref(),
-        package_dirs: &a.package_dir,
+        base_link: a.urdf.base_link.as_deref(),
+        flange_link: a.urdf.flange_link.as_deref(),
+        tool_mount: a.urdf.tool_mount.as_deref(),
+        package_dirs: &a.urdf.package_dir,
     })
 }
 
@@ -355,13 +413,7 @@ fn wipe(a: WipeArgs) -> ExitCode {
         Ok(sc) => sc,
         Err(e) => return refuse(e),
     };
-    let out = a.out.unwrap_or_else(|| {
-        let secs = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0);
-        PathBuf::from("runs").join(format!("{secs}"))
-    });
+    let out = a.out.unwrap_or_else(|| default_out(""));
     sc.out_dir = Some(out.clone());
     sc.overwrite = a.overwrite;
     let stop = Arc::new(AtomicBool::new(false));
@@ -380,6 +432,101 @@ fn wipe(a: WipeArgs) -> ExitCode {
         }
         Err(e) => fail(&e),
     }
+}
+
+/// `runs/{prefix}<UNIX seconds>`: where a run writes without `--out`.
+fn default_out(prefix: &str) -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    PathBuf::from("runs").join(format!("{prefix}{secs}"))
+}
+
+/// `perimo sweep`: the grid checked up front (exit 2, nothing written),
+/// the output directory held, the scenarios run on `--jobs` threads, the
+/// table written whatever failed. Exit code (README "Sweeps"): 0 when every
+/// scenario did all it was asked, 1 when any row is an error, 5 when the
+/// table could not be written, 128 + N when a signal stopped it.
+fn sweep(a: SweepArgs) -> ExitCode {
+    use perimo_runtime::sweep;
+    let grid = sweep::Grid {
+        robot: a.robot,
+        surface: a.surface,
+        method: a.method,
+        force: a.force,
+        seed: a.seed,
+        periods: a.periods,
+        coach: a.coach,
+        rate: a.rate,
+        base_link: a.urdf.base_link,
+        flange_link: a.urdf.flange_link,
+        tool_mount: a.urdf.tool_mount,
+        package_dirs: a.urdf.package_dir,
+    };
+    let points = match grid.points() {
+        Ok(p) => p,
+        Err(e) => return refuse(format_args!("--{} {}", e.key.replace('_', "-"), e.reason)),
+    };
+    if a.jobs == Some(0) {
+        return refuse("--jobs must be at least 1");
+    }
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
+    let out = a.out.unwrap_or_else(|| default_out("sweep-"));
+    let held = match perimo_runtime::out_dir::OutDir::claim(
+        &out,
+        a.overwrite,
+        "pass --overwrite",
+        "perimo sweep",
+    ) {
+        Ok(h) => h,
+        Err(e) => return fail(&e),
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    install_signal_handler(stop.clone());
+    exit::stop_when_output_closes(stop.clone());
+    if !a.quiet {
+        esay!(
+            "perimo sweep: {} scenarios on {} thread(s) into {}",
+            points.len(),
+            jobs.min(points.len()),
+            out.display()
+        );
+    }
+    let total = points.len();
+    let quiet = a.quiet;
+    let rows = sweep::run_points(&points, jobs, Some(stop.clone()), &|done, row| {
+        if !quiet {
+            esay!("{}", sweep::progress_line(done, total, row));
+        }
+    });
+    let failed = rows.iter().filter(|r| !sweep::is_ok(r)).count();
+    let path = held.path().join(sweep::CSV_FILE);
+    let (saved, err) = perimo_runtime::skills::write_with_fallback(&sweep::to_csv(&rows), &path);
+    drop(held);
+    say!(
+        "{} scenarios: {} ok, {failed} failed; table: {}",
+        rows.len(),
+        rows.len() - failed,
+        saved.as_deref().unwrap_or(&path).display()
+    );
+    if let Some(e) = err {
+        match saved {
+            Some(p) => esay!("error: {e} (written to {} instead)", p.display()),
+            None => esay!("error: {e} (it could not be written anywhere)"),
+        }
+        return ExitCode::from(exit::IO_FAILED);
+    }
+    let code = if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        wipe_exit_code(&Ending::Stopped, false)
+    } else if failed > 0 {
+        exit::FAILED
+    } else {
+        exit::OK
+    };
+    ExitCode::from(code)
 }
 
 /// The exit code of a finished `perimo wipe` (README "Exit codes").

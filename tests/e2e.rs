@@ -26,6 +26,7 @@ mod mcap_roundtrip;
 mod python_ctypes_layout;
 mod rtqueue_alloc;
 mod rtqueue_semantics;
+mod sweep;
 mod transport_alloc;
 mod transport_msg_validation;
 mod transport_roundtrip;
