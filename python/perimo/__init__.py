@@ -23,7 +23,12 @@ motion primitives through physical and visual interaction* (RAS 2016):
 - the controller: ``run_wipe`` runs the ``perimo wipe`` scenario (GIL
   released) and returns a ``WipeResult``; ``read_log`` reads its MCAP log
   into numpy arrays; ``python -m perimo.report`` plots a run
-  (``pip install perimo[plot]``).
+  (``pip install perimo[plot]``);
+- sweeps: ``sweep`` runs a grid of scenarios (robots x surfaces x methods x
+  forces x seeds) on every core or any ``concurrent.futures.Executor`` (dask,
+  Ray) and returns one table; ``sweep_points`` expands a grid,
+  ``run_sweep_point`` runs one of its scenarios, ``sweep_columns`` names
+  the table's columns.
 
 Arrays go in and out as numpy float64 (any memory layout goes in). Every
 error is a ``PerimoError``, wrong-typed arguments included. Frequencies are
@@ -78,7 +83,10 @@ from perimo._core import (
     robot_urdf_path,
     run_fig2,
     run_wipe,
+    sweep_columns,
+    sweep_points,
 )
+from perimo._sweep import run_sweep_point, sweep
 from perimo.rhythmic import RhythmicDmp
 
 __all__ = [
@@ -127,5 +135,9 @@ __all__ = [
     "robot_names",
     "robot_urdf_path",
     "run_fig2",
+    "run_sweep_point",
     "run_wipe",
+    "sweep",
+    "sweep_columns",
+    "sweep_points",
 ]

@@ -68,6 +68,8 @@ __all__ = [
     "run_wipe",
     "read_log",
     "robot_names",
+    "sweep_points",
+    "sweep_columns",
     "PHASE_NAMES",
 ]
 
@@ -1238,3 +1240,26 @@ def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]:
     """
 def robot_names() -> list[str]:
     """The robot names ``run_wipe`` accepts."""
+def sweep_points(grid: dict[str, Any]) -> list[dict[str, Any]]:
+    """The scenarios of a grid (``run_wipe``'s ``robot``, ``surface``, ``method``, ``force``,
+    ``seed``: each one value or a list; ``periods``, ``coach``, ``rate``, the URDF options), in
+    grid order (the robot outermost, the seed innermost), each a plain dict; a bad value raises
+    InvalidParameterError naming the key and the value."""
+def _run_sweep_point(point: dict[str, Any]) -> dict[str, Any]:
+    """Runs one scenario of ``sweep_points``, GIL released; returns its row (every column of
+    ``sweep_columns()``; a failed scenario is a row with ``status`` "error" and its ``error``)."""
+def sweep_columns() -> list[tuple[str, str, bool]]:
+    """The table's columns: (name, kind "int" / "float" / "str", timing: measures the machine)."""
+def _sweep_failed_row(point: dict[str, Any], error: str) -> dict[str, Any]:
+    """The row of a scenario that could not be run."""
+def _sweep_progress(done: int, total: int, row: dict[str, Any]) -> str:
+    """The progress line of a finished row, as ``perimo sweep`` prints it."""
+@final
+class _SweepOut:
+    """A sweep's output directory, held from before the first scenario until ``close()``."""
+
+    def __new__(cls, path: _Path, overwrite: bool) -> _SweepOut: ...
+    def write_csv(self, rows: list[dict[str, Any]]) -> str:
+        """Writes ``rows`` as ``sweep.csv``; returns its path."""
+    def close(self) -> None:
+        """Releases the directory."""

@@ -24,7 +24,11 @@ EXCEPTIONS = [
 
 
 #: Public names written in Python on top of the extension.
-PYTHON_ONLY = {"RhythmicDmp": "perimo.rhythmic"}
+PYTHON_ONLY = {
+    "RhythmicDmp": "perimo.rhythmic",
+    "run_sweep_point": "perimo._sweep",
+    "sweep": "perimo._sweep",
+}
 
 
 def test_package_reexports_every_public_name_of_the_extension() -> None:

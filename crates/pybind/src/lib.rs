@@ -21,7 +21,8 @@
 //! - Modules: `dmp.rs` (perimo-dmp), `adapt.rs` (force adaptation),
 //!   `coaching.rs` (the coaching laws), `kinematics.rs`, `sim.rs`
 //!   (perimo-sim), `controller.rs` (the root package: `run_wipe`, the
-//!   Fig. 2 experiment, the MCAP log reader).
+//!   Fig. 2 experiment, the MCAP log reader), `sweep.rs` (a grid of
+//!   scenarios, one per call with the GIL released).
 //! - One exception tree under `perimo.PerimoError` and one mapping from the
 //!   crates' errors (`error.rs`); every call into the crates runs inside
 //!   `catch_unwind`, so no panic reaches Python as `PanicException`.
@@ -41,6 +42,7 @@ mod error;
 mod kinematics;
 mod people;
 mod sim;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -104,6 +106,23 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller::run_wipe, m)?)?;
     m.add_function(wrap_pyfunction!(controller::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(controller::robot_names, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_points, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_columns, m)?)?;
+    // The pieces of `perimo.sweep` (python/perimo/_sweep.py), kept out of
+    // `__all__`: `perimo.run_sweep_point` is that module's (picklable) function.
+    m.setattr(
+        "_run_sweep_point",
+        wrap_pyfunction!(sweep::_run_sweep_point, m)?,
+    )?;
+    m.setattr(
+        "_sweep_failed_row",
+        wrap_pyfunction!(sweep::_sweep_failed_row, m)?,
+    )?;
+    m.setattr(
+        "_sweep_progress",
+        wrap_pyfunction!(sweep::_sweep_progress, m)?,
+    )?;
+    m.setattr("_SweepOut", m.py().get_type::<sweep::PySweepOut>())?;
     m.add(
         "PHASE_NAMES",
         pyo3::types::PyTuple::new(m.py(), controller::phase_names())?,
