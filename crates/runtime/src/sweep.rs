@@ -627,8 +627,12 @@ mod tests {
                 _ => out.push(prefix.to_owned()),
             }
         }
-        let text = include_str!("../../../tests/data/wipe_default.metrics.json");
-        let m: Value = serde_json::from_str(text).unwrap();
+        // Read at run time: the sdist (which builds this crate) leaves tests/ out.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/data/wipe_default.metrics.json"
+        );
+        let m: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
         let mut keys = Vec::new();
         leaves("", &m, &mut keys);
         let names: Vec<&str> = COLUMNS.iter().map(|c| c.name).collect();
