@@ -213,6 +213,15 @@ struct WipeArgs {
 
 #[derive(clap::Args, Debug)]
 struct SweepArgs {
+    /// Take the grid from FILE instead of the flags below: TOML with the
+    /// keys of `perimo.sweep`'s dict (robot, surface, method, force, seed:
+    /// each a list or one value; periods, coach, rate, base_link,
+    /// flange_link, tool_mount, package_dirs), the others at their defaults.
+    #[arg(long, value_name = "FILE", conflicts_with_all = [
+        "robot", "surface", "method", "force", "seed", "periods", "coach", "rate",
+        "base_link", "flange_link", "tool_mount", "package_dir",
+    ])]
+    grid: Option<PathBuf>,
     /// The arms, comma-separated: presets (kuka-lwr4, armar3, cbi) or paths
     /// of URDF files (with --base-link and --flange-link, which apply to
     /// every URDF arm of the list).
@@ -450,23 +459,32 @@ fn default_out(prefix: &str) -> PathBuf {
 /// table could not be written, 128 + N when a signal stopped it.
 fn sweep(a: SweepArgs) -> ExitCode {
     use perimo_runtime::sweep;
-    let grid = sweep::Grid {
-        robot: a.robot,
-        surface: a.surface,
-        method: a.method,
-        force: a.force,
-        seed: a.seed,
-        periods: a.periods,
-        coach: a.coach,
-        rate: a.rate,
-        base_link: a.urdf.base_link,
-        flange_link: a.urdf.flange_link,
-        tool_mount: a.urdf.tool_mount,
-        package_dirs: a.urdf.package_dir,
+    let grid = match &a.grid {
+        Some(file) => match sweep::Grid::load(file) {
+            Ok(g) => g,
+            Err(e) => return refuse(e),
+        },
+        None => sweep::Grid {
+            robot: a.robot,
+            surface: a.surface,
+            method: a.method,
+            force: a.force,
+            seed: a.seed,
+            periods: a.periods,
+            coach: a.coach,
+            rate: a.rate,
+            base_link: a.urdf.base_link,
+            flange_link: a.urdf.flange_link,
+            tool_mount: a.urdf.tool_mount,
+            package_dirs: a.urdf.package_dir,
+        },
     };
-    let points = match grid.points() {
-        Ok(p) => p,
-        Err(e) => return refuse(format_args!("--{} {}", e.key.replace('_', "-"), e.reason)),
+    let points = match (grid.points(), &a.grid) {
+        (Ok(p), _) => p,
+        (Err(e), Some(file)) => return refuse(format_args!("{}: {e}", file.display())),
+        (Err(e), None) => {
+            return refuse(format_args!("--{} {}", e.key.replace('_', "-"), e.reason));
+        }
     };
     if a.jobs == Some(0) {
         return refuse("--jobs must be at least 1");

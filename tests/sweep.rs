@@ -113,4 +113,34 @@ fn a_bad_grid_is_refused_up_front_with_exit_code_2() {
         assert!(t.contains(says), "{args:?}: {t}");
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
     }
+    // A grid file with the same keys: its bad value is named with the file.
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("grid.toml");
+    std::fs::write(
+        &file,
+        "robot = [\"kuka-lwr4\"]\nsurface = [\"flat\", \"wavy\"]\n",
+    )
+    .unwrap();
+    let o = sweep_file(&file, &out);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("grid.toml: `surface` wavy"), "{t}");
+    std::fs::write(&file, "robots = [\"kuka-lwr4\"]\n").unwrap();
+    let o = sweep_file(&file, &out);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("robots"), "{}", text(&o));
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `perimo sweep --grid FILE --out OUT`.
+fn sweep_file(file: &std::path::Path, out: &std::path::Path) -> Output {
+    Command::new(BIN)
+        .args(["sweep", "--grid"])
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
 }

@@ -1240,8 +1240,8 @@ def read_log(path: _Path) -> dict[str, dict[str, NDArray[Any]]]:
     """
 def robot_names() -> list[str]:
     """The robot names ``run_wipe`` accepts."""
-def sweep_points(grid: dict[str, Any]) -> list[dict[str, Any]]:
-    """The scenarios of a grid (``run_wipe``'s ``robot``, ``surface``, ``method``, ``force``,
+def sweep_points(grid: Union[dict[str, Any], _Path]) -> list[dict[str, Any]]:
+    """The scenarios of a grid, a dict or a TOML grid file's path (``run_wipe``'s ``robot``, ``surface``, ``method``, ``force``,
     ``seed``: each one value or a list; ``periods``, ``coach``, ``rate``, the URDF options), in
     grid order (the robot outermost, the seed innermost), each a plain dict; a bad value raises
     InvalidParameterError naming the key and the value."""

@@ -43,11 +43,14 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _grid(grid: Mapping[str, Any]) -> dict[str, Any]:
-    """`grid` as ``sweep_points`` takes it: ``tool_mount`` as ``run_wipe``
-    takes it (six numbers) becomes the CLI's "x y z roll pitch yaw"."""
+def _grid(grid: Mapping[str, Any] | str | os.PathLike[str]) -> dict[str, Any] | str:
+    """`grid` as ``sweep_points`` takes it: a grid file's path as it is; in a
+    dict, ``tool_mount`` as ``run_wipe`` takes it (six numbers) becomes the
+    CLI's "x y z roll pitch yaw"."""
+    if isinstance(grid, (str, os.PathLike)):
+        return os.fspath(grid)
     if not isinstance(grid, Mapping):
-        raise InvalidParameterError(f"`grid` must be a dict, got {type(grid).__name__}")
+        raise InvalidParameterError(f"`grid` must be a dict or a path, got {type(grid).__name__}")
     plain = {k: _plain(v) for k, v in grid.items()}
     mount = plain.get("tool_mount")
     if isinstance(mount, list) and all(isinstance(v, (int, float)) for v in mount):
@@ -70,7 +73,7 @@ def _parquet(rows: list[Row], path: str) -> bool:
 
 
 def sweep(
-    grid: Mapping[str, Any],
+    grid: Mapping[str, Any] | str | os.PathLike[str],
     executor: cf.Executor | None = None,
     *,
     jobs: int | None = None,

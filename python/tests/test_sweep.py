@@ -49,6 +49,18 @@ def threaded(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict[str, A
     return rows, out
 
 
+def test_a_grid_file_gives_the_same_points(tmp_path: Path) -> None:
+    file = tmp_path / "grid.toml"
+    file.write_text(
+        f'robot = ["kuka-lwr4", "{MISSING}"]\nbase_link = "base"\nflange_link = "tool0"\n'
+        'surface = "flat"\nseed = [1, 2]\nperiods = 1\n'
+    )
+    assert perimo.sweep_points(file) == perimo.sweep_points(str(file)) == perimo.sweep_points(GRID)
+    file.write_text("surfaces = 1\n")
+    with pytest.raises(perimo.FileError, match="surfaces"):
+        perimo.sweep_points(file)
+
+
 def test_the_grid_is_expanded_in_rust_in_grid_order() -> None:
     points = perimo.sweep_points(GRID)
     assert [(p["index"], p["robot"], p["seed"]) for p in points] == [

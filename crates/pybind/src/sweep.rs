@@ -10,7 +10,7 @@ use perimo_runtime::sweep::{self, COLUMNS, Grid, Kind, Point, Row};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::convert::{count, from_json_value, from_value, to_py, to_value};
+use crate::convert::{count, from_json_value, from_value, path_arg, to_py, to_value};
 use crate::error::{Error, Result, detached};
 
 /// A point of `sweep_points` (a dict) as the runtime's.
@@ -51,17 +51,25 @@ fn rows_of(rows: &Bound<'_, PyAny>) -> Result<Vec<Row>> {
 
 /// The scenarios of `grid`, in grid order (the robot outermost, the seed
 /// innermost), each a plain dict an executor can send anywhere. `grid` is a
-/// dict of `run_wipe`'s arguments `robot`, `surface`, `method`, `force`,
+/// grid file's path (TOML, as `perimo sweep --grid`) or a dict with its
+/// keys, `run_wipe`'s arguments `robot`, `surface`, `method`, `force`,
 /// `seed` (each one value or a list), `periods`, `coach`, `rate`,
 /// `base_link`, `flange_link`, `tool_mount`, `package_dirs`; each missing
 /// key takes `perimo sweep`'s default. Every value is checked here: a bad
 /// one raises InvalidParameterError naming the key and the value.
 #[pyfunction]
 pub fn sweep_points<'py>(py: Python<'py>, grid: &Bound<'py, PyAny>) -> Result<Bound<'py, PyAny>> {
-    if grid.cast::<PyDict>().is_err() {
-        return Err(Error::Param("`grid` must be a dict".into()));
-    }
-    let g: Grid = from_json_value(to_value(grid, "grid")?, "grid")?;
+    let g: Grid = if grid.cast::<PyDict>().is_ok() {
+        from_json_value(to_value(grid, "grid")?, "grid")?
+    } else {
+        let path = path_arg(grid, "grid")
+            .map_err(|_| Error::Param("`grid` must be a dict or a grid file's path".into()))?;
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::File {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
+        Grid::from_toml(&text).map_err(|reason| Error::File { path, reason })?
+    };
     let points = g
         .points()
         .map_err(|e| Error::Param(format!("invalid grid: {e}")))?;

@@ -2,7 +2,8 @@
 //! forces × seeds) run on every core, and one table of their metrics.
 //!
 //! [`Grid`] is the one description `perimo sweep` and `perimo.sweep` share
-//! (its keys are `run_wipe`'s arguments, each axis a list or one value);
+//! (its keys are `run_wipe`'s arguments, each axis a list or one value; a
+//! dict in Python, flags or a TOML grid file, [`Grid::load`], on the CLI);
 //! [`Grid::points`] checks every value with the parsers `perimo wipe` uses
 //! and expands the grid in one order, the robot outermost and the seed
 //! innermost. A [`Point`] is one scenario as plain data (serde: a dict in
@@ -171,6 +172,27 @@ impl UrdfOptions {
 }
 
 impl Grid {
+    /// A grid from the text of a grid file: TOML with [`Grid`]'s keys
+    /// (`robot = ["kuka-lwr4", "armar3"]`, `seed = [1, 2]`, `periods = 5`,
+    /// ...; each axis a list or one value).
+    ///
+    /// # Errors
+    /// What is wrong: not TOML, an unknown key, a value of the wrong type.
+    pub fn from_toml(text: &str) -> Result<Grid, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+
+    /// The grid of the file `path` ([`Grid::from_toml`]).
+    ///
+    /// # Errors
+    /// The path and what is wrong: unreadable, or refused by [`Grid::from_toml`].
+    pub fn load(path: &std::path::Path) -> Result<Grid, String> {
+        std::fs::read_to_string(path)
+            .map_err(|e| e.to_string())
+            .and_then(|t| Grid::from_toml(&t))
+            .map_err(|e| format!("{}: {e}", path.display()))
+    }
+
     /// Every scenario of the grid, in grid order: the robot outermost, then
     /// the surface, the method, the force, and the seed innermost.
     ///
@@ -761,6 +783,17 @@ mod tests {
         assert_eq!(g.surface, Grid::default().surface);
         let e = serde_json::from_str::<Grid>(r#"{"surfaces": ["flat"]}"#).unwrap_err();
         assert!(e.to_string().contains("surfaces"), "{e}");
+    }
+
+    #[test]
+    fn a_grid_file_has_the_same_keys() {
+        let g = Grid::from_toml("robot = [\"cbi\", \"armar3\"]\nseed = 2\nperiods = 5\n").unwrap();
+        assert_eq!((g.robot.len(), g.seed.clone(), g.periods), (2, vec![2], 5));
+        assert_eq!(g.points().unwrap().len(), 2);
+        let e = Grid::from_toml("surfaces = [\"flat\"]\n").unwrap_err();
+        assert!(e.contains("surfaces"), "{e}");
+        let e = Grid::load(std::path::Path::new("/nonexistent/grid.toml")).unwrap_err();
+        assert!(e.starts_with("/nonexistent/grid.toml: "), "{e}");
     }
 
     #[test]
