@@ -318,7 +318,7 @@ def test_fig2_every_method_beats_no_adaptation() -> None:
 def test_reprs_show_the_parameters(kuka_urdf: Path) -> None:
     cases: list[tuple[object, list[str]]] = [
         (perimo.ForceCoaching(k_l=0.5), ["k_l=0.5", "deadband_n=2.0", "selection=[True, True, False]"]),
-        (perimo.PositionErrorCoaching(gain=10.0), ["gain=10.0", "deadband_m=0.005"]),
+        (perimo.PositionErrorCoaching(gain=10.0), ["gain=10.0", "deadband_m=0.002"]),
         (perimo.MarkerField(gain=1.0), ["range=0.1", "divisor=40.0", "gain=1.0"]),
         (perimo.GestureConfig(gamma=3.0), ["dof=3", "gamma=3.0", "r_m=0.15"]),
         (perimo.GestureFrame([1, 2, 3], [0, 0, 0], [0, 0, 1], [0, 0, 0], kind="fist_push"),

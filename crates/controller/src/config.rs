@@ -82,6 +82,10 @@ impl MotionSpace {
     }
 }
 
+fn default_coaching_forgetting_factor() -> f64 {
+    0.999
+}
+
 /// The joint counts joint space takes.
 pub const JOINT_DOFS: std::ops::RangeInclusive<usize> = 6..=7;
 
@@ -101,8 +105,14 @@ pub struct ControllerConfig {
     pub n_kernels: usize,
     /// Learning from the demonstration (oscillator, regression, filters).
     pub learner: LearnerConfig,
-    /// Forgetting factor of the regression while adapting and coaching.
+    /// Forgetting factor λ of the regression on the DOFs the force law
+    /// adapts (z on a table), while adapting.
     pub adaptation_forgetting_factor: f64,
+    /// Forgetting factor λ of the regression on the other DOFs, which only
+    /// coaching changes (x, y on a table; every joint in joint space).
+    /// Files written before it existed get the default, 0.999.
+    #[serde(default = "default_coaching_forgetting_factor")]
+    pub coaching_forgetting_factor: f64,
     /// Desired contact force along −z, N (F_0).
     pub force_target_n: f64,
     /// Optional variation of F_0 along the period: F_0 (1 + a sin φ) (Fig. 7); 0 for none.
@@ -166,6 +176,7 @@ impl ControllerConfig {
             n_kernels: 40,
             learner,
             adaptation_forgetting_factor: 0.998,
+            coaching_forgetting_factor: default_coaching_forgetting_factor(),
             force_target_n: 6.0,
             force_modulation: 0.0,
             adaptation,
@@ -247,12 +258,22 @@ impl ControllerConfig {
                 ),
             ));
         }
-        let lam = self.adaptation_forgetting_factor;
-        if !(lam > 0.0 && lam <= 1.0) {
-            return Err(ConfigError::new(
+        for (key, lam) in [
+            (
                 "adaptation_forgetting_factor",
-                format!("must be in (0, 1], got {lam}"),
-            ));
+                self.adaptation_forgetting_factor,
+            ),
+            (
+                "coaching_forgetting_factor",
+                self.coaching_forgetting_factor,
+            ),
+        ] {
+            if !(lam > 0.0 && lam <= 1.0) {
+                return Err(ConfigError::new(
+                    key,
+                    format!("must be in (0, 1], got {lam}"),
+                ));
+            }
         }
         pos("force_target_n", self.force_target_n)?;
         if self.force_target_n > MAX_FORCE_TARGET_N {

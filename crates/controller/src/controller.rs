@@ -50,6 +50,29 @@ pub struct Controller {
     pub(crate) original_fixed: bool,
 }
 
+/// The regression of the running DMP: the adaptation's forgetting factor
+/// on the DOFs the force law adapts (task space), the coaching's on the
+/// others.
+fn running_ilwr(cfg: &ControllerConfig, dmp: &PeriodicDmp) -> Result<Ilwr, ConfigError> {
+    let mut ilwr = Ilwr::for_dmp(
+        dmp,
+        IlwrConfig {
+            forgetting_factor: cfg.coaching_forgetting_factor,
+            ..cfg.learner.ilwr.clone()
+        },
+    )
+    .map_err(|e| ConfigError::new("coaching_forgetting_factor", e.to_string()))?;
+    if cfg.space == MotionSpace::Task {
+        for (d, adapted) in cfg.adaptation.selection.iter().enumerate() {
+            if *adapted && d < dmp.dof() {
+                ilwr.set_forgetting_factor(d, cfg.adaptation_forgetting_factor)
+                    .map_err(|e| ConfigError::new("adaptation_forgetting_factor", e.to_string()))?;
+            }
+        }
+    }
+    Ok(ilwr)
+}
+
 impl Controller {
     /// A controller that starts by learning from a demonstration.
     pub fn new(config: ControllerConfig) -> Result<Self, ConfigError> {
@@ -67,14 +90,7 @@ impl Controller {
             .map_err(|e| ConfigError::new("learner", e.to_string()))?;
         let dmp = PeriodicDmp::new(cfg.learner.dmp.clone(), learner.frequency())
             .map_err(|e| ConfigError::new("learner.dmp", e.to_string()))?;
-        let ilwr = Ilwr::for_dmp(
-            &dmp,
-            IlwrConfig {
-                forgetting_factor: cfg.adaptation_forgetting_factor,
-                ..cfg.learner.ilwr.clone()
-            },
-        )
-        .map_err(|e| ConfigError::new("adaptation_forgetting_factor", e.to_string()))?;
+        let ilwr = running_ilwr(&cfg, &dmp)?;
         let law = ForceAdaptation::new(cfg.adaptation.clone(), 3)
             .map_err(|e| ConfigError::new("adaptation", e.to_string()))?;
         let gesture = GestureCoach::new(cfg.gesture.clone(), 3)
@@ -196,14 +212,7 @@ impl Controller {
         let dmp = skill
             .to_dmp()
             .map_err(|e| ConfigError::new("skill", e.to_string()))?;
-        c.ilwr = Ilwr::for_dmp(
-            &dmp,
-            IlwrConfig {
-                forgetting_factor: c.cfg.adaptation_forgetting_factor,
-                ..c.cfg.learner.ilwr.clone()
-            },
-        )
-        .map_err(|e| ConfigError::new("skill", e.to_string()))?;
+        c.ilwr = running_ilwr(&c.cfg, &dmp)?;
         c.original = Pattern::of(&dmp);
         c.dmp = dmp;
         c.phase = Phase::Reproduce;

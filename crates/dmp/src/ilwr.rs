@@ -89,6 +89,8 @@ pub struct Ilwr {
     /// `None` when `psi` holds something else.
     psi_phase: Option<u64>,
     psi_widths: Vec<f64>,
+    /// λ per DOF (the configuration's, unless set otherwise).
+    lambda: Vec<f64>,
 }
 
 impl Ilwr {
@@ -106,6 +108,7 @@ impl Ilwr {
             psi: vec![0.0; n_kernels],
             psi_phase: None,
             psi_widths: vec![0.0; n_kernels],
+            lambda: vec![config.forgetting_factor; dof],
             cfg: config,
             dof,
             n: n_kernels,
@@ -127,6 +130,34 @@ impl Ilwr {
     #[must_use]
     pub fn p(&self) -> &[f64] {
         &self.p
+    }
+
+    /// Gives DOF `dof` its own forgetting factor λ (in (0, 1]), instead of
+    /// the configuration's.
+    ///
+    /// # Errors
+    /// [`DmpError::InvalidParameter`] for a DOF out of range or a λ outside (0, 1].
+    pub fn set_forgetting_factor(&mut self, dof: usize, lambda: f64) -> Result<()> {
+        IlwrConfig {
+            forgetting_factor: lambda,
+            ..self.cfg.clone()
+        }
+        .validate()?;
+        let slot = self.lambda.get_mut(dof).ok_or(DmpError::InvalidParameter {
+            name: "dof",
+            reason: format!("DOF {dof} of {}", self.dof),
+        })?;
+        *slot = lambda;
+        Ok(())
+    }
+
+    /// The forgetting factor λ of DOF `dof` (the configuration's unless set).
+    #[must_use]
+    pub fn forgetting_factor(&self, dof: usize) -> f64 {
+        self.lambda
+            .get(dof)
+            .copied()
+            .unwrap_or(self.cfg.forgetting_factor)
     }
 
     /// Restarts the regression (`P_i` back to the initial value); weights are untouched.
@@ -253,7 +284,7 @@ impl Ilwr {
         let n = self.n;
         let r = dmp.amplitude()[d];
         let r2 = r * r;
-        let lambda = self.cfg.forgetting_factor;
+        let lambda = self.lambda[d];
         let (lo, hi) = (self.cfg.p_floor, self.cfg.p_ceiling);
         let w = &mut dmp.weights_mut()[d * n..(d + 1) * n];
         let p = &mut self.p[d * n..(d + 1) * n];
