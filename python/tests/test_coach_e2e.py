@@ -13,6 +13,7 @@ before the Python tests in `scripts/test`.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -64,6 +65,25 @@ def start_daemon(
     return daemon, log
 
 
+@contextlib.contextmanager
+def running_daemon(
+    exe: Path, tmp: Path, prefix: str, edits: dict, duration_s: float, stop_timeout_s: float
+) -> Iterator[subprocess.Popen]:
+    """`start_daemon`'s daemon while the block runs; then SIGINT, and it
+    must stop within `stop_timeout_s`. Killed if the block failed or it did
+    not stop; its output file is closed either way."""
+    daemon, log = start_daemon(exe, tmp, prefix, edits, duration_s)
+    try:
+        yield daemon
+        daemon.send_signal(signal.SIGINT)
+        daemon.wait(timeout=stop_timeout_s)
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+            daemon.wait()
+        log.close()
+
+
 @pytest.fixture(scope="module")
 def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict]:
     tmp = tmp_path_factory.mktemp("coach-e2e")
@@ -81,21 +101,13 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict]:
         "surface": '"flat"',
         "load": f'"{tmp / "wipe" / "skill.json"}"',
     }
-    daemon, log = start_daemon(exe, tmp, prefix, edits, 180)
-    try:
-        rec_path = tmp / "session.npz"
+    rec_path = tmp / "session.npz"
+    with running_daemon(exe, tmp, prefix, edits, 180, stop_timeout_s=60) as daemon:
         coach = subprocess.run(
             [sys.executable, "-m", "perimo.coach", "--prefix", prefix, "--script", "fig12",
              "--record", str(rec_path), "--timeout", "90"],
             capture_output=True, text=True, timeout=240,
         )
-        daemon.send_signal(signal.SIGINT)
-        daemon.wait(timeout=60)
-    finally:
-        if daemon.poll() is None:
-            daemon.kill()
-            daemon.wait()
-        log.close()
     daemon_out = (tmp / "daemon.txt").read_text()
     assert coach.returncode == 0, f"coach:\n{coach.stdout}\n{coach.stderr}\ndaemon:\n{daemon_out}"
     assert daemon.returncode == 0, daemon_out
@@ -233,8 +245,7 @@ def test_a_coach_restores_the_original_pattern(tmp_path: Path) -> None:
     _resting_skill(tmp_path / "resting.json")
     prefix = f"perimo/pytest-restore-{os.getpid()}"
     load = {"load": f'"{tmp_path / "resting.json"}"'}
-    daemon, log = start_daemon(exe, tmp_path, prefix, load, 60)
-    try:
+    with running_daemon(exe, tmp_path, prefix, load, 60, stop_timeout_s=30) as daemon:
         # The daemon creates its services (with its buffer sizes) before it
         # opens its log: open the coach's ports after that.
         deadline = time.monotonic() + 30.0
@@ -255,13 +266,6 @@ def test_a_coach_restores_the_original_pattern(tmp_path: Path) -> None:
             while time.monotonic() < deadline:
                 coach.states()
                 time.sleep(0.01)
-        daemon.send_signal(signal.SIGINT)
-        daemon.wait(timeout=30)
-    finally:
-        if daemon.poll() is None:
-            daemon.kill()
-            daemon.wait()
-        log.close()
     out = (tmp_path / "daemon.txt").read_text()
     assert daemon.returncode == 0, out
     s = json.loads((tmp_path / "out" / "summary.json").read_text())
