@@ -19,35 +19,14 @@
 
 use std::time::Instant;
 
-use perimo_sim::{Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, Surface, World};
+#[path = "common/scene.rs"]
+mod scene;
+
+use perimo_sim::{RobotModel, SimConfig, World};
 use perimo_test_support::alloc::{Counting, total_allocations};
 
 #[global_allocator]
 static A: Counting = Counting;
-
-fn command(world: &World, t: f64) -> Command {
-    let home = world.home_configuration();
-    let y = 0.04 * (std::f64::consts::TAU * 0.5 * t).sin();
-    match world.config().control {
-        ControlMode::JointPosition { .. } => {
-            let mut q = home;
-            q[0] += 0.105;
-            q[2] += y; // upper-arm rotation sweeps the tool sideways
-            Command::JointPosition { q }
-        }
-        _ => {
-            let p = world.kinematics().tool_tip_pose(&home);
-            let q = p.rotation.quaternion();
-            let mut cmd = ImpedanceCommand::hold(
-                [p.translation.x, p.translation.y + y, p.translation.z],
-                [q.i, q.j, q.k, q.w],
-            );
-            cmd.stiffness[2] = 0.0;
-            cmd.feedforward_wrench[2] = -6.0;
-            Command::CartesianImpedance(cmd)
-        }
-    }
-}
 
 fn main() -> Result<(), perimo_sim::SimError> {
     let rate = 1000.0;
@@ -70,20 +49,11 @@ fn main() -> Result<(), perimo_sim::SimError> {
         let mut config = base.clone();
         config.rate_hz = rate;
         config.solver_iterations = iterations;
-        let c = match &config.robot {
-            perimo_sim::Robot::Preset(m) => m.nominal_wiping_center(),
-            perimo_sim::Robot::Urdf(_) => config.wiping_center.unwrap_or_default(),
-        };
-        config.surface = Surface::Tilted {
-            height: c[2],
-            angle_x_rad: 0.05,
-            angle_y_rad: 0.1,
-            center: [c[0], c[1]],
-        };
+        config.surface = scene::tilted_table(&config);
         let mut world = World::new(config)?;
         let warm = rate as usize;
         for _ in 0..warm {
-            let cmd = command(&world, world.time());
+            let cmd = scene::command(&world, world.time());
             world.step(&cmd)?;
         }
         let n = 10 * rate as usize;
@@ -92,7 +62,7 @@ fn main() -> Result<(), perimo_sim::SimError> {
         let a0 = total_allocations();
         let start = Instant::now();
         for _ in 0..n {
-            let cmd = command(&world, world.time());
+            let cmd = scene::command(&world, world.time());
             world.step(&cmd)?;
             let s = world.state();
             force += s.wrench_base[..3].iter().map(|f| f * f).sum::<f64>().sqrt();

@@ -16,5 +16,6 @@ mod fk_matches_adapt;
 mod human;
 mod kinematics;
 mod published_arms;
+mod rapier_patches;
 mod step_allocates_nothing;
 mod surfaces;
