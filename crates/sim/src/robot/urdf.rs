@@ -330,7 +330,7 @@ fn check_tool_reach(
 /// (parallel-axis theorem), its shapes moved onto the ancestor, and the
 /// kept links hanging from it re-attached to the ancestor. Rigidly
 /// attached bodies are one body: fewer links for the articulated solver.
-fn fold_off_chain(robot: &mut urdf_rs::Robot, keep: &[String]) {
+pub(crate) fn fold_off_chain(robot: &mut urdf_rs::Robot, keep: &[String]) {
     use nalgebra::Matrix3;
     let parent_joint =
         |robot: &urdf_rs::Robot, link: &str| robot.joints.iter().position(|j| j.child.link == link);

@@ -3,7 +3,7 @@
 
 use super::footprint::Footprint;
 use super::*;
-use crate::robot::urdf::PreparedArm;
+use crate::robot::urdf::{PreparedArm, SPONGE, fold_off_chain};
 use rapier3d::prelude::{Group, InteractionGroups, InteractionTestMode};
 
 /// The arm's handles in the physics world.
@@ -67,7 +67,18 @@ pub(super) fn load_arm(
         rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
         ..UrdfLoaderOptions::default()
     };
-    let urdf_robot = UrdfRobot::from_robot(robot, options, Path::new("."));
+    // The physics needs a body per moving part only: the base, the link of
+    // each movable joint and the sponge. The links fixed to them (a flange,
+    // the wrist sensor, the tip frame) become part of them here, as a hand's
+    // fingers already are: every multibody link costs the articulated solver
+    // a Jacobian, a share of the mass matrix and a velocity and acceleration
+    // pass per solver iteration, and the presets' 12 links become 9. The
+    // tool's frames stay in the kinematics and in the arm's URDF.
+    let mut robot = robot.clone();
+    let mut bodies = arm.link_names.clone();
+    bodies.push(SPONGE.into());
+    fold_off_chain(&mut robot, &bodies);
+    let urdf_robot = UrdfRobot::from_robot(&robot, options, Path::new("."));
     let link_names: Vec<String> = urdf_robot
         .links
         .iter()
