@@ -234,9 +234,15 @@ struct SweepArgs {
     /// flange_link, tool_mount, package_dirs), the others at their defaults.
     #[arg(long, value_name = "FILE", conflicts_with_all = [
         "robot", "surface", "method", "force", "seed", "periods", "coach", "rate",
-        "base_link", "flange_link", "tool_mount", "package_dir",
+        "base_link", "flange_link", "tool_mount", "package_dir", "config",
     ])]
     grid: Option<PathBuf>,
+    /// Take every scenario's controller settings from FILE, as `perimo wipe
+    /// --config` does (the `[controller]` table of a `perimo run`
+    /// configuration); each scenario's method, force and rate override its
+    /// method, force and rate. (A grid file names it as `config`.)
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
     /// The arms, comma-separated: presets (kuka-lwr4, armar3, cbi) or paths
     /// of URDF files (with --base-link and --flange-link, which apply to
     /// every URDF arm of the list).
@@ -248,8 +254,9 @@ struct SweepArgs {
     /// names it: flat, tilted:DEG, curved:RADIUS_M, step:HEIGHT_M.
     #[arg(long, value_delimiter = ',', default_value = "tilted:10")]
     surface: Vec<String>,
-    /// The adaptation laws, comma-separated: change-reference, direct, derived.
-    #[arg(long, value_delimiter = ',', default_value = "change-reference")]
+    /// The adaptation laws, comma-separated: change-reference, direct, derived
+    /// [default: the --config file's, or change-reference].
+    #[arg(long, value_delimiter = ',')]
     method: Vec<String>,
     /// Desired contact forces, N, comma-separated, each in [1, 35].
     #[arg(long, value_delimiter = ',', default_value = "6")]
@@ -378,15 +385,7 @@ fn scenario_of(a: &WipeArgs) -> Result<Scenario, String> {
     let method = a.method.unwrap_or(Method::ChangeReference);
     let mut sc = Scenario::new(robot_of(a)?, a.surface, method);
     if let Some(p) = &a.config {
-        let c = DaemonConfig::load(p).map_err(|e| e.to_string())?;
-        if c.controller.space != perimo_controller::MotionSpace::Task {
-            return Err(format!(
-                "{}: controller.space = \"joint\": `perimo wipe` runs the task-space \
-                 wiping pipeline; a joint-space controller runs with `perimo run`",
-                p.display()
-            ));
-        }
-        sc.controller = c.controller;
+        sc.controller = perimo_runtime::config::wipe_controller(p)?;
     }
     // Over a file, the given method with the file's gains.
     if let Some(m) = a.method {
@@ -495,6 +494,7 @@ fn sweep(a: SweepArgs) -> ExitCode {
             tool_mount: a.urdf.tool_mount,
             package_dirs: a.urdf.package_dir,
             control: a.urdf.control,
+            config: a.config,
         },
     };
     let points = match (grid.points(), &a.grid) {

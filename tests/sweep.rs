@@ -144,3 +144,98 @@ fn sweep_file(file: &std::path::Path, out: &std::path::Path) -> Output {
         .output()
         .unwrap()
 }
+
+/// `perimo sweep --config FILE` (or `config` in a grid file): every
+/// scenario starts from the file's controller, as `perimo wipe --config`;
+/// without --method the file's law runs, with it the given ones; a file
+/// `perimo wipe` would refuse is refused before anything runs.
+#[test]
+fn a_controller_file_sets_every_scenario() {
+    let dir = scratch("config");
+    std::fs::create_dir_all(&dir).unwrap();
+    let derived = dir.join("derived.toml");
+    std::fs::write(
+        &derived,
+        perimo_runtime::config::default_toml()
+            .replace("method = \"change-reference\"", "method = \"derived\""),
+    )
+    .unwrap();
+    let column = |out: &std::path::Path, name: &str| -> Vec<String> {
+        let csv = std::fs::read_to_string(out.join(CSV_FILE)).unwrap();
+        let mut lines = csv.lines();
+        let at = fields(lines.next().unwrap())
+            .iter()
+            .position(|c| *c == name)
+            .unwrap();
+        lines.map(|l| fields(l)[at].to_string()).collect()
+    };
+    // The file's law, two seeds.
+    let out = dir.join("file-law");
+    let o = sweep(&[
+        "--config",
+        derived.to_str().unwrap(),
+        "--seed",
+        "1,2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(column(&out, "method"), ["derived", "derived"]);
+    assert_eq!(column(&out, "status"), ["ok", "ok"]);
+    // The given laws over the file's gains; the same run as without the file
+    // for change-reference (the file holds the default gains).
+    let out = dir.join("given-laws");
+    let o = sweep(&[
+        "--config",
+        derived.to_str().unwrap(),
+        "--method",
+        "change-reference,direct",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(column(&out, "method"), ["change-reference", "direct"]);
+    let plain = dir.join("plain");
+    let o = sweep(&["--out", plain.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let rms = "final.force_rms_error_n";
+    assert_eq!(column(&out, rms)[0], column(&plain, rms)[0]);
+    // The same from a grid file.
+    let grid = dir.join("grid.toml");
+    std::fs::write(
+        &grid,
+        format!(
+            "surface = \"flat\"\nperiods = 1\nconfig = {:?}\n",
+            derived.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("grid-file");
+    let o = sweep_file(&grid, &out);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(column(&out, "method"), ["derived"]);
+    // Refused up front: a joint-space controller, a missing file.
+    let joint = dir.join("joint.toml");
+    std::fs::write(
+        &joint,
+        perimo_runtime::config::default_toml().replace("space = \"task\"", "space = \"joint\""),
+    )
+    .unwrap();
+    for (file, says) in [
+        (&joint, "controller.space"),
+        (&dir.join("none.toml"), "none.toml"),
+    ] {
+        let out = dir.join("refused");
+        let o = sweep(&[
+            "--config",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{t}");
+        assert!(t.contains("--config") && t.contains(says), "{t}");
+        assert!(!out.exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -89,8 +89,10 @@ def sweep(
     `grid` is a dict of ``run_wipe``'s arguments ``robot``, ``surface``,
     ``method``, ``force``, ``seed`` (each one value or a list), ``periods``,
     ``coach``, ``rate`` and the URDF options (``base_link``, ``flange_link``,
-    ``tool_mount``, ``package_dirs``, ``control``: for every URDF arm of ``robot``);
-    missing keys take ``perimo sweep``'s defaults. A bad value raises InvalidParameterError before
+    ``tool_mount``, ``package_dirs``, ``control``: for every URDF arm of ``robot``)
+    and ``config`` (a ``perimo run`` configuration file whose ``[controller]``
+    table every scenario starts from, as ``perimo sweep --config``; without
+    ``method`` its law runs); missing keys take ``perimo sweep``'s defaults. A bad value raises InvalidParameterError before
     anything runs.
 
     Without `executor` the scenarios run on `jobs` threads (default: the
@@ -107,6 +109,14 @@ def sweep(
     prints a line per finished scenario to stderr (as ``perimo sweep``), a
     callable is called ``progress(done, total, row)`` instead, False is
     quiet.
+
+    Ctrl-C (a KeyboardInterrupt, or any other BaseException) stops the
+    sweep: the scenarios not started are cancelled, and the exception is
+    raised again carrying the whole table as its ``rows`` attribute, the
+    scenarios that did not finish as rows whose ``error`` is ``not run: the
+    sweep was stopped (KeyboardInterrupt)``; with `out` the table is written
+    first, as ``perimo sweep`` writes it. (Scenarios already running on the
+    default threads finish in the background: a thread cannot be stopped.)
     """
     points = sweep_points(_grid(grid))
     if jobs is not None:
@@ -116,13 +126,35 @@ def sweep(
             raise InvalidParameterError(f"`jobs` must be an integer >= 1, got {jobs!r}")
     held = _core._SweepOut(out, overwrite) if out is not None else None
     try:
-        rows = _run(points, executor, jobs, progress)
+        try:
+            rows = _run(points, executor, jobs, progress)
+        except _Interrupted as stop:
+            # Ctrl-C (or another BaseException): the table so far is kept, as
+            # `perimo sweep` keeps it, and the exception goes on with it.
+            if held is not None:
+                _write(held, stop.rows)
+            stop.cause.rows = stop.rows  # type: ignore[attr-defined]
+            raise stop.cause from None
         if held is not None:
-            _parquet(rows, os.path.join(os.path.dirname(held.write_csv(rows)), "sweep.parquet"))
+            _write(held, rows)
     finally:
         if held is not None:
             held.close()
     return rows
+
+
+def _write(held: Any, rows: list[Row]) -> None:
+    """`sweep.csv` (and `sweep.parquet`) of `rows` into the held directory."""
+    _parquet(rows, os.path.join(os.path.dirname(held.write_csv(rows)), "sweep.parquet"))
+
+
+class _Interrupted(Exception):
+    """`_run` stopped by `cause` (a KeyboardInterrupt, ...), with the rows so far."""
+
+    def __init__(self, cause: BaseException, rows: list[Row]) -> None:
+        super().__init__(str(cause))
+        self.cause = cause
+        self.rows = rows
 
 
 def _run(
@@ -152,12 +184,21 @@ def _run(
                 progress(done, len(points), row)
             elif progress:
                 print(_core._sweep_progress(done, len(points), row), file=sys.stderr, flush=True)
-    except BaseException:
+    except BaseException as e:
         for f in futures:
             f.cancel()
         if own:
+            # The scenarios already running finish in their threads (a
+            # thread cannot be stopped); their rows are taken if done by now.
             ex.shutdown(wait=False, cancel_futures=True)
-        raise
+        if isinstance(e, Exception):
+            raise
+        for fut, p in futures.items():
+            if rows[p["index"]] is None and fut.done() and not fut.cancelled() and fut.exception() is None:
+                rows[p["index"]] = fut.result()
+        stopped = f"not run: the sweep was stopped ({type(e).__name__})"
+        raise _Interrupted(e, [r if r is not None else _core._sweep_failed_row(p, stopped)
+                               for r, p in zip(rows, points)]) from None
     if own:
         ex.shutdown()
     return [r if r is not None else _core._sweep_failed_row(p, "not run") for r, p in zip(rows, points)]

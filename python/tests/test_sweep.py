@@ -171,3 +171,45 @@ def test_the_table_is_written_as_parquet_too(threaded: tuple[list[dict[str, Any]
 
     rows, out = threaded
     assert pq.read_table(out / "sweep.parquet").to_pylist() == rows
+
+
+def test_ctrl_c_keeps_the_table_so_far(tmp_path: Path) -> None:
+    """A KeyboardInterrupt at the first finished scenario: it is raised
+    again with the whole table as `rows` (the finished scenarios as they
+    ran, those not run saying so), and `out` holds that table."""
+    grid = {**GRID, "seed": [1, 2, 3]}
+    points = perimo.sweep_points(grid)
+    real = [p["index"] for p in points if p["robot"] == "kuka-lwr4"]
+    assert len(real) == 3
+
+    def interrupt(done: int, total: int, row: dict[str, Any]) -> None:
+        if done == 1:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "stopped"
+    with pytest.raises(KeyboardInterrupt) as caught:
+        perimo.sweep(grid, jobs=1, out=out, progress=interrupt)
+    rows = caught.value.rows  # type: ignore[attr-defined]
+    stopped = "not run: the sweep was stopped (KeyboardInterrupt)"
+    assert [r["index"] for r in rows] == list(range(len(points)))
+    for r in rows:
+        if r["error"] == stopped:
+            assert r["status"] == "error" and r["final.force_rms_error_n"] is None
+        elif r["robot"] == MISSING:
+            assert "arm.urdf" in r["error"]
+        else:
+            assert r["status"] == "ok"
+    # One thread runs the grid in order: the interrupt comes while the first
+    # real scenario runs, so the two after it never start.
+    assert [rows[i]["error"] for i in real[1:]] == [stopped, stopped]
+    with open(out / "sweep.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    assert [int(r["index"]) for r in table] == list(range(len(points)))
+    assert [r["error"] or None for r in table] == [r["error"] for r in rows]
+
+    # An error of the caller's own is raised as it is.
+    def broken(done: int, total: int, row: dict[str, Any]) -> None:
+        raise ValueError("my callback")
+
+    with pytest.raises(ValueError, match="my callback"):
+        perimo.sweep({**GRID, "robot": MISSING}, jobs=1, progress=broken)

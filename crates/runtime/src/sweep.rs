@@ -23,6 +23,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use perimo_adapt::Method;
+use perimo_controller::ControllerConfig;
 use serde::de::{DeserializeOwned, Error as _};
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::Value;
@@ -48,7 +49,8 @@ pub struct Grid {
     /// The surfaces, as `perimo wipe --surface` names them.
     #[serde(deserialize_with = "one_or_many")]
     pub surface: Vec<String>,
-    /// The adaptation laws: change-reference, direct, derived.
+    /// The adaptation laws: change-reference, direct, derived. None given
+    /// (the default): the [`Grid::config`] file's, or change-reference.
     #[serde(deserialize_with = "one_or_many")]
     pub method: Vec<String>,
     /// Desired contact forces, N.
@@ -74,6 +76,9 @@ pub struct Grid {
     pub package_dirs: Vec<PathBuf>,
     /// URDF arms: how they are driven, `torque-impedance` or `joint-position`.
     pub control: Option<String>,
+    /// Every scenario's controller settings from this file (`perimo wipe
+    /// --config`), its method, force and rate overridden by the scenario's.
+    pub config: Option<PathBuf>,
 }
 
 impl Default for Grid {
@@ -81,7 +86,7 @@ impl Default for Grid {
         Self {
             robot: vec!["kuka-lwr4".into()],
             surface: vec!["tilted:10".into()],
-            method: vec![Method::ChangeReference.name().into()],
+            method: Vec::new(),
             force: vec![6.0],
             seed: vec![1],
             periods: 15,
@@ -92,6 +97,7 @@ impl Default for Grid {
             tool_mount: None,
             package_dirs: Vec::new(),
             control: None,
+            config: None,
         }
     }
 }
@@ -143,6 +149,9 @@ pub struct Point {
     pub rate: f64,
     /// The grid's URDF options (for a URDF arm only).
     pub urdf: UrdfOptions,
+    /// The grid's controller file ([`Grid::config`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub config: Option<PathBuf>,
 }
 
 /// The options of an arm from its URDF file, as [`Grid`] names them.
@@ -213,7 +222,6 @@ impl Grid {
         for (key, empty) in [
             ("robot", self.robot.is_empty()),
             ("surface", self.surface.is_empty()),
-            ("method", self.method.is_empty()),
             ("force", self.force.is_empty()),
             ("seed", self.seed.is_empty()),
         ] {
@@ -245,11 +253,22 @@ impl Grid {
                     .map_err(|e| err("surface", format!("{s}: {e}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let methods = self
-            .method
-            .iter()
-            .map(|m| parse_method(m).map_err(|e| err("method", format!("{m}: {e}"))))
-            .collect::<Result<Vec<_>, _>>()?;
+        let file = match &self.config {
+            Some(p) => Some(crate::config::wipe_controller(p).map_err(|e| err("config", e))?),
+            None => None,
+        };
+        // No method given: the file's, or change-reference.
+        let methods = if self.method.is_empty() {
+            vec![
+                file.as_ref()
+                    .map_or(Method::ChangeReference, |c| c.adaptation.method),
+            ]
+        } else {
+            self.method
+                .iter()
+                .map(|m| parse_method(m).map_err(|e| err("method", format!("{m}: {e}"))))
+                .collect::<Result<Vec<_>, _>>()?
+        };
         let urdf = UrdfOptions {
             base_link: self.base_link.clone(),
             flange_link: self.flange_link.clone(),
@@ -266,6 +285,7 @@ impl Grid {
             for &force in &self.force {
                 // As `Point::scenario` sets them (the arm and surface do not matter).
                 let mut sc = Scenario::new(perimo_sim::RobotModel::KukaLwr4, SurfaceSpec::Flat, m);
+                with_controller(&mut sc, file.as_ref(), m);
                 sc.controller.force_target_n = force;
                 sc.controller.rate_hz = self.rate;
                 sc.effective_controller().validate().map_err(|e| {
@@ -295,6 +315,7 @@ impl Grid {
                                 coach: coach.name().into(),
                                 rate: self.rate,
                                 urdf: urdf.clone(),
+                                config: self.config.clone(),
                             });
                         }
                     }
@@ -302,6 +323,15 @@ impl Grid {
             }
         }
         Ok(points)
+    }
+}
+
+/// The controller of `sc`: the file's, with `method`, when there is one
+/// (as `perimo wipe --config --method` sets it), else the law's own gains.
+fn with_controller(sc: &mut Scenario, file: Option<&ControllerConfig>, method: Method) {
+    if let Some(c) = file {
+        sc.controller = c.clone();
+        sc.controller.adaptation.method = method;
     }
 }
 
@@ -320,7 +350,13 @@ impl Point {
     pub fn scenario(&self) -> Result<Scenario, String> {
         let robot = self.urdf.robot_args(&self.robot, robot_of)?;
         let surface = self.surface.parse::<SurfaceSpec>()?;
-        let mut sc = Scenario::new(robot, surface, parse_method(&self.method)?);
+        let method = parse_method(&self.method)?;
+        let mut sc = Scenario::new(robot, surface, method);
+        let file = match &self.config {
+            Some(p) => Some(crate::config::wipe_controller(p)?),
+            None => None,
+        };
+        with_controller(&mut sc, file.as_ref(), method);
         sc.controller.force_target_n = self.force;
         sc.controller.rate_hz = self.rate;
         sc.periods = self.periods;

@@ -440,6 +440,21 @@ impl DaemonConfig {
     }
 }
 
+/// The controller settings of a `perimo wipe --config` or `perimo sweep
+/// --config` file (its `[controller]` table), refused unless in task space:
+/// the wiping pipeline runs in task space. `Err` names the file.
+pub fn wipe_controller(path: &Path) -> Result<ControllerConfig, String> {
+    let c = DaemonConfig::load(path).map_err(|e| e.to_string())?;
+    if c.controller.space != perimo_controller::MotionSpace::Task {
+        return Err(format!(
+            "{}: controller.space = \"joint\": `perimo wipe` runs the task-space \
+             wiping pipeline; a joint-space controller runs with `perimo run`",
+            path.display()
+        ));
+    }
+    Ok(c.controller)
+}
+
 /// Checks an iceoryx2 service prefix: 1–200 characters of `A-Z a-z 0-9 - _ .`
 /// and inner `/`, without a leading or trailing `/`.
 pub fn validate_prefix(p: &str) -> Result<(), String> {
