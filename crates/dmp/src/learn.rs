@@ -5,7 +5,7 @@
 use crate::dmp::{DmpConfig, PeriodicDmp};
 use crate::error::{DmpError, Result, all_finite, check_len, positive};
 use crate::ilwr::{Ilwr, IlwrConfig};
-use crate::oscillator::{AdaptiveOscillator, OscillatorConfig};
+use crate::oscillator::{AdaptiveOscillator, Bootstrap, OscillatorConfig};
 use crate::skill::Skill;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
@@ -86,7 +86,7 @@ impl LearnerConfig {
             drive: DriveSignal::LargestAmplitude,
             derivatives: DerivativeFilter::FourierSeries,
             drive_selection_s: 1.0,
-            min_learned_periods: 2,
+            min_learned_periods: 1,
             min_amplitude: default_min_amplitude(),
         }
     }
@@ -137,6 +137,9 @@ pub struct Learner {
     mean: Vec<f64>,
     var: Vec<f64>,
     drive: Option<usize>,
+    /// One crossing detector per DOF while the drive is being chosen, so
+    /// the chosen one's oscillator starts with what its detector saw.
+    boots: Vec<Bootstrap>,
     time: f64,
     was_bootstrapping: bool,
     converged_at: Option<f64>,
@@ -173,6 +176,7 @@ impl Learner {
             mean: vec![0.0; d],
             var: vec![0.0; d],
             drive,
+            boots: vec![Bootstrap::new(); d],
             time: 0.0,
             was_bootstrapping: true,
             converged_at: None,
@@ -206,8 +210,18 @@ impl Learner {
             self.var[d] += (delta * (y[d] - self.mean[d]) - self.var[d]) / n;
         }
         let Some(drive) = self.drive else {
+            let cutoff = self.osc.config().max_frequency;
+            for d in 0..dof {
+                if self.var[d].sqrt() >= self.cfg.min_amplitude {
+                    self.boots[d].feed(y[d], dt, cutoff);
+                }
+            }
             if self.time >= self.cfg.drive_selection_s {
-                self.drive = Some(argmax(&self.var));
+                let d = argmax(&self.var);
+                self.drive = Some(d);
+                if self.boots[d].done() || self.var[d].sqrt() >= self.cfg.min_amplitude {
+                    self.osc.adopt_bootstrap(self.boots[d]);
+                }
             }
             return Ok(());
         };

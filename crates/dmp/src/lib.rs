@@ -37,6 +37,8 @@ pub use learn::{
     Demonstration, DerivativeFilter, DriveSignal, LearnReport, Learner, LearnerConfig,
     learn_offline,
 };
-pub use oscillator::{AdaptiveOscillator, OscillatorConfig};
+pub use oscillator::{
+    AdaptiveOscillator, FREQUENCY_COUPLING, OscillatorConfig, RESIDUAL_REFERENCE,
+};
 pub use pattern::Pattern;
 pub use skill::{Origin, SKILL_FORMAT, SKILL_VERSION, Skill};

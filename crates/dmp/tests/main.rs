@@ -11,6 +11,7 @@ mod alloc_free;
 mod common;
 mod fuzz_files;
 mod learning;
+mod lock_time;
 mod oscillator;
 mod properties;
 mod regression_and_dmp;
