@@ -767,22 +767,27 @@ fn time_to_task_agrees_with_the_period_table() {
         Some(m.final_.first_contact_peak_force_n)
     );
     // Locked before the demonstration ended (the first transition), in
-    // the person's periods (0.8 Hz ± 3 %); or never.
+    // the person's periods (0.8 Hz ± 3 %), and soon: issue 17's target is 5
+    // periods (benches/time_to_task.py; 3.1–4.0 measured), this bound 6. The
+    // demonstration ends within 9 periods (6.2 measured; it took 16 before).
     let demo_end_s = m.transitions[0].0;
     let text = perimo_runtime::wipe::summary_table(m, None);
-    match t.demo_periods_to_lock {
-        Some(lock) => {
-            assert!(
-                lock > 0.0 && lock < demo_end_s * 0.8 * 1.03,
-                "{lock} periods, demo {demo_end_s} s"
-            );
-            assert!(
-                text.contains(&format!("after {lock:.1} demonstration periods")),
-                "{text}"
-            );
-        }
-        None => assert!(text.contains("person's frequency: never"), "{text}"),
-    }
+    let lock = t
+        .demo_periods_to_lock
+        .expect("the oscillator locked to the person");
+    assert!(
+        lock > 0.0 && lock < demo_end_s * 0.8 * 1.03,
+        "{lock} periods, demo {demo_end_s} s"
+    );
+    assert!(lock <= 6.0, "locked after {lock} periods");
+    assert!(
+        demo_end_s * 0.8 * 1.03 < 9.0,
+        "the demonstration took {demo_end_s} s"
+    );
+    assert!(
+        text.contains(&format!("after {lock:.1} demonstration periods")),
+        "{text}"
+    );
     // The summary says them.
     assert!(text.contains(&format!("from period {k} on")), "{text}");
 }
