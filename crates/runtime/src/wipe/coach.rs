@@ -38,10 +38,6 @@ pub(crate) fn limit_cycle(dmp: &perimo_dmp::PeriodicDmp) -> Vec<f64> {
     cyc.chunks(3).map(|r| r[d]).collect()
 }
 
-/// Where in the period the tool reaches the +y end of the stroke
-/// (fraction of the period), the point the marker hand is held beyond.
-const MARKER_PHASE: f64 = 0.25;
-
 /// The marker hand of `--coach markers`, on a clock of periods from the
 /// start of coaching: it reaches in half a period from the coach's side
 /// (0.5 m towards +x, 0.3 m lower) to 3 cm beyond the +y end of the path,
@@ -55,7 +51,12 @@ const MARKER_PHASE: f64 = 0.25;
 pub(crate) fn marker_hand(dmp: &perimo_dmp::PeriodicDmp) -> MarkerHand {
     let mut cyc = vec![0.0; CYCLE_SAMPLES * 3];
     let _ = dmp.limit_cycle(3, &mut cyc);
-    let k = 3 * (MARKER_PHASE * CYCLE_SAMPLES as f64) as usize;
+    // The +y end of the stroke: the limit cycle's sample of largest y,
+    // wherever the oscillator's phase put it.
+    let end = (0..CYCLE_SAMPLES)
+        .max_by(|&a, &b| cyc[3 * a + 1].total_cmp(&cyc[3 * b + 1]))
+        .unwrap_or(0);
+    let k = 3 * end;
     let pose = [cyc[k], cyc[k + 1] + 0.03, cyc[k + 2] + 0.04];
     MarkerHand {
         rest: [pose[0] + 0.5, pose[1], pose[2] - 0.3],
