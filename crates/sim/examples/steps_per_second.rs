@@ -22,7 +22,7 @@ use std::time::Instant;
 #[path = "common/scene.rs"]
 mod scene;
 
-use perimo_sim::{RobotModel, SimConfig, World};
+use perimo_sim::World;
 use perimo_test_support::alloc::{Counting, total_allocations};
 
 #[global_allocator]
@@ -31,25 +31,7 @@ static A: Counting = Counting;
 fn main() -> Result<(), perimo_sim::SimError> {
     let rate = 1000.0;
     println!("arm        iters  steps/s   x real time  allocs/step  mean |F| (N)  contact");
-    let mut arms: Vec<(String, SimConfig)> = RobotModel::ALL
-        .iter()
-        .map(|r| (format!("{r:?}"), SimConfig::for_robot(*r)))
-        .collect();
-    let robots_there = std::env::var_os("PERIMO_TEST_ROBOTS").is_some()
-        || std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../target/test-robots")
-            .is_dir();
-    if robots_there {
-        for a in perimo_test_support::arms::PUBLISHED_ARMS {
-            let spec = perimo_sim::ArmSpec::new(a.urdf_path(), a.base_link, a.flange_link);
-            arms.push((a.name.to_string(), SimConfig::for_arm(spec)?));
-        }
-    }
-    for ((name, base), iterations) in arms.iter().flat_map(|a| [(a, 4), (a, 2)]) {
-        let mut config = base.clone();
-        config.rate_hz = rate;
-        config.solver_iterations = iterations;
-        config.surface = scene::tilted_table(&config);
+    for (name, iterations, config) in scene::configs(rate)? {
         let mut world = World::new(config)?;
         let warm = rate as usize;
         for _ in 0..warm {

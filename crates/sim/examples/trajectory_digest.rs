@@ -9,23 +9,11 @@
 #[path = "common/scene.rs"]
 mod scene;
 
-use perimo_sim::{RobotModel, SimConfig, World};
+use perimo_sim::World;
 
 fn main() -> Result<(), perimo_sim::SimError> {
     let rate = 1000.0;
-    let mut arms: Vec<(String, SimConfig)> = RobotModel::ALL
-        .iter()
-        .map(|r| (format!("{r:?}"), SimConfig::for_robot(*r)))
-        .collect();
-    for a in perimo_test_support::arms::PUBLISHED_ARMS {
-        let spec = perimo_sim::ArmSpec::new(a.urdf_path(), a.base_link, a.flange_link);
-        arms.push((a.name.to_string(), SimConfig::for_arm(spec)?));
-    }
-    for ((name, base), iterations) in arms.iter().flat_map(|a| [(a, 4), (a, 2)]) {
-        let mut config = base.clone();
-        config.rate_hz = rate;
-        config.solver_iterations = iterations;
-        config.surface = scene::tilted_table(&config);
+    for (name, iterations, config) in scene::configs(rate)? {
         let mut world = World::new(config)?;
         for k in 0..6000 {
             let cmd = scene::command(&world, world.time());

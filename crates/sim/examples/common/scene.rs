@@ -3,7 +3,9 @@
 //! 0.105 rad shoulder offset in joint-position mode, the target sliding
 //! ±4 cm left–right at 0.5 Hz) and the tilted table under its wiping centre.
 
-use perimo_sim::{Command, ControlMode, ImpedanceCommand, SimConfig, Surface, World};
+use perimo_sim::{
+    Command, ControlMode, ImpedanceCommand, RobotModel, SimConfig, SimError, Surface, World,
+};
 
 /// The table tilted by 0.1 rad about y and 0.05 rad about x under the
 /// arm's wiping centre.
@@ -43,4 +45,36 @@ pub fn command(world: &World, t: f64) -> Command {
             Command::CartesianImpedance(cmd)
         }
     }
+}
+
+/// The scenes' arms, each with its 4- and 2-iteration configuration at
+/// `rate_hz` over the tilted table: the presets, then the published arms of
+/// `perimo_test_support::arms` when their URDFs are there
+/// (`scripts/fetch-test-robots`, or `PERIMO_TEST_ROBOTS`).
+pub fn configs(rate_hz: f64) -> Result<Vec<(String, u32, SimConfig)>, SimError> {
+    let mut arms: Vec<(String, SimConfig)> = RobotModel::ALL
+        .iter()
+        .map(|r| (format!("{r:?}"), SimConfig::for_robot(*r)))
+        .collect();
+    let robots_there = std::env::var_os("PERIMO_TEST_ROBOTS").is_some()
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../target/test-robots")
+            .is_dir();
+    if robots_there {
+        for a in perimo_test_support::arms::PUBLISHED_ARMS {
+            let spec = perimo_sim::ArmSpec::new(a.urdf_path(), a.base_link, a.flange_link);
+            arms.push((a.name.to_string(), SimConfig::for_arm(spec)?));
+        }
+    }
+    let mut out = Vec::new();
+    for (name, base) in arms {
+        for iterations in [4, 2] {
+            let mut config = base.clone();
+            config.rate_hz = rate_hz;
+            config.solver_iterations = iterations;
+            config.surface = tilted_table(&config);
+            out.push((name.clone(), iterations, config));
+        }
+    }
+    Ok(out)
 }
