@@ -667,7 +667,30 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
             ),
         });
     };
-    let skill = learner.skill();
+    let mut skill = learner.skill();
+    // Offline the whole recording is known: the frequency is the
+    // oscillator's mean over the part after convergence, its phase advance
+    // over the time (the lock makes it the demonstration's), which the
+    // ripple of (7) within a period does not move. The instantaneous Ω at
+    // the end is off by up to 0.2 %, and the DMP's α_z β_z turns a fit over
+    // many periods at a frequency 0.01 % off into a start transient.
+    let t0 = demo.times[0];
+    if let Some(k0) = (0..demo.len()).find(|&k| demo.times[k] - t0 >= converged_at_s) {
+        let span = demo.times[demo.len() - 1] - demo.times[k0];
+        if span >= TAU / skill.frequency {
+            let advance: f64 = phases[k0..]
+                .windows(2)
+                .map(|w| {
+                    (w[1] - w[0] + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI
+                })
+                .sum();
+            // `phases[k]` is the phase before sample k: the advance runs
+            // from sample k0 to the last sample.
+            if advance.is_finite() && advance > 0.0 {
+                skill.frequency = advance / span;
+            }
+        }
+    }
     // Reconstruction: last period of the demonstration against the limit cycle.
     let dmp = skill.to_dmp()?;
     let samples = 512;
