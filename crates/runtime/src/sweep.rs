@@ -253,10 +253,7 @@ impl Grid {
                     .map_err(|e| err("surface", format!("{s}: {e}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let file = match &self.config {
-            Some(p) => Some(crate::config::wipe_controller(p).map_err(|e| err("config", e))?),
-            None => None,
-        };
+        let file = controller_file(self.config.as_deref()).map_err(|e| err("config", e))?;
         // No method given: the file's, or change-reference.
         let methods = if self.method.is_empty() {
             vec![
@@ -326,6 +323,11 @@ impl Grid {
     }
 }
 
+/// The controller settings of the grid's `config` file, if it names one.
+fn controller_file(path: Option<&std::path::Path>) -> Result<Option<ControllerConfig>, String> {
+    path.map(crate::config::wipe_controller).transpose()
+}
+
 /// The controller of `sc`: the file's, with `method`, when there is one
 /// (as `perimo wipe --config --method` sets it), else the law's own gains.
 fn with_controller(sc: &mut Scenario, file: Option<&ControllerConfig>, method: Method) {
@@ -352,10 +354,7 @@ impl Point {
         let surface = self.surface.parse::<SurfaceSpec>()?;
         let method = parse_method(&self.method)?;
         let mut sc = Scenario::new(robot, surface, method);
-        let file = match &self.config {
-            Some(p) => Some(crate::config::wipe_controller(p)?),
-            None => None,
-        };
+        let file = controller_file(self.config.as_deref())?;
         with_controller(&mut sc, file.as_ref(), method);
         sc.controller.force_target_n = self.force;
         sc.controller.rate_hz = self.rate;
