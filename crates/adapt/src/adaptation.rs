@@ -336,6 +336,11 @@ pub struct ForceAdaptation {
     touched: Vec<bool>,
     /// How long each DOF has been out of contact since it last touched, s.
     out_of_contact_s: Vec<f64>,
+    /// Per DOF: the surface as far as it was touched (see [`SurfaceFit`]).
+    surface: Vec<SurfaceFit>,
+    /// The measured tool position per DOF ([`Self::set_measured_position`]).
+    measured_position: Vec<f64>,
+    has_measured_position: bool,
     coupling: Vec<f64>,
     command: Vec<f64>,
     feedback_on: bool,
@@ -355,6 +360,9 @@ impl ForceAdaptation {
             seeking: vec![false; dof],
             touched: vec![false; dof],
             out_of_contact_s: vec![0.0; dof],
+            surface: vec![SurfaceFit::default(); dof],
+            measured_position: vec![0.0; dof],
+            has_measured_position: false,
             coupling: vec![0.0; dof],
             command: vec![0.0; dof],
             feedback_on: true,
@@ -387,11 +395,28 @@ impl ForceAdaptation {
         }
     }
 
+    /// The tool's measured position per DOF for the next
+    /// [`Self::update`] (its first DOFs: a task-space DMP's x, y, z). With
+    /// it, the law knows where it touched the surface, and a part of the
+    /// period that has not touched it yet is brought down to where the
+    /// touched part says the surface is (see [`SurfaceFit`]); without it
+    /// (never called) that part is adapted by the law alone. Copies, no
+    /// allocation; non-finite values are ignored.
+    pub fn set_measured_position(&mut self, position: &[f64]) {
+        let n = position.len().min(self.dof);
+        if position[..n].iter().all(|v| v.is_finite()) {
+            self.measured_position[..n].copy_from_slice(&position[..n]);
+            self.has_measured_position = n >= 3.min(self.dof);
+        }
+    }
+
     /// The surface is lost (the caller decides: the controller after
     /// `contact_loss_s` without contact): the DOFs out of contact seek it
     /// again at the approach speed, learning nothing, until they touch it.
     pub fn seek_again(&mut self) {
         self.touched.iter_mut().for_each(|s| *s = false);
+        // The surface may have moved: what was touched says nothing more.
+        self.surface.iter_mut().for_each(SurfaceFit::clear);
     }
 
     /// Forgets the feedback state (integral, filters); the DMP's weights stay.
@@ -402,6 +427,7 @@ impl ForceAdaptation {
         self.seeking.iter_mut().for_each(|s| *s = false);
         self.touched.iter_mut().for_each(|s| *s = false);
         self.out_of_contact_s.iter_mut().for_each(|s| *s = 0.0);
+        self.surface.iter_mut().for_each(SurfaceFit::clear);
     }
 
     /// The position to command, per DOF: the DMP output plus, for Changing the
@@ -473,13 +499,36 @@ impl ForceAdaptation {
                 let period = std::f64::consts::TAU / dmp.frequency();
                 if self.out_of_contact_s[j] > period {
                     self.touched[j] = false;
+                    self.surface[j].clear();
                 }
             }
             if !contact && !self.touched[j] {
                 self.seek(dmp, j, force.desired[j], e_f, dt);
                 continue;
             }
+            // Off the surface or touching it lightly (under F_0 / 2) where
+            // the part touched so far says it lies further on.
+            let light = force.measured[j].abs() < 0.5 * force.desired[j].abs();
+            if (!contact || light)
+                && self.touched[j]
+                && self.approach_touched_surface(dmp, ilwr, j, force.desired[j])?
+            {
+                continue;
+            }
             if self.seeking[j] {
+                // Direct and Derived: the approach goes on into the contact
+                // until the force reaches F_0, at k_i e_f (slowing down as
+                // it nears F_0) and at most the approach speed, learning
+                // nothing; Changing the reference's integral does the same
+                // by its law (16)-(21).
+                let dir = if force.desired[j] >= 0.0 { 1.0 } else { -1.0 };
+                if self.cfg.method != Method::ChangeReference && contact && dir * e_f > 0.0 {
+                    let v = self.cfg.approach_speed;
+                    self.integral[j] += (self.cfg.k_i[j] * e_f).clamp(-v, v) * dt;
+                    self.offset[j] = -self.integral[j];
+                    self.command[j] = dmp.y()[j] + self.offset[j];
+                    continue;
+                }
                 // Contact made: the approach offset becomes part of the DMP
                 // (goal and state move together, no jump), so that every law
                 // starts adapting from the height where contact was found.
@@ -488,6 +537,20 @@ impl ForceAdaptation {
                 self.command[j] = dmp.y()[j];
             }
             let e_j = self.law_error(dmp, ilwr, j, e_f, dt)?;
+            if contact
+                && self.has_measured_position
+                && let Some(u) = surface_regressors(&self.measured_position, j)
+            {
+                // Weighted by how near the force is to F_0: the lightly
+                // and the heavily pressed samples lie off the surface by a
+                // different compression of the contact.
+                let f0 = force.desired[j];
+                let near = 1.0 - (force.measured[j] - f0).abs() / (0.5 * f0.abs()).max(1e-9);
+                if near > 0.0 {
+                    let at = self.measured_position[j];
+                    self.surface[j].add(u, at, self.command[j] - at, near * dt);
+                }
+            }
             status.learning_error = status.learning_error.max(e_j.abs());
             if self.learning_on {
                 self.learn_error(dmp, ilwr, j, e_j)?;
@@ -518,6 +581,54 @@ impl ForceAdaptation {
             check_input("coupling", d, extra_coupling)?;
         }
         positive("dt", dt)
+    }
+
+    /// Out of contact on DOF `j` at a part of the period the surface has
+    /// not been touched at yet (a tilted table's downhill end), after it
+    /// was touched elsewhere: where the surface touched so far
+    /// ([`SurfaceFit`]) says it lies more than [`SURFACE_MARGIN_M`] beyond
+    /// the DMP's output, the DMP learns to go there (the forcing change
+    /// `α_z β_z Δ` of the static offset `Δ`, or for Changing the reference
+    /// `y + Δ` as the reference), with the feedback offset held. Returns
+    /// false (the law's own rule applies) without a fit, or within the
+    /// margin: the last millimetres are the law's.
+    fn approach_touched_surface(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        ilwr: &mut Ilwr,
+        j: usize,
+        f0: f64,
+    ) -> Result<bool> {
+        let Some(u) = surface_regressors(dmp.y(), j) else {
+            return Ok(false);
+        };
+        let Some(surface) = self.surface[j].predict(u) else {
+            return Ok(false);
+        };
+        // Towards the surface is against F_0 (module docs).
+        let dir = if f0 >= 0.0 { 1.0 } else { -1.0 };
+        let y = dmp.y()[j];
+        let gap = (dir * (y - surface)).min(SURFACE_MAX_SHIFT_M);
+        if gap <= SURFACE_MARGIN_M {
+            return Ok(false);
+        }
+        let shift = -dir * SURFACE_APPROACH_GAIN * (gap - SURFACE_MARGIN_M);
+        self.command[j] = y + self.offset[j];
+        if self.feedback_on && self.learning_on {
+            match self.cfg.method {
+                Method::ChangeReference => {
+                    let (yd, ydd) = (dmp.velocity(j), dmp.acceleration(j));
+                    ilwr.update_imitation_dof(dmp, j, y + shift, yd, ydd)
+                        .map_err(dmp_error)?;
+                }
+                Method::Direct | Method::Derived => {
+                    let c = dmp.config();
+                    let e = c.alpha_z * c.beta_z * shift;
+                    ilwr.update_with_error(dmp, j, e).map_err(dmp_error)?;
+                }
+            }
+        }
+        Ok(true)
     }
 
     /// Out of contact on DOF `j`: move against the desired force `f0` at the
@@ -653,4 +764,119 @@ impl ForceAdaptation {
 
 pub(crate) fn dmp_error(e: perimo_dmp::DmpError) -> AdaptError {
     AdaptError::Dmp(e)
+}
+
+/// Beyond the surface touched so far by more than this, a part of the
+/// period out of contact is brought there by learning
+/// ([`ForceAdaptation`]'s approach of a touched surface), m; within it the
+/// law approaches at its own rate.
+pub const SURFACE_MARGIN_M: f64 = 0.002;
+/// The approach of a touched surface asks the regression for this many
+/// times the gap (the regression moves a kernel's weight a fraction of its
+/// error per pass, about a fifth in a period at λ = 0.998): the gap is
+/// geometry, not a force, and shrinks as the DMP moves, so the loop has no
+/// contact in it to make unstable.
+const SURFACE_APPROACH_GAIN: f64 = 4.0;
+/// The largest approach [`SurfaceFit`] asks for at once, m.
+pub const SURFACE_MAX_SHIFT_M: f64 = 0.05;
+/// How long [`SurfaceFit`] remembers a contact sample, s.
+const SURFACE_MEMORY_S: f64 = 5.0;
+/// Ridge on the fit's slopes: a spread of positions this small (m, std)
+/// halves the slope the fit gives, so a few millimetres of contact do not
+/// make a slope.
+const SURFACE_RIDGE_M: f64 = 0.001;
+/// The fit predicts nothing until its samples span this much (m, std of
+/// the positions), or with a slope above [`SURFACE_MAX_SLOPE`].
+const SURFACE_MIN_SPREAD_M: f64 = 0.002;
+/// Largest slope the fit believes (tan 30°, twice the steepest tilt the
+/// scenarios accept).
+const SURFACE_MAX_SLOPE: f64 = 0.58;
+
+/// The positions a surface height is a function of: for an adapted DOF `j`
+/// among the first three of a task-space position `y` (the DMP's output or
+/// the tool's), the other two; `None` otherwise.
+fn surface_regressors(y: &[f64], j: usize) -> Option<[f64; 2]> {
+    if j >= 3 || y.len() < 3 {
+        return None;
+    }
+    let (a, b) = match j {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    };
+    Some([y[a], y[b]])
+}
+
+/// Where the tool was while in contact, as a plane over the other two
+/// positions (`z = a + b·u`, `u = (x, y)` for `z`), fitted by
+/// exponentially forgetting least squares with a ridge on the slopes, and
+/// the mean difference between the command and the tool then (the sponge's
+/// compression and the impedance's deflection at the contact force): what
+/// the controller knows of the surface's height and slope from the part of
+/// the period it has touched, and what to command there. Allocation-free,
+/// fixed size.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct SurfaceFit {
+    w: f64,
+    su: [f64; 2],
+    sz: f64,
+    /// Sum of command − tool.
+    sd: f64,
+    suu: [[f64; 2]; 2],
+    suz: [f64; 2],
+}
+
+impl SurfaceFit {
+    fn clear(&mut self) {
+        *self = Self::default();
+    }
+
+    /// One contact sample of weight `dt` (s): the tool at `u` and `z`, the
+    /// command `d` beyond it.
+    fn add(&mut self, u: [f64; 2], z: f64, d: f64, dt: f64) {
+        let keep = (-dt / SURFACE_MEMORY_S).exp();
+        self.w = keep * self.w + dt;
+        self.sz = keep * self.sz + dt * z;
+        self.sd = keep * self.sd + dt * d;
+        for a in 0..2 {
+            self.su[a] = keep * self.su[a] + dt * u[a];
+            self.suz[a] = keep * self.suz[a] + dt * u[a] * z;
+            for b in 0..2 {
+                self.suu[a][b] = keep * self.suu[a][b] + dt * u[a] * u[b];
+            }
+        }
+    }
+
+    /// The command that touches the fitted surface at `u` as the touched
+    /// part did, once the samples span enough of the positions and the
+    /// slope is believable.
+    fn predict(&self, u: [f64; 2]) -> Option<f64> {
+        if self.w <= 0.0 {
+            return None;
+        }
+        let m = [self.su[0] / self.w, self.su[1] / self.w];
+        let mz = self.sz / self.w;
+        let r = SURFACE_RIDGE_M * SURFACE_RIDGE_M;
+        let c = |a: usize, b: usize| self.suu[a][b] / self.w - m[a] * m[b];
+        let (cxx, cxy, cyy) = (c(0, 0), c(0, 1), c(1, 1));
+        if cxx + cyy < SURFACE_MIN_SPREAD_M * SURFACE_MIN_SPREAD_M {
+            return None;
+        }
+        let cz = [
+            self.suz[0] / self.w - m[0] * mz,
+            self.suz[1] / self.w - m[1] * mz,
+        ];
+        let (a, b, d) = (cxx + r, cxy, cyy + r);
+        let det = a * d - b * b;
+        if !(det > 0.0) {
+            return None;
+        }
+        let s0 = (d * cz[0] - b * cz[1]) / det;
+        let s1 = (a * cz[1] - b * cz[0]) / det;
+        if !(s0.hypot(s1) <= SURFACE_MAX_SLOPE) {
+            return None;
+        }
+        let z = mz + s0 * (u[0] - m[0]) + s1 * (u[1] - m[1]) + self.sd / self.w;
+        z.is_finite().then_some(z)
+    }
 }

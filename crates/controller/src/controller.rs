@@ -34,6 +34,12 @@ pub struct Controller {
     /// The running DMP holds a skill (learned, or loaded).
     pub(crate) has_skill: bool,
     pub(crate) no_contact_since: Option<f64>,
+    /// Since when the contact has held without a break (adapt and coach).
+    pub(crate) contact_since: Option<f64>,
+    /// The contact has held for a whole period since it was last found:
+    /// from then on `contact_loss_s` without contact is a lost surface;
+    /// before, one period is (only part of the stroke may touch yet).
+    pub(crate) full_contact: bool,
     pub(crate) last_coach: f64,
     pub(crate) last_good_wrench: [f64; 6],
     pub(crate) last_wrench: [f64; 6],
@@ -114,6 +120,8 @@ impl Controller {
             reproduce_started: false,
             has_skill: false,
             no_contact_since: None,
+            contact_since: None,
+            full_contact: false,
             last_coach: f64::NEG_INFINITY,
             last_good_wrench: [0.0; 6],
             last_wrench: [f64::NAN; 6],
@@ -596,6 +604,7 @@ impl Controller {
         out: &mut Output,
     ) {
         let force = ForceSample { measured, desired };
+        self.law.set_measured_position(&fb.tool_position);
         match self
             .law
             .update(&mut self.dmp, &mut self.ilwr, &force, coupling, self.dt)
@@ -608,12 +617,26 @@ impl Controller {
                         self.fix_original();
                         self.periods_at_adapt = self.dmp.periods();
                         self.no_contact_since = None;
+                        self.contact_since = Some(fb.time);
+                        self.full_contact = false;
                         self.transition(Phase::Adapt, "contact found", out);
                     }
                     Phase::Adapt | Phase::Coach if !contact => {
+                        self.contact_since = None;
                         let since = *self.no_contact_since.get_or_insert(fb.time);
-                        if fb.time - since > self.cfg.contact_loss_s {
+                        // Until the contact has held for a whole period, a
+                        // part of the stroke off the surface (a tilted
+                        // table's downhill end) is no lost surface: the law
+                        // adapts it. A period without contact is.
+                        let period = std::f64::consts::TAU / self.dmp.frequency();
+                        let limit = if self.full_contact {
+                            self.cfg.contact_loss_s
+                        } else {
+                            self.cfg.contact_loss_s.max(period)
+                        };
+                        if fb.time - since > limit {
                             self.no_contact_since = None;
+                            self.full_contact = false;
                             self.law.seek_again();
                             self.transition(
                                 Phase::SeekContact,
@@ -621,6 +644,12 @@ impl Controller {
                                 out,
                             );
                         }
+                    }
+                    Phase::Adapt | Phase::Coach => {
+                        self.no_contact_since = None;
+                        let since = *self.contact_since.get_or_insert(fb.time);
+                        let period = std::f64::consts::TAU / self.dmp.frequency();
+                        self.full_contact |= fb.time - since >= period;
                     }
                     _ if contact => self.no_contact_since = None,
                     _ => {}
