@@ -343,6 +343,8 @@ pub struct ForceAdaptation {
     has_measured_position: bool,
     coupling: Vec<f64>,
     command: Vec<f64>,
+    /// The previous cycle's command.
+    last_command: Vec<f64>,
     feedback_on: bool,
     learning_on: bool,
 }
@@ -365,6 +367,7 @@ impl ForceAdaptation {
             has_measured_position: false,
             coupling: vec![0.0; dof],
             command: vec![0.0; dof],
+            last_command: vec![0.0; dof],
             feedback_on: true,
             learning_on: true,
             cfg: config,
@@ -457,6 +460,7 @@ impl ForceAdaptation {
         self.check_update(dmp, force, extra_coupling, dt)?;
         let d = self.dof;
         let mut status = AdaptStatus::default();
+        self.last_command.copy_from_slice(&self.command);
         let max = self.cfg.max_force_error;
 
         // Acceleration-level feedback d(F) = k_fb (F_0 − F) of (23), Direct
@@ -506,6 +510,7 @@ impl ForceAdaptation {
                 self.seek(dmp, j, force.desired[j], e_f, dt);
                 continue;
             }
+
             // Off the surface or touching it lightly (under F_0 / 2) where
             // the part touched so far says it lies further on.
             let light = force.measured[j].abs() < 0.5 * force.desired[j].abs();
@@ -541,15 +546,12 @@ impl ForceAdaptation {
                 && self.has_measured_position
                 && let Some(u) = surface_regressors(&self.measured_position, j)
             {
-                // Weighted by how near the force is to F_0: the lightly
-                // and the heavily pressed samples lie off the surface by a
-                // different compression of the contact.
-                let f0 = force.desired[j];
-                let near = 1.0 - (force.measured[j] - f0).abs() / (0.5 * f0.abs()).max(1e-9);
-                if near > 0.0 {
-                    let at = self.measured_position[j];
-                    self.surface[j].add(u, at, self.command[j] - at, near * dt);
-                }
+                // Where the tool would be at F_0: the contact compressed by
+                // the difference, at the compliance the gains are tuned for.
+                // The command is the previous cycle's (what pressed it there).
+                let at = self.measured_position[j]
+                    + (force.measured[j] - force.desired[j]) * SURFACE_COMPLIANCE_M_PER_N;
+                self.surface[j].add(u, at, self.last_command[j] - at, dt);
             }
             status.learning_error = status.learning_error.max(e_j.abs());
             if self.learning_on {
@@ -779,6 +781,10 @@ pub const SURFACE_MARGIN_M: f64 = 0.002;
 const SURFACE_APPROACH_GAIN: f64 = 4.0;
 /// The largest approach [`SurfaceFit`] asks for at once, m.
 pub const SURFACE_MAX_SHIFT_M: f64 = 0.05;
+/// The contact's compliance [`SurfaceFit`] assumes, m/N: the 2 kN/m the
+/// default gains are tuned for (`AdaptationConfig::new`). A sample pressed
+/// by `F` lies `(F − F_0) × this` below where the tool is at `F_0`.
+const SURFACE_COMPLIANCE_M_PER_N: f64 = 0.5e-3;
 /// How long [`SurfaceFit`] remembers a contact sample, s.
 const SURFACE_MEMORY_S: f64 = 5.0;
 /// Ridge on the fit's slopes: a spread of positions this small (m, std)

@@ -48,3 +48,38 @@ pub(crate) fn coaching_error(
     }
     (err, coached)
 }
+
+/// The measured force `f` told apart along the surface's normal `n` (unit):
+/// the part across the surface in the first two entries' place, the normal
+/// force's magnitude in the third. On a table `n = ẑ` and `f` is returned
+/// as it is; on a tilted one the normal force's horizontal part (`F_n sin θ`,
+/// 1.6 N at 6 N on 15°) would otherwise look like a coach's push across
+/// the wipe, on top of the friction along it.
+pub(crate) fn in_surface_frame(f: &[f64; 3], n: &[f64; 3]) -> [f64; 3] {
+    let f_n = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
+    [f[0] - f_n * n[0], f[1] - f_n * n[1], f_n]
+}
+
+/// The surface's normal as the tool slides along it: `ẑ` with its part
+/// along the tool's velocity `v` removed (the velocity in contact is
+/// tangent to the surface), normalised; `previous` while the tool moves
+/// slower than `min_speed` (the direction of `v` is then noise) or the
+/// result is not finite.
+pub(crate) fn normal_from_sliding(v: &[f64; 3], previous: [f64; 3], min_speed: f64) -> [f64; 3] {
+    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if !(speed > min_speed) {
+        return previous;
+    }
+    let along = v[2] / speed;
+    let n = [
+        -along * v[0] / speed,
+        -along * v[1] / speed,
+        1.0 - along * v[2] / speed,
+    ];
+    let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    if norm > 1e-6 && norm.is_finite() {
+        [n[0] / norm, n[1] / norm, n[2] / norm]
+    } else {
+        previous
+    }
+}

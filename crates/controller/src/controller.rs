@@ -1,7 +1,7 @@
 //! The controller: demonstrate → reproduce → seek contact → adapt ⇄ coach,
 //! and hold (safe stop), one allocation-free [`Controller::step`] per cycle.
 
-use crate::coach::coaching_error;
+use crate::coach::{coaching_error, in_surface_frame, normal_from_sliding};
 use crate::joint::JointSpace;
 use crate::{
     CartesianCommand, ConfigError, ControllerConfig, Feedback, Inputs, JOINT_DOFS,
@@ -40,6 +40,9 @@ pub struct Controller {
     /// from then on `contact_loss_s` without contact is a lost surface;
     /// before, one period is (only part of the stroke may touch yet).
     pub(crate) full_contact: bool,
+    /// The surface's normal where the tool slides on it (task space), for
+    /// telling the contact's force from a coach's push.
+    pub(crate) surface_normal: [f64; 3],
     pub(crate) last_coach: f64,
     pub(crate) last_good_wrench: [f64; 6],
     pub(crate) last_wrench: [f64; 6],
@@ -55,6 +58,11 @@ pub struct Controller {
     pub(crate) has_original: bool,
     pub(crate) original_fixed: bool,
 }
+
+/// Below this tool speed, m/s, the direction of its velocity says nothing
+/// of the surface's slope ([`normal_from_sliding`]): the wipe's strokes
+/// turn there, and the last normal is kept.
+const NORMAL_MIN_SPEED: f64 = 0.02;
 
 /// The regression of the running DMP: the adaptation's forgetting factor
 /// on the DOFs the force law adapts (task space), the coaching's on the
@@ -122,6 +130,7 @@ impl Controller {
             no_contact_since: None,
             contact_since: None,
             full_contact: false,
+            surface_normal: [0.0, 0.0, 1.0],
             last_coach: f64::NEG_INFINITY,
             last_good_wrench: [0.0; 6],
             last_wrench: [f64::NAN; 6],
@@ -529,8 +538,19 @@ impl Controller {
             self.step_contact(fb, &measured, &[0.0, 0.0, f0], &coupling, out);
         }
         out.feedforward = [self.dmp.y()[0], self.dmp.y()[1], self.dmp.y()[2]];
+        if coaching_allowed && measured[2].abs() > self.cfg.adaptation.contact_threshold_n {
+            self.surface_normal =
+                normal_from_sliding(&fb.tool_velocity, self.surface_normal, NORMAL_MIN_SPEED);
+        } else if !coaching_allowed {
+            self.surface_normal = [0.0, 0.0, 1.0];
+        }
         if coaching_allowed && self.feedback_enabled {
-            coached |= self.learn_coaching(inputs, &measured, &x, coupling, out);
+            let contact_frame = if self.cfg.adaptation.selection[2] {
+                in_surface_frame(&measured, &self.surface_normal)
+            } else {
+                measured
+            };
+            coached |= self.learn_coaching(inputs, &contact_frame, &x, coupling, out);
         }
         self.update_coach_phase(coached, fb.time, out);
         self.finish_command(out);
