@@ -956,3 +956,80 @@ fn gestures_coach_a_published_arm() {
     check_gesture_coaching(&r);
     assert!(r.metrics.aborted.is_none());
 }
+
+/// Issue 17, on the steepest tilt the scenarios accept: only the uphill end
+/// touches at first. Direct and Derived go on approaching into the contact
+/// until F_0, the part of the stroke not yet touched is brought down to
+/// where the touched part says the surface is, and the contact held is
+/// not taken for lost while part of the stroke is still off it; Changing
+/// the reference converges with its doubled gains. The benchmark
+/// (`benches/time_to_task.py`) measured periods 1–5 from contact (7–9
+/// before); the bound here is looser for a loaded machine. The tilt's
+/// friction and the normal force's horizontal part never look like a
+/// coach's push (`--coach none` coached 0.5 s on the 15° tilt before).
+#[test]
+fn a_15_degree_tilt_is_held_within_a_few_periods_and_never_coached() {
+    for method in [Method::ChangeReference, Method::Direct] {
+        let r = run(
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 15.0 },
+            method,
+            CoachSpec::None,
+        );
+        let m = &r.metrics;
+        check_force(&r, 0.5, 1.0);
+        let k = m.task.periods_to_force_tolerance;
+        assert!(k.is_some_and(|k| k <= 7), "{method}: to tolerance {k:?}");
+        let peak = m.task.max_peak_after_period_3_n.unwrap();
+        assert!(peak <= 2.0 * 6.0, "{method}: peak after period 3: {peak} N");
+        let coached: Vec<_> = m.transitions.iter().filter(|t| t.2 == "coach").collect();
+        assert!(
+            coached.is_empty(),
+            "{method}: coached without a coach: {coached:?}"
+        );
+        let sought = m
+            .transitions
+            .iter()
+            .filter(|t| t.2 == "seek-contact")
+            .count();
+        assert_eq!(sought, 1, "{method}: {:?}", m.transitions);
+    }
+}
+
+/// Issue 17: "over 500 periods the error never grows" (the benchmark
+/// `benches/long_adaptation.py` runs 500 periods on the grid); here 150 on
+/// the 15° tilt, where the surface model and the laws act most, with
+/// windows of 25 periods from period 15.
+#[test]
+fn the_error_does_not_grow_over_long_adaptation() {
+    for method in [Method::ChangeReference, Method::Derived] {
+        let mut sc = Scenario::new(
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 15.0 },
+            method,
+        );
+        sc.coach = CoachSpec::None;
+        sc.periods = 150;
+        let r = run_scenario(&sc, None).unwrap();
+        let m = &r.metrics;
+        assert!(m.aborted.is_none(), "{method}: {:?}", m.aborted);
+        let e: Vec<f64> = m.periods.iter().map(|p| p.force_mean_error_n).collect();
+        assert!(e.len() >= 150, "{method}: {} periods", e.len());
+        let w: Vec<f64> = (15..150)
+            .step_by(25)
+            .map(|a| {
+                let b = (a + 25).min(150);
+                e[a..b].iter().sum::<f64>() / (b - a) as f64
+            })
+            .collect();
+        for i in 1..w.len() {
+            let best = w[..i].iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(
+                w[i] <= best + 0.1 && w[i] < 0.5,
+                "{method}: the error grew: windows {w:?}"
+            );
+        }
+        let peak = m.task.max_peak_after_period_3_n.unwrap();
+        assert!(peak <= 2.0 * 6.0 + 0.5, "{method}: peak {peak} N");
+    }
+}

@@ -522,12 +522,15 @@ impl ForceAdaptation {
             }
             if self.seeking[j] {
                 // Direct and Derived: the approach goes on into the contact
-                // until the force reaches F_0, at k_i e_f (slowing down as
+                // until the force is within PRESS_UNTIL of F_0, at k_i e_f (slowing down as
                 // it nears F_0) and at most the approach speed, learning
                 // nothing; Changing the reference's integral does the same
                 // by its law (16)-(21).
                 let dir = if force.desired[j] >= 0.0 { 1.0 } else { -1.0 };
-                if self.cfg.method != Method::ChangeReference && contact && dir * e_f > 0.0 {
+                if self.cfg.method != Method::ChangeReference
+                    && contact
+                    && dir * e_f > PRESS_UNTIL * force.desired[j].abs()
+                {
                     let v = self.cfg.approach_speed;
                     self.integral[j] += (self.cfg.k_i[j] * e_f).clamp(-v, v) * dt;
                     self.offset[j] = -self.integral[j];
@@ -768,6 +771,11 @@ pub(crate) fn dmp_error(e: perimo_dmp::DmpError) -> AdaptError {
     AdaptError::Dmp(e)
 }
 
+/// Direct and Derived approach into the contact until the force is within
+/// this fraction of `F_0` (the rest is the law's: at `k_i e_f` the last
+/// part would take ever longer).
+const PRESS_UNTIL: f64 = 0.1;
+
 /// Beyond the surface touched so far by more than this, a part of the
 /// period out of contact is brought there by learning
 /// ([`ForceAdaptation`]'s approach of a touched surface), m; within it the
@@ -874,12 +882,12 @@ impl SurfaceFit {
         ];
         let (a, b, d) = (cxx + r, cxy, cyy + r);
         let det = a * d - b * b;
-        if !(det > 0.0) {
+        if det.is_nan() || det <= 0.0 {
             return None;
         }
         let s0 = (d * cz[0] - b * cz[1]) / det;
         let s1 = (a * cz[1] - b * cz[0]) / det;
-        if !(s0.hypot(s1) <= SURFACE_MAX_SLOPE) {
+        if s0.hypot(s1).is_nan() || s0.hypot(s1) > SURFACE_MAX_SLOPE {
             return None;
         }
         let z = mz + s0 * (u[0] - m[0]) + s1 * (u[1] - m[1]) + self.sd / self.w;

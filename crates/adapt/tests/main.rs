@@ -10,6 +10,7 @@ static A: perimo_test_support::alloc::Counting = perimo_test_support::alloc::Cou
 
 mod alloc_kinematics;
 mod alloc_laws;
+mod approach;
 mod coaching;
 mod fig2_experiment;
 mod kinematics_errors;

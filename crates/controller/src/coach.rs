@@ -67,7 +67,7 @@ pub(crate) fn in_surface_frame(f: &[f64; 3], n: &[f64; 3]) -> [f64; 3] {
 /// result is not finite.
 pub(crate) fn normal_from_sliding(v: &[f64; 3], previous: [f64; 3], min_speed: f64) -> [f64; 3] {
     let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if !(speed > min_speed) {
+    if speed.is_nan() || speed <= min_speed {
         return previous;
     }
     let along = v[2] / speed;

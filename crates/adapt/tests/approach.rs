@@ -1,0 +1,140 @@
+//! Issue 17: how the laws approach the surface. Direct and Derived go on
+//! approaching into the contact until F_0 (slowing near it), and a part of
+//! the period that has not touched the surface yet (a tilted table's
+//! downhill end) is brought down to where the touched part says the
+//! surface is, when the law knows the tool's position.
+
+use perimo_adapt::{AdaptationConfig, ForceAdaptation, ForceSample, Method};
+use perimo_dmp::{DmpConfig, Ilwr, IlwrConfig, PeriodicDmp};
+use std::f64::consts::TAU;
+
+const DT: f64 = 0.002;
+const OMEGA: f64 = TAU * 0.5;
+const STROKE: f64 = 0.08;
+
+/// A DMP that wipes ±8 cm along y at z = 0.1 (0.5 Hz), learned by imitation.
+fn wiping(method: Method) -> (PeriodicDmp, Ilwr, ForceAdaptation) {
+    let mut dmp = PeriodicDmp::new(DmpConfig::new(3, 30), OMEGA).unwrap();
+    dmp.set_goal_immediate(&[0.5, 0.0, 0.1]).unwrap();
+    dmp.set_state(&[0.5, 0.0, 0.1], &[0.0; 3]).unwrap();
+    let mut ilwr = Ilwr::for_dmp(
+        &dmp,
+        IlwrConfig {
+            forgetting_factor: 0.998,
+            ..IlwrConfig::default()
+        },
+    )
+    .unwrap();
+    for _ in 0..10_000 {
+        dmp.step(DT, &[]).unwrap();
+        let p = dmp.phase();
+        let y = [0.5, STROKE * p.sin(), 0.1];
+        let yd = [0.0, STROKE * OMEGA * p.cos(), 0.0];
+        let ydd = [0.0, -STROKE * OMEGA * OMEGA * p.sin(), 0.0];
+        ilwr.update_imitation(&mut dmp, &y, &yd, &ydd).unwrap();
+    }
+    let law = ForceAdaptation::new(AdaptationConfig::new(3, method), 3).unwrap();
+    (dmp, ilwr, law)
+}
+
+/// An elastic table (2 kN/m) through (y = 0, z = 0.1 + `height`) with a
+/// slope `slope` along y: the force on a tool at `p`.
+fn tilted(p: &[f64], height: f64, slope: f64) -> f64 {
+    let surface = 0.1 + height + slope * p[1];
+    (2000.0 * (surface - p[2])).max(0.0)
+}
+
+/// Runs `periods` periods (the tool at the command); per period the
+/// fraction in contact and the largest force.
+fn run(
+    law: &mut ForceAdaptation,
+    dmp: &mut PeriodicDmp,
+    ilwr: &mut Ilwr,
+    (height, slope): (f64, f64),
+    with_position: bool,
+    periods: usize,
+) -> Vec<(f64, f64)> {
+    let steps = (TAU / OMEGA / DT) as usize;
+    let mut p = [dmp.y()[0], dmp.y()[1], dmp.y()[2]];
+    let mut out = Vec::new();
+    for _ in 0..periods {
+        let (mut touching, mut peak) = (0usize, 0.0f64);
+        for _ in 0..steps {
+            let f = tilted(&p, height, slope);
+            if with_position {
+                law.set_measured_position(&p);
+            }
+            law.update(
+                dmp,
+                ilwr,
+                &ForceSample {
+                    measured: &[0.0, 0.0, f],
+                    desired: &[0.0, 0.0, 6.0],
+                },
+                &[],
+                DT,
+            )
+            .unwrap();
+            p.copy_from_slice(&law.command()[..3]);
+            touching += usize::from(f > 1.0);
+            peak = peak.max(f);
+        }
+        out.push((touching as f64 / steps as f64, peak));
+    }
+    out
+}
+
+#[test]
+fn direct_and_derived_approach_into_the_contact_until_f0() {
+    for method in [Method::Direct, Method::Derived] {
+        let (mut dmp, mut ilwr, mut law) = wiping(method);
+        let first = run(&mut law, &mut dmp, &mut ilwr, (-0.004, 0.0), true, 3);
+        // The flat table 4 mm below: found in the first period, and the
+        // force reaches F_0 right away instead of being learned over
+        // periods, without an overshoot.
+        let (contact, peak) = first[1];
+        assert!(contact > 0.99, "{method}: contact {contact}");
+        assert!((5.5..=9.0).contains(&peak), "{method}: peak {peak} N");
+    }
+}
+
+#[test]
+fn the_untouched_part_of_a_tilted_stroke_comes_down_to_the_touched_surface() {
+    // 15°, the centre 3 cm below the stroke (as the wipe scenario's
+    // demonstration): the uphill end touches first, 8.6 mm down, the
+    // downhill end is 5.1 cm above the table.
+    let slope = 15f64.to_radians().tan();
+    for method in Method::ALL {
+        let full = |with_position: bool| {
+            let (mut dmp, mut ilwr, mut law) = wiping(method);
+            let r = run(
+                &mut law,
+                &mut dmp,
+                &mut ilwr,
+                (-0.03, slope),
+                with_position,
+                12,
+            );
+            let peak = r[1..].iter().map(|x| x.1).fold(0.0, f64::max);
+            (r.iter().position(|x| x.0 > 0.99), peak, r)
+        };
+        let (with, peak, r) = full(true);
+        let (without, peak0, r0) = full(false);
+        eprintln!("{method}: with {with:?} {peak:.1} N, without {without:?} {peak0:.1} N");
+        assert!(
+            with.is_some_and(|k| k <= 4),
+            "{method}: full contact from period {with:?}: {r:?}"
+        );
+        assert!(
+            without.is_none_or(|k| k >= with.unwrap()),
+            "{method}: without the position {without:?}, with it {with:?}: {r0:?}"
+        );
+        // This plant is harsher than an arm's (the tool is where it is
+        // commanded, 2 kN/m, no impedance in series): the peak is bounded
+        // relative to the law without the surface fit.
+        assert!(
+            peak <= 1.25 * peak0 + 1.0,
+            "{method}: peak {peak} N ({peak0} N without): {r:?}"
+        );
+    }
+}
