@@ -63,7 +63,8 @@ pub(crate) fn in_surface_frame(f: &[f64; 3], n: &[f64; 3]) -> [f64; 3] {
 /// The surface's normal as the tool slides along it: `ẑ` with its part
 /// along the tool's velocity `v` removed (the velocity in contact is
 /// tangent to the surface), normalised; `previous` while the tool moves
-/// slower than `min_speed` (the direction of `v` is then noise) or the
+/// slower than `min_speed` (the direction of `v` is then noise), along a
+/// path steeper than 30° (not sliding: landing on the surface), or the
 /// result is not finite.
 pub(crate) fn normal_from_sliding(v: &[f64; 3], previous: [f64; 3], min_speed: f64) -> [f64; 3] {
     let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -71,6 +72,11 @@ pub(crate) fn normal_from_sliding(v: &[f64; 3], previous: [f64; 3], min_speed: f
         return previous;
     }
     let along = v[2] / speed;
+    // Steeper than 30°: not sliding along a surface (landing on it, or
+    // lifted off by a coach); the last normal stands.
+    if along.abs() > 0.5 {
+        return previous;
+    }
     let n = [
         -along * v[0] / speed,
         -along * v[1] / speed,
