@@ -1,7 +1,7 @@
 //! The controller: demonstrate → reproduce → seek contact → adapt ⇄ coach,
 //! and hold (safe stop), one allocation-free [`Controller::step`] per cycle.
 
-use crate::coach::coaching_error;
+use crate::coach::{coaching_error, in_surface_frame, normal_from_sliding};
 use crate::joint::JointSpace;
 use crate::{
     CartesianCommand, ConfigError, ControllerConfig, Feedback, Inputs, JOINT_DOFS,
@@ -34,6 +34,15 @@ pub struct Controller {
     /// The running DMP holds a skill (learned, or loaded).
     pub(crate) has_skill: bool,
     pub(crate) no_contact_since: Option<f64>,
+    /// Since when the contact has held without a break (adapt and coach).
+    pub(crate) contact_since: Option<f64>,
+    /// The contact has held for a whole period since it was last found:
+    /// from then on `contact_loss_s` without contact is a lost surface;
+    /// before, one period is (only part of the stroke may touch yet).
+    pub(crate) full_contact: bool,
+    /// The surface's normal where the tool slides on it (task space), for
+    /// telling the contact's force from a coach's push.
+    pub(crate) surface_normal: [f64; 3],
     pub(crate) last_coach: f64,
     pub(crate) last_good_wrench: [f64; 6],
     pub(crate) last_wrench: [f64; 6],
@@ -49,6 +58,11 @@ pub struct Controller {
     pub(crate) has_original: bool,
     pub(crate) original_fixed: bool,
 }
+
+/// Below this tool speed, m/s, the direction of its velocity says nothing
+/// of the surface's slope ([`normal_from_sliding`]): the wipe's strokes
+/// turn there, and the last normal is kept.
+const NORMAL_MIN_SPEED: f64 = 0.02;
 
 /// The regression of the running DMP: the adaptation's forgetting factor
 /// on the DOFs the force law adapts (task space), the coaching's on the
@@ -114,6 +128,9 @@ impl Controller {
             reproduce_started: false,
             has_skill: false,
             no_contact_since: None,
+            contact_since: None,
+            full_contact: false,
+            surface_normal: [0.0, 0.0, 1.0],
             last_coach: f64::NEG_INFINITY,
             last_good_wrench: [0.0; 6],
             last_wrench: [f64::NAN; 6],
@@ -521,8 +538,19 @@ impl Controller {
             self.step_contact(fb, &measured, &[0.0, 0.0, f0], &coupling, out);
         }
         out.feedforward = [self.dmp.y()[0], self.dmp.y()[1], self.dmp.y()[2]];
+        if coaching_allowed && measured[2].abs() > self.cfg.adaptation.contact_threshold_n {
+            self.surface_normal =
+                normal_from_sliding(&fb.tool_velocity, self.surface_normal, NORMAL_MIN_SPEED);
+        } else if !coaching_allowed {
+            self.surface_normal = [0.0, 0.0, 1.0];
+        }
         if coaching_allowed && self.feedback_enabled {
-            coached |= self.learn_coaching(inputs, &measured, &x, coupling, out);
+            let contact_frame = if self.cfg.adaptation.selection[2] {
+                in_surface_frame(&measured, &self.surface_normal)
+            } else {
+                measured
+            };
+            coached |= self.learn_coaching(inputs, &contact_frame, &x, coupling, out);
         }
         self.update_coach_phase(coached, fb.time, out);
         self.finish_command(out);
@@ -596,6 +624,7 @@ impl Controller {
         out: &mut Output,
     ) {
         let force = ForceSample { measured, desired };
+        self.law.set_measured_position(&fb.tool_position);
         match self
             .law
             .update(&mut self.dmp, &mut self.ilwr, &force, coupling, self.dt)
@@ -608,12 +637,26 @@ impl Controller {
                         self.fix_original();
                         self.periods_at_adapt = self.dmp.periods();
                         self.no_contact_since = None;
+                        self.contact_since = Some(fb.time);
+                        self.full_contact = false;
                         self.transition(Phase::Adapt, "contact found", out);
                     }
                     Phase::Adapt | Phase::Coach if !contact => {
+                        self.contact_since = None;
                         let since = *self.no_contact_since.get_or_insert(fb.time);
-                        if fb.time - since > self.cfg.contact_loss_s {
+                        // Until the contact has held for a whole period, a
+                        // part of the stroke off the surface (a tilted
+                        // table's downhill end) is no lost surface: the law
+                        // adapts it. A period without contact is.
+                        let period = std::f64::consts::TAU / self.dmp.frequency();
+                        let limit = if self.full_contact {
+                            self.cfg.contact_loss_s
+                        } else {
+                            self.cfg.contact_loss_s.max(period)
+                        };
+                        if fb.time - since > limit {
                             self.no_contact_since = None;
+                            self.full_contact = false;
                             self.law.seek_again();
                             self.transition(
                                 Phase::SeekContact,
@@ -621,6 +664,12 @@ impl Controller {
                                 out,
                             );
                         }
+                    }
+                    Phase::Adapt | Phase::Coach => {
+                        self.no_contact_since = None;
+                        let since = *self.contact_since.get_or_insert(fb.time);
+                        let period = std::f64::consts::TAU / self.dmp.frequency();
+                        self.full_contact |= fb.time - since >= period;
                     }
                     _ if contact => self.no_contact_since = None,
                     _ => {}
