@@ -1,7 +1,7 @@
 //! The controller: demonstrate → reproduce → seek contact → adapt ⇄ coach,
 //! and hold (safe stop), one allocation-free [`Controller::step`] per cycle.
 
-use crate::coach::{coaching_error, in_surface_frame, normal_from_sliding};
+use crate::coach::{coaching_error, in_surface_frame, normal_of_slope};
 use crate::joint::JointSpace;
 use crate::{
     CartesianCommand, ConfigError, ControllerConfig, Feedback, Inputs, JOINT_DOFS,
@@ -40,9 +40,13 @@ pub struct Controller {
     /// from then on `contact_loss_s` without contact is a lost surface;
     /// before, one period is (only part of the stroke may touch yet).
     pub(crate) full_contact: bool,
-    /// The surface's normal where the tool slides on it (task space), for
+    /// The surface's normal (task space) where the tool touches it, for
     /// telling the contact's force from a coach's push.
     pub(crate) surface_normal: [f64; 3],
+    /// The running DMP's weights when the contact was last lost (sized at
+    /// construction): a surface that stays lost takes back what the laws
+    /// learned without it (see [`Controller::step_contact`]).
+    pub(crate) weights_at_loss: Vec<f64>,
     pub(crate) last_coach: f64,
     pub(crate) last_good_wrench: [f64; 6],
     pub(crate) last_wrench: [f64; 6],
@@ -58,11 +62,6 @@ pub struct Controller {
     pub(crate) has_original: bool,
     pub(crate) original_fixed: bool,
 }
-
-/// Below this tool speed, m/s, the direction of its velocity says nothing
-/// of the surface's slope ([`normal_from_sliding`]): the wipe's strokes
-/// turn there, and the last normal is kept.
-const NORMAL_MIN_SPEED: f64 = 0.02;
 
 /// The regression of the running DMP: the adaptation's forgetting factor
 /// on the DOFs the force law adapts (task space), the coaching's on the
@@ -110,6 +109,7 @@ impl Controller {
         let gesture = GestureCoach::new(cfg.gesture.clone(), 3)
             .map_err(|e| ConfigError::new("gesture", e.to_string()))?;
         Ok(Self {
+            weights_at_loss: dmp.weights().to_vec(),
             original: Pattern::of(&dmp),
             has_original: false,
             original_fixed: false,
@@ -177,6 +177,7 @@ impl Controller {
             let fresh = Self::build(cfg)?;
             (self.learner, self.dmp, self.ilwr) = (fresh.learner, fresh.dmp, fresh.ilwr);
             self.original = fresh.original;
+            self.weights_at_loss = fresh.weights_at_loss;
             self.cfg.learner.dmp.dof = n;
         }
         let ws = chain.workspace();
@@ -231,6 +232,7 @@ impl Controller {
             .map_err(|e| ConfigError::new("skill", e.to_string()))?;
         c.ilwr = running_ilwr(&c.cfg, &dmp)?;
         c.original = Pattern::of(&dmp);
+        c.weights_at_loss = dmp.weights().to_vec();
         c.dmp = dmp;
         c.phase = Phase::Reproduce;
         c.has_skill = true;
@@ -538,12 +540,12 @@ impl Controller {
             self.step_contact(fb, &measured, &[0.0, 0.0, f0], &coupling, out);
         }
         out.feedforward = [self.dmp.y()[0], self.dmp.y()[1], self.dmp.y()[2]];
-        if coaching_allowed && measured[2].abs() > self.cfg.adaptation.contact_threshold_n {
-            self.surface_normal =
-                normal_from_sliding(&fb.tool_velocity, self.surface_normal, NORMAL_MIN_SPEED);
-        } else if !coaching_allowed {
-            self.surface_normal = [0.0, 0.0, 1.0];
-        }
+        // The normal of the plane the law fitted to the tool's positions in
+        // contact; ẑ until the contact has spanned enough of it.
+        self.surface_normal = match self.law.surface_slope(2) {
+            Some(s) if coaching_allowed => normal_of_slope(s),
+            _ => [0.0, 0.0, 1.0],
+        };
         if coaching_allowed && self.feedback_enabled {
             let contact_frame = if self.cfg.adaptation.selection[2] {
                 in_surface_frame(&measured, &self.surface_normal)
@@ -643,6 +645,11 @@ impl Controller {
                     }
                     Phase::Adapt | Phase::Coach if !contact => {
                         self.contact_since = None;
+                        if self.no_contact_since.is_none() {
+                            // The weights as the contact left them (same
+                            // size: a copy, no allocation).
+                            self.weights_at_loss.copy_from_slice(self.dmp.weights());
+                        }
                         let since = *self.no_contact_since.get_or_insert(fb.time);
                         // Until the contact has held for a whole period, a
                         // part of the stroke off the surface (a tilted
@@ -657,6 +664,14 @@ impl Controller {
                         if fb.time - since > limit {
                             self.no_contact_since = None;
                             self.full_contact = false;
+                            // Without contact the laws learned the force
+                            // error F_0 as a dent of the adapted DOFs (the
+                            // changed reference descending at the approach
+                            // speed plus k_p F_0: 10 mm in 0.5 s); replayed
+                            // while seeking it would plunge the tool at
+                            // several times the approach speed. The surface
+                            // is gone: forget what was learned without it.
+                            self.forget_learning_since_loss();
                             self.law.seek_again();
                             self.transition(
                                 Phase::SeekContact,
@@ -679,6 +694,21 @@ impl Controller {
         }
         let c = self.law.command();
         out.command = self.base_command([c[0], c[1], c[2]]);
+    }
+
+    /// The adapted DOFs' weights back to [`Self::weights_at_loss`] (task
+    /// space; the coached DOFs keep theirs).
+    fn forget_learning_since_loss(&mut self) {
+        let n = self.dmp.n_kernels();
+        let w = self.dmp.weights_mut();
+        if w.len() != self.weights_at_loss.len() {
+            return;
+        }
+        for (d, adapted) in self.cfg.adaptation.selection.iter().enumerate() {
+            if *adapted && (d + 1) * n <= w.len() {
+                w[d * n..(d + 1) * n].copy_from_slice(&self.weights_at_loss[d * n..(d + 1) * n]);
+            }
+        }
     }
 
     /// Coaching learning: the gesture field, the push (26) or (32), the
