@@ -413,6 +413,20 @@ impl ForceAdaptation {
         }
     }
 
+    /// The slope of the surface touched so far along DOF `j`'s two
+    /// regressors (for `z` of a task-space DMP: `∂z/∂x`, `∂z/∂y`), from the
+    /// plane fitted to the tool's positions in contact ([`SurfaceFit`]);
+    /// `None` before the contact has spanned 2 mm, for a slope above tan
+    /// 30°, for a DOF beyond the first three, or without
+    /// [`Self::set_measured_position`].
+    #[must_use]
+    pub fn surface_slope(&self, j: usize) -> Option<[f64; 2]> {
+        if j >= 3 || j >= self.dof {
+            return None;
+        }
+        self.surface[j].plane().map(|(_, _, s)| s)
+    }
+
     /// The surface is lost (the caller decides: the controller after
     /// `contact_loss_s` without contact): the DOFs out of contact seek it
     /// again at the approach speed, learning nothing, until they touch it.
@@ -861,10 +875,10 @@ impl SurfaceFit {
         }
     }
 
-    /// The command that touches the fitted surface at `u` as the touched
-    /// part did, once the samples span enough of the positions and the
+    /// The fitted plane: the mean position `m`, the mean height and the
+    /// slopes, once the samples span enough of the positions and the
     /// slope is believable.
-    fn predict(&self, u: [f64; 2]) -> Option<f64> {
+    fn plane(&self) -> Option<([f64; 2], f64, [f64; 2])> {
         if self.w <= 0.0 {
             return None;
         }
@@ -890,6 +904,14 @@ impl SurfaceFit {
         if s0.hypot(s1).is_nan() || s0.hypot(s1) > SURFACE_MAX_SLOPE {
             return None;
         }
+        Some((m, mz, [s0, s1]))
+    }
+
+    /// The command that touches the fitted surface at `u` as the touched
+    /// part did, once the samples span enough of the positions and the
+    /// slope is believable.
+    fn predict(&self, u: [f64; 2]) -> Option<f64> {
+        let (m, mz, [s0, s1]) = self.plane()?;
         let z = mz + s0 * (u[0] - m[0]) + s1 * (u[1] - m[1]) + self.sd / self.w;
         z.is_finite().then_some(z)
     }

@@ -60,32 +60,12 @@ pub(crate) fn in_surface_frame(f: &[f64; 3], n: &[f64; 3]) -> [f64; 3] {
     [f[0] - f_n * n[0], f[1] - f_n * n[1], f_n]
 }
 
-/// The surface's normal as the tool slides along it: `ẑ` with its part
-/// along the tool's velocity `v` removed (the velocity in contact is
-/// tangent to the surface), normalised; `previous` while the tool moves
-/// slower than `min_speed` (the direction of `v` is then noise), along a
-/// path steeper than 30° (not sliding: landing on the surface), or the
-/// result is not finite.
-pub(crate) fn normal_from_sliding(v: &[f64; 3], previous: [f64; 3], min_speed: f64) -> [f64; 3] {
-    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    if speed.is_nan() || speed <= min_speed {
-        return previous;
-    }
-    let along = v[2] / speed;
-    // Steeper than 30°: not sliding along a surface (landing on it, or
-    // lifted off by a coach); the last normal stands.
-    if along.abs() > 0.5 {
-        return previous;
-    }
-    let n = [
-        -along * v[0] / speed,
-        -along * v[1] / speed,
-        1.0 - along * v[2] / speed,
-    ];
-    let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    if norm > 1e-6 && norm.is_finite() {
-        [n[0] / norm, n[1] / norm, n[2] / norm]
+/// The unit normal (upwards) of the plane `z = a + s[0] x + s[1] y`.
+pub(crate) fn normal_of_slope(s: [f64; 2]) -> [f64; 3] {
+    let norm = (s[0] * s[0] + s[1] * s[1] + 1.0).sqrt();
+    if norm.is_finite() {
+        [-s[0] / norm, -s[1] / norm, 1.0 / norm]
     } else {
-        previous
+        [0.0, 0.0, 1.0]
     }
 }
