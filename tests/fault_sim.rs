@@ -354,6 +354,7 @@ fn the_table_dropped_5cm_is_sought_and_found_again_softly() {
     let mut offsets = Vec::new();
     let mut peak_after_found: f64 = 0.0;
     let mut found_at = None;
+    let mut touched_at = None;
     // 5 cm at 1 cm/s, plus the contact loss time and the settling.
     for _ in 0..(12.0 * RATE) as usize {
         let c = rig.idle();
@@ -361,6 +362,9 @@ fn the_table_dropped_5cm_is_sought_and_found_again_softly() {
         assert!(c.out.force_error.abs() <= cfg.adaptation.max_force_error + 1e-9);
         if c.phase == Phase::SeekContact {
             offsets.push(rig.c.law().feedback()[2]);
+            if touched_at.is_none() && true_force(&c.after) > 0.0 {
+                touched_at = Some(offsets.len());
+            }
         }
         if phases.last() != Some(&c.phase) {
             phases.push(c.phase);
@@ -372,8 +376,12 @@ fn the_table_dropped_5cm_is_sought_and_found_again_softly() {
             peak_after_found = peak_after_found.max(true_force(&c.after));
         }
     }
-    // The last cycles of the seek touch the table: leave them out.
-    assert_approach_speed(&offsets[..offsets.len() - 50], v_max);
+    // The last cycles of the seek touch the table, below the contact
+    // threshold (Changing the reference's k_p e_f slows the offset as the
+    // force rises, for as long as the DMP's own z motion keeps the touch
+    // light: 75 cycles here): leave them out, and at least the last 50.
+    let touched = touched_at.expect("touched the lower table").min(offsets.len() - 50);
+    assert_approach_speed(&offsets[..touched], v_max);
     assert_eq!(
         &phases[..],
         &[Phase::Adapt, Phase::SeekContact, Phase::Adapt],
