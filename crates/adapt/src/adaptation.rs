@@ -564,11 +564,14 @@ impl ForceAdaptation {
                 && let Some(u) = surface_regressors(&self.measured_position, j)
             {
                 // Where the tool would be at F_0: the contact compressed by
-                // the difference, at the compliance the gains are tuned for.
+                // the difference, at the compliance the gains are tuned for;
+                // and how far the command was beyond the tool at this force
+                // (the impedance's deflection, in proportion to the force).
                 // The command is the previous cycle's (what pressed it there).
-                let at = self.measured_position[j]
-                    + (force.measured[j] - force.desired[j]) * SURFACE_COMPLIANCE_M_PER_N;
-                self.surface[j].add(u, at, self.last_command[j] - at, dt);
+                let tool = self.measured_position[j];
+                let at = tool + (force.measured[j] - force.desired[j]) * SURFACE_COMPLIANCE_M_PER_N;
+                let deflection = self.last_command[j] - tool;
+                self.surface[j].add(u, at, deflection, force.measured[j].abs(), dt);
             }
             status.learning_error = status.learning_error.max(e_j.abs());
             if self.learning_on {
@@ -621,7 +624,7 @@ impl ForceAdaptation {
         let Some(u) = surface_regressors(dmp.y(), j) else {
             return Ok(false);
         };
-        let Some(surface) = self.surface[j].predict(u) else {
+        let Some(surface) = self.surface[j].predict(u, f0.abs()) else {
             return Ok(false);
         };
         // Towards the surface is against F_0 (module docs).
@@ -800,13 +803,16 @@ pub const SURFACE_MARGIN_M: f64 = 0.002;
 /// error per pass, about a fifth in a period at λ = 0.998): the gap is
 /// geometry, not a force, and shrinks as the DMP moves, so the loop has no
 /// contact in it to make unstable.
-const SURFACE_APPROACH_GAIN: f64 = 4.0;
+const SURFACE_APPROACH_GAIN: f64 = 2.0;
 /// The largest approach [`SurfaceFit`] asks for at once, m.
 pub const SURFACE_MAX_SHIFT_M: f64 = 0.05;
 /// The contact's compliance [`SurfaceFit`] assumes, m/N: the 2 kN/m the
 /// default gains are tuned for (`AdaptationConfig::new`). A sample pressed
 /// by `F` lies `(F − F_0) × this` below where the tool is at `F_0`.
 const SURFACE_COMPLIANCE_M_PER_N: f64 = 0.5e-3;
+/// The most [`SurfaceFit`] scales the deflection measured at the mean
+/// force in contact up to F0 (the contact threshold's 1 N against 6 N).
+const SURFACE_MAX_FORCE_RATIO: f64 = 6.0;
 /// How long [`SurfaceFit`] remembers a contact sample, s.
 const SURFACE_MEMORY_S: f64 = 5.0;
 /// Ridge on the fit's slopes: a spread of positions this small (m, std)
@@ -850,6 +856,8 @@ struct SurfaceFit {
     sz: f64,
     /// Sum of command − tool.
     sd: f64,
+    /// Sum of |F|.
+    sf: f64,
     suu: [[f64; 2]; 2],
     suz: [f64; 2],
 }
@@ -860,12 +868,13 @@ impl SurfaceFit {
     }
 
     /// One contact sample of weight `dt` (s): the tool at `u` and `z`, the
-    /// command `d` beyond it.
-    fn add(&mut self, u: [f64; 2], z: f64, d: f64, dt: f64) {
+    /// command `d` beyond it while the force was `f` (N, > 0).
+    fn add(&mut self, u: [f64; 2], z: f64, d: f64, f: f64, dt: f64) {
         let keep = (-dt / SURFACE_MEMORY_S).exp();
         self.w = keep * self.w + dt;
         self.sz = keep * self.sz + dt * z;
         self.sd = keep * self.sd + dt * d;
+        self.sf = keep * self.sf + dt * f;
         for a in 0..2 {
             self.su[a] = keep * self.su[a] + dt * u[a];
             self.suz[a] = keep * self.suz[a] + dt * u[a] * z;
@@ -907,12 +916,22 @@ impl SurfaceFit {
         Some((m, mz, [s0, s1]))
     }
 
-    /// The command that touches the fitted surface at `u` as the touched
-    /// part did, once the samples span enough of the positions and the
-    /// slope is believable.
-    fn predict(&self, u: [f64; 2]) -> Option<f64> {
+    /// The command that presses the fitted surface at `u` with `f0` (N,
+    /// its magnitude): the plane (where the tool is at `f0`) plus the
+    /// command's mean deflection beyond the tool scaled from the mean
+    /// force in contact to `f0` (an impedance deflects in proportion to
+    /// the force: unscaled, the mean deflection at the 1-3 N of a first
+    /// light contact aimed the approach 2.5 mm short of F0 on the LWR-4),
+    /// once the samples span enough of the positions and the slope is
+    /// believable.
+    fn predict(&self, u: [f64; 2], f0: f64) -> Option<f64> {
         let (m, mz, [s0, s1]) = self.plane()?;
-        let z = mz + s0 * (u[0] - m[0]) + s1 * (u[1] - m[1]) + self.sd / self.w;
+        let deflection = if self.sf > 0.0 {
+            self.sd * (f0 / self.sf).min(SURFACE_MAX_FORCE_RATIO / self.w)
+        } else {
+            self.sd / self.w
+        };
+        let z = mz + s0 * (u[0] - m[0]) + s1 * (u[1] - m[1]) + deflection;
         z.is_finite().then_some(z)
     }
 }

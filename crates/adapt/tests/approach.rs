@@ -138,3 +138,25 @@ fn the_untouched_part_of_a_tilted_stroke_comes_down_to_the_touched_surface() {
         );
     }
 }
+
+#[test]
+fn the_fitted_surface_gives_the_slope_of_the_table() {
+    // The controller splits the force along this plane's normal to tell a
+    // coach's push from the contact (README "Choices"): the slope of the
+    // table touched, ẑ's (none) before the contact spans the plane.
+    for (degrees, tol) in [(0.0f64, 0.02), (15.0, 0.05)] {
+        let slope = degrees.to_radians().tan();
+        let (mut dmp, mut ilwr, mut law) = wiping(Method::ChangeReference);
+        assert_eq!(law.surface_slope(2), None, "before any contact");
+        let r = run(&mut law, &mut dmp, &mut ilwr, (-0.004, slope), true, 8);
+        let s = law.surface_slope(2).unwrap_or_else(|| panic!("{degrees}°: no plane: {r:?}"));
+        assert!(
+            s[0].abs() < tol && (s[1] - slope).abs() < tol,
+            "{degrees}°: slope {s:?}, the table's [0, {slope}]"
+        );
+        // Not a task-space position DOF, or not the fitted one.
+        assert_eq!(law.surface_slope(3), None);
+        law.seek_again();
+        assert_eq!(law.surface_slope(2), None, "the surface lost");
+    }
+}
