@@ -540,11 +540,13 @@ impl ForceAdaptation {
                 // it nears F_0) and at most the approach speed, learning
                 // nothing; Changing the reference's integral does the same
                 // by its law (16)-(21).
+                // A reading back under the contact threshold for a few
+                // cycles (the sensor's noise as the force rises through
+                // it) does not end the press.
                 let dir = if force.desired[j] >= 0.0 { 1.0 } else { -1.0 };
-                if self.cfg.method != Method::ChangeReference
-                    && contact
-                    && dir * e_f > PRESS_UNTIL * force.desired[j].abs()
-                {
+                let pressing = contact && dir * e_f > PRESS_UNTIL * force.desired[j].abs();
+                let flicker = !contact && self.out_of_contact_s[j] < PRESS_FLICKER_S;
+                if self.cfg.method != Method::ChangeReference && (pressing || flicker) {
                     let v = self.cfg.approach_speed;
                     self.integral[j] += (self.cfg.k_i[j] * e_f).clamp(-v, v) * dt;
                     self.offset[j] = -self.integral[j];
@@ -792,6 +794,12 @@ pub(crate) fn dmp_error(e: perimo_dmp::DmpError) -> AdaptError {
 /// this fraction of `F_0` (the rest is the law's: at `k_i e_f` the last
 /// part would take ever longer).
 const PRESS_UNTIL: f64 = 0.1;
+
+/// Direct and Derived: a loss of contact shorter than this, s, does not
+/// end their approach into the contact (measured: the LWR-4 on the 0.35 m
+/// cylinder, seed 2, read under 1 N for one cycle at 1.3 N of contact,
+/// and then learned the other 4.7 N over six periods).
+const PRESS_FLICKER_S: f64 = 0.05;
 
 /// Beyond the surface touched so far by more than this, a part of the
 /// period out of contact is brought there by learning
