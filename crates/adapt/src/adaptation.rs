@@ -526,11 +526,17 @@ impl ForceAdaptation {
             }
 
             // Off the surface or touching it lightly (under F_0 / 2) where
-            // the part touched so far says it lies further on.
+            // the part touched so far says it lies further on. Off it, the
+            // approach replaces the law; touching it, the law learns its
+            // force error as well (alone, the approach's last steps before
+            // its margin held the LWR-4's downhill end at 1.5-3 N for six
+            // periods: where its target is off by the arm's own tracking
+            // error, the law is what knows the force).
             let light = force.measured[j].abs() < 0.5 * force.desired[j].abs();
             if (!contact || light)
                 && self.touched[j]
                 && self.approach_touched_surface(dmp, ilwr, j, force.desired[j])?
+                && !contact
             {
                 continue;
             }
