@@ -113,6 +113,49 @@ fn a_force_above_the_limit_holds_and_backs_off() {
     assert_eq!((t.from, t.to), (Phase::Adapt, Phase::Hold));
 }
 
+/// The laws go on learning while the contact is lost (a part of a tilted
+/// stroke off the surface is adapted like the rest), but a surface lost for
+/// good takes back what they learned without it: replayed while seeking,
+/// the changed reference's dent (10 mm in 0.5 s) plunged the command at
+/// several times the approach speed. The coached DOFs keep theirs.
+#[test]
+fn a_lost_surface_forgets_what_was_learned_without_it() {
+    let (mut c, mut pos, t) = adapting(0.1);
+    let mut out = Output::default();
+    let n = c.dmp().n_kernels();
+    let z = 2 * n..3 * n;
+    // The weights as the contact left them: the table drops by 5 cm now.
+    let before = c.dmp().weights().to_vec();
+    let distance = |c: &Controller| -> f64 {
+        c.dmp().weights()[z.clone()]
+            .iter()
+            .zip(&before[z.clone()])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut learned_meanwhile: f64 = 0.0;
+    let mut sought = false;
+    for k in 0..1000 {
+        let tk = t + (k + 1) as f64 * DT;
+        c.step(
+            &feedback(tk, pos, 0.05, [0.0, 0.3, 0.0]),
+            &Inputs::default(),
+            &mut out,
+        );
+        pos = out.command.position;
+        if c.phase() == Phase::SeekContact {
+            let moved = distance(&c);
+            assert!(moved < 1e-9, "z weights {moved} from the loss's");
+            sought = true;
+            break;
+        }
+        learned_meanwhile = learned_meanwhile.max(distance(&c));
+    }
+    assert!(sought, "never went back to seeking: {:?}", c.phase());
+    // The law did learn without the contact before the surface counted as lost.
+    assert!(learned_meanwhile > 1e-3, "learned {learned_meanwhile} meanwhile");
+}
+
 #[test]
 fn a_lost_contact_sends_it_back_to_seeking_at_the_approach_speed() {
     let (mut c, mut pos, t) = adapting(0.1);

@@ -160,3 +160,40 @@ fn the_fitted_surface_gives_the_slope_of_the_table() {
         assert_eq!(law.surface_slope(2), None, "the surface lost");
     }
 }
+
+#[test]
+fn a_noisy_reading_at_the_threshold_does_not_end_the_approach_into_the_contact() {
+    // The flat table 4 mm below, read with ±0.4 N of sensor noise: as the
+    // force rises through the 1 N threshold the reading dips back under it
+    // for a cycle or two. Direct and Derived still press on to F_0 in the
+    // first period instead of leaving the rest to the learning.
+    for method in [Method::Direct, Method::Derived] {
+        let (mut dmp, mut ilwr, mut law) = wiping(method);
+        let steps = (TAU / OMEGA / DT) as usize;
+        let mut p = [dmp.y()[0], dmp.y()[1], dmp.y()[2]];
+        let mut second_period = Vec::new();
+        for k in 0..3 * steps {
+            let noise = 0.4 * (k as f64 * 2.1).sin();
+            let f = tilted(&p, -0.004, 0.0);
+            let read = if f > 0.0 { f + noise } else { noise.abs() * 0.1 };
+            law.set_measured_position(&p);
+            law.update(
+                &mut dmp,
+                &mut ilwr,
+                &ForceSample {
+                    measured: &[0.0, 0.0, read],
+                    desired: &[0.0, 0.0, 6.0],
+                },
+                &[],
+                DT,
+            )
+            .unwrap();
+            p.copy_from_slice(&law.command()[..3]);
+            if (steps..2 * steps).contains(&k) {
+                second_period.push(f);
+            }
+        }
+        let mean = second_period.iter().sum::<f64>() / second_period.len() as f64;
+        assert!((5.0..=7.5).contains(&mean), "{method}: mean force {mean} N in period 1");
+    }
+}

@@ -627,6 +627,14 @@ impl Controller {
     ) {
         let force = ForceSample { measured, desired };
         self.law.set_measured_position(&fb.tool_position);
+        if self.no_contact_since.is_none()
+            && matches!(self.phase, Phase::Adapt | Phase::Coach)
+            && self.weights_at_loss.len() == self.dmp.weights().len()
+        {
+            // The weights as the contact leaves them, should this cycle be
+            // the first without it (same size: a copy, no allocation).
+            self.weights_at_loss.copy_from_slice(self.dmp.weights());
+        }
         match self
             .law
             .update(&mut self.dmp, &mut self.ilwr, &force, coupling, self.dt)
@@ -645,11 +653,6 @@ impl Controller {
                     }
                     Phase::Adapt | Phase::Coach if !contact => {
                         self.contact_since = None;
-                        if self.no_contact_since.is_none() {
-                            // The weights as the contact left them (same
-                            // size: a copy, no allocation).
-                            self.weights_at_loss.copy_from_slice(self.dmp.weights());
-                        }
                         let since = *self.no_contact_since.get_or_insert(fb.time);
                         // Until the contact has held for a whole period, a
                         // part of the stroke off the surface (a tilted
