@@ -533,12 +533,11 @@ impl ForceAdaptation {
             // periods: where its target is off by the arm's own tracking
             // error, the law is what knows the force).
             let light = force.measured[j].abs() < 0.5 * force.desired[j].abs();
-            if (!contact || light)
-                && self.touched[j]
-                && self.approach_touched_surface(dmp, ilwr, j, force.desired[j])?
-                && !contact
-            {
-                continue;
+            if (!contact || light) && self.touched[j] {
+                let approached = self.approach_touched_surface(dmp, ilwr, j, force.desired[j])?;
+                if approached && !contact {
+                    continue;
+                }
             }
             if self.seeking[j] {
                 // Direct and Derived: the approach goes on into the contact
