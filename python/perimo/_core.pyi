@@ -1002,7 +1002,7 @@ class World:
         *,
         control: Union[str, dict[str, Any], None] = None,
         substeps: int = 1,
-        solver_iterations: int = 2,
+        solver_iterations: int = 1,
         initial_q: Optional[ArrayLike] = None,
         urdf_path: Optional[_Path] = None,
         sponge: Optional[dict[str, Any]] = None,

@@ -503,11 +503,11 @@ impl PyWorld {
     #[pyo3(
         signature = (
             robot=String::from("kuka-lwr4"), surface=None, rate_hz=500.0, *, control=None,
-            substeps=1, solver_iterations=2, initial_q=None, urdf_path=None, sponge=None,
+            substeps=1, solver_iterations=1, initial_q=None, urdf_path=None, sponge=None,
             sensor=None, seed=0, base_link=None, flange_link=None
         ),
         text_signature = "(robot='kuka-lwr4', surface=None, rate_hz=500.0, *, control=None, \
-            substeps=1, solver_iterations=2, initial_q=None, urdf_path=None, sponge=None, \
+            substeps=1, solver_iterations=1, initial_q=None, urdf_path=None, sponge=None, \
             sensor=None, seed=0, base_link=None, flange_link=None)"
     )]
     #[allow(clippy::too_many_arguments)]

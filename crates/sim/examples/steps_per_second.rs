@@ -9,8 +9,8 @@
 //! shoulder offset in ARMAR-III's position mode) on a table tilted by
 //! 0.1 rad about y and 0.05 rad about x, while its target slides ±4 cm
 //! left–right at 0.5 Hz, so friction is sliding. Timed: 10 s of simulated
-//! time after 1 s of warm-up. Two rows per arm: the default 2 rapier solver
-//! iterations and rapier's own default of 4. Also prints heap allocations
+//! time after 1 s of warm-up. Two rows per arm: the default of 1 rapier solver
+//! iteration and rapier's own default of 4. Also prints heap allocations
 //! per step: 0 with the patched rapier3d in `third_party/rapier3d` (the
 //! unpatched 0.36.1 made 11 and 19, inside rapier: multibody mass-matrix
 //! LUs, solver buffers and one `StageSync`; see

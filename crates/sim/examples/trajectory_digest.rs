@@ -1,5 +1,5 @@
 //! The arm's state every second of the scenes of `steps_per_second` (the
-//! presets and the published arms, 2 and 4 solver iterations, 6 s at 1 kHz
+//! presets and the published arms, 1 and 4 solver iterations, 6 s at 1 kHz
 //! pressing a tilted table while sliding), printed in full precision: run it
 //! from two builds (e.g. with and without a rapier patch) and compare the
 //! outputs. `third_party/rapier3d/PERIMO_PATCHES.md` (7) gives the result.

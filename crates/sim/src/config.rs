@@ -173,9 +173,12 @@ pub struct SimConfig {
     /// law re-evaluated each physics step).
     pub substeps: u32,
     /// rapier solver iterations (its internal substeps) per physics step.
-    /// Default 2 (rapier's own default is 4): about 1.5× faster, and the
-    /// force, compression, tracking and stiffness tolerances of the tests
-    /// hold with it.
+    /// Default 1 (rapier's own default is 4): each iteration rebuilds the
+    /// arm's mass matrix and its two LU factorisations, so one iteration
+    /// is one factorisation per step, as MuJoCo's step. The force,
+    /// compression, tracking, friction and stiffness tolerances of the
+    /// tests hold with it, and the default wipe's metrics move by at most
+    /// 0.5 N in a period's peak (README "Choices", *The simulator's speed*).
     pub solver_iterations: u32,
     /// The surface in front of the robot.
     pub surface: Surface,
@@ -211,7 +214,7 @@ impl SimConfig {
             wiping_center: None,
             rate_hz: 500.0,
             substeps: 1,
-            solver_iterations: 2,
+            solver_iterations: 1,
             surface: Surface::Flat {
                 height: robot.nominal_wiping_center()[2],
             },

@@ -87,12 +87,12 @@ fn allocations_per_step(world: &mut World, cmd: &Command, n: u64) -> (u64, u64) 
 }
 
 /// The requirement: every arm, in contact, with a coach's push, at
-/// the configured 1 substep and 2 solver iterations.
+/// the configured 1 substep and 1 solver iteration.
 #[test]
 fn step_in_contact_allocates_nothing() {
     for robot in RobotModel::ALL {
         let config = SimConfig::for_robot(robot);
-        assert_eq!((config.substeps, config.solver_iterations), (1, 2));
+        assert_eq!((config.substeps, config.solver_iterations), (1, 1));
         let (mut world, cmd) = warm_world_of(robot, Some([3.0, -2.0, 1.0]), |_| {});
         let (min, max) = allocations_per_step(&mut world, &cmd, 500);
         assert_eq!(

@@ -47,9 +47,9 @@ pub fn command(world: &World, t: f64) -> Command {
     }
 }
 
-/// The scenes' arms, each with its 4- and 2-iteration configuration at
-/// `rate_hz` over the tilted table: the presets, then the published arms of
-/// `perimo_test_support::arms` when their URDFs are there
+/// The scenes' arms, each at rapier's 4 solver iterations and at the
+/// default 1, at `rate_hz` over the tilted table: the presets, then the
+/// published arms of `perimo_test_support::arms` when their URDFs are there
 /// (`scripts/fetch-test-robots`, or `PERIMO_TEST_ROBOTS`).
 pub fn configs(rate_hz: f64) -> Result<Vec<(String, u32, SimConfig)>, SimError> {
     let mut arms: Vec<(String, SimConfig)> = RobotModel::ALL
@@ -68,7 +68,7 @@ pub fn configs(rate_hz: f64) -> Result<Vec<(String, u32, SimConfig)>, SimError> 
     }
     let mut out = Vec::new();
     for (name, base) in arms {
-        for iterations in [4, 2] {
+        for iterations in [4, 1] {
             let mut config = base.clone();
             config.rate_hz = rate_hz;
             config.solver_iterations = iterations;
