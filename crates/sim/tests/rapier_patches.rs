@@ -263,3 +263,33 @@ fn multibody_mass_matrix_matches_finite_differences() {
         );
     }
 }
+
+/// parry3d's patch: a cylinder's world AABB in closed form is the one of
+/// its six support points (the code it replaced), to rounding, for skewed
+/// poses, the axis-aligned ones (where a support direction is orthogonal to
+/// the axis) and thin and flat cylinders.
+#[test]
+fn cylinder_aabb_is_that_of_its_support_points() {
+    use rapier3d::parry::bounding_volume::details::support_map_aabb;
+    use rapier3d::parry::shape::Cylinder;
+    let mut r = Lcg(0x6379_6c69);
+    let mut poses: Vec<Pose> = (0..2000)
+        .map(|_| Pose::new(r.vector(2.0), r.vector(std::f32::consts::PI)))
+        .collect();
+    for axis in [Vector::X, Vector::Y, Vector::Z] {
+        poses.push(Pose::new(r.vector(1.0), axis * std::f32::consts::FRAC_PI_2));
+        poses.push(Pose::new(r.vector(1.0), Vector::ZERO));
+    }
+    for (k, pos) in poses.iter().enumerate() {
+        let c = Cylinder::new(0.01 + 0.5 * r.next().abs(), 0.01 + 0.2 * r.next().abs());
+        let got = c.aabb(pos);
+        let want = support_map_aabb(pos, &c);
+        let tol = 4.0 * f32::EPSILON * (c.half_height + c.radius + pos.translation.abs().max_element());
+        for (a, b) in [(got.mins, want.mins), (got.maxs, want.maxs)] {
+            assert!(
+                (a - b).abs().max_element() <= tol,
+                "pose {k}: {a:?} vs {b:?} (cylinder {c:?})"
+            );
+        }
+    }
+}
