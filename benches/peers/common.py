@@ -17,6 +17,13 @@ from typing import Any, Callable
 #: Repeats of every timed measurement; the median is reported.
 REPEATS = int(os.environ.get("PEERS_REPEATS", "5"))
 
+#: The clock of every timed measurement: the wall clock (``PEERS_CLOCK``
+#: unset or ``wall``), or this process's CPU time (``cpu``), which leaves
+#: out the time other processes' load keeps it waiting for a core, as the
+#: median of single calls does on the Rust side.
+CLOCK = (time.process_time if os.environ.get("PEERS_CLOCK", "wall") == "cpu"
+         else time.perf_counter)
+
 
 def median_seconds(run: Callable[[], Any], setup: Callable[[], Any] | None = None,
                    repeats: int = REPEATS) -> tuple[float, list[float]]:
@@ -29,9 +36,9 @@ def median_seconds(run: Callable[[], Any], setup: Callable[[], Any] | None = Non
     for _ in range(repeats):
         if setup is not None:
             setup()
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         run()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     return statistics.median(times), times
 
 

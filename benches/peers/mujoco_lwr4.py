@@ -33,7 +33,7 @@ import sys
 
 import numpy as np
 
-from common import median_seconds, row, write
+from common import CLOCK, median_seconds, row, write
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 XML = os.path.join(HERE, "..", "..", "python", "perimo", "mjcf", "kuka_lwr4.xml")
@@ -165,12 +165,11 @@ def bench_mujoco(rows: list) -> dict:
     prepare()
     c_loop()
     advance()
-    import time as _time
     for _ in range(int(os.environ.get("PEERS_REPEATS", "5"))):
         prepare()
-        t0 = _time.perf_counter()
+        t0 = CLOCK()
         c_loop()
-        times.append(_time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
         advance()
     t_c = float(np.median(times))
     rows.append(row("sim", f"MuJoCo {mujoco.__version__} (mujoco.rollout, C loop)",

@@ -13,6 +13,8 @@
 #      target/peers/), then table.py prints the table (also written to
 #      target/peers/table.md).
 # Environment: PEERS_REPEATS (default 5), PEERS_SIM_STEPS (default 5000),
+# PEERS_CLOCK (wall, the default, or cpu: the Python side's timings in this
+# process's CPU time, which a loaded machine's waiting leaves out),
 # PYTHON (the interpreter that makes the venv, default python3).
 set -euo pipefail
 
