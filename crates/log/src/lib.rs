@@ -56,6 +56,9 @@
 #![warn(missing_docs)]
 
 mod error;
+#[cfg(test)]
+mod format_tests;
+mod messages;
 pub mod reader;
 mod records;
 mod robot;
