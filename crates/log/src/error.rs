@@ -65,7 +65,8 @@ pub struct McapLoggerOptions {
     /// Close a chunk once it holds this many uncompressed bytes; default
     /// 1 MiB.
     pub chunk_size: u64,
-    /// Compress chunks with zstd (default) or store them uncompressed.
+    /// Compress chunks with zstd (default: level 1, on the logger thread)
+    /// or store them uncompressed.
     pub compress: bool,
     /// Added to every record's `timestamp_ns` for MCAP `log_time`,
     /// `publish_time` and the in-message timestamps; default 0.

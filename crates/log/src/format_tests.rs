@@ -690,3 +690,30 @@ fn non_finite_numbers_are_null_in_valid_json() {
     assert_eq!(v[3]["entities"][0]["spheres"][0]["pose"]["position"], point);
     std::fs::remove_file(&path).unwrap();
 }
+
+#[test]
+fn chunks_are_zstd_compressed_and_read_back() {
+    let path = temp_path("zstd.mcap");
+    let recs = records();
+    let mut logger = McapLogger::create(&path).unwrap();
+    for r in &recs {
+        logger.write(r).unwrap();
+    }
+    let stats = logger.finish().unwrap();
+    let buf = std::fs::read(&path).unwrap();
+    let summary = mcap::read::Summary::read(&buf).unwrap().unwrap();
+    assert!(!summary.chunk_indexes.is_empty());
+    let (mut packed, mut raw) = (0, 0);
+    for c in &summary.chunk_indexes {
+        assert_eq!(c.compression, "zstd");
+        packed += c.compressed_size;
+        raw += c.uncompressed_size;
+    }
+    // These messages repeat their keys: zstd shrinks them severalfold.
+    assert!(packed * 4 < raw, "{packed} of {raw} bytes");
+    assert_eq!(messages(&path).len() as u64, stats.messages);
+    // The crate's reader reads every topic back.
+    let columns = crate::reader::read_columns(&path).unwrap();
+    assert!(columns.contains_key("/force"), "{:?}", columns.keys());
+    std::fs::remove_file(&path).unwrap();
+}

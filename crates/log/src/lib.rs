@@ -45,7 +45,8 @@
 //!
 //! # Crash safety
 //!
-//! Messages are written in zstd-compressed chunks. A chunk is closed and the
+//! Messages are written in zstd-compressed chunks (level 1, compressed on
+//! the logger thread, without zstd's worker threads). A chunk is closed and the
 //! file buffer flushed to the OS whenever [`McapLoggerOptions::flush_interval_ns`]
 //! of log time (default 0.5 s) has passed since the chunk's first message, or
 //! the chunk reaches [`McapLoggerOptions::chunk_size`] bytes. A process that

@@ -38,6 +38,18 @@ pub struct McapLogStats {
     pub dropped_records: u64,
 }
 
+/// zstd's level for the chunks. Level 1 took about a third less CPU than
+/// the library's default (3) on a `perimo wipe` log and made a smaller file
+/// (3.36 MB instead of 3.62 MB: benches/RESULTS.md, issue 19).
+const ZSTD_LEVEL: u32 = 1;
+
+/// zstd's worker threads: none, the logger thread compresses. A chunk is
+/// closed every 0.5 s of log time at about 280 kB, too small for zstd's
+/// multi-threaded mode to pay for its job hand-offs: the `mcap` crate's
+/// default (a worker per physical core) cost more CPU in all, and its
+/// threads competed with the simulation on a loaded machine.
+const ZSTD_THREADS: u32 = 0;
+
 /// Writes [`LogRecord`]s to an MCAP file; runs on a non-real-time thread.
 pub struct McapLogger {
     out: Output,
@@ -166,6 +178,8 @@ impl McapLogger {
             .profile("")
             .library(concat!("perimo ", env!("CARGO_PKG_VERSION")))
             .compression(options.compress.then_some(mcap::Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
+            .compression_threads(ZSTD_THREADS)
             .chunk_size(Some(options.chunk_size.max(1024)))
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
