@@ -38,16 +38,18 @@ pub struct McapLogStats {
     pub dropped_records: u64,
 }
 
-/// zstd's level for the chunks. Level 1 took about a third less CPU than
-/// the library's default (3) on a `perimo wipe` log and made a smaller file
-/// (3.36 MB instead of 3.62 MB: benches/RESULTS.md, issue 19).
+/// zstd's level for the chunks. On a `perimo wipe` log, level 1 without
+/// worker threads wrote the chunks with 0.063 s of CPU instead of 0.099 s
+/// (level 3 with two workers: the `mcap` crate's defaults) and 0.087 s
+/// (level 3 alone), and made the smallest file (3.36 MB instead of
+/// 3.62 MB): benches/RESULTS.md, *The MCAP logger's cost*.
 const ZSTD_LEVEL: u32 = 1;
 
 /// zstd's worker threads: none, the logger thread compresses. A chunk is
 /// closed every 0.5 s of log time at about 280 kB, too small for zstd's
 /// multi-threaded mode to pay for its job hand-offs: the `mcap` crate's
-/// default (a worker per physical core) cost more CPU in all, and its
-/// threads competed with the simulation on a loaded machine.
+/// default (a worker per physical core) cost more CPU in all, on the cores
+/// the simulation runs on.
 const ZSTD_THREADS: u32 = 0;
 
 /// Writes [`LogRecord`]s to an MCAP file; runs on a non-real-time thread.
