@@ -1,6 +1,7 @@
 //! Multi-DOF periodic DMP, eqs. (1)–(5).
 
 use crate::error::{DmpError, Result, all_finite, check_len, finite, positive};
+use crate::exp::LANES;
 use crate::kernels::Kernels;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
@@ -81,6 +82,111 @@ impl SubSteps {
     fn is_for(&self, dt: f64, omega: f64) -> bool {
         self.dt == dt.to_bits() && self.omega == omega.to_bits()
     }
+}
+
+/// `Σ w_i Γ_i` of eq. (3) for each of the `B` weight rows, over the kernel
+/// ranges `runs` of the activations `psi` (the kernels outside them are
+/// exactly 0), in 4 lanes: lane `l` adds the terms of kernels `a + 4m + l` of
+/// each run `(a, b)` in order (a run's last partial chunk into lanes 0, 1, 2),
+/// from −0.0; the sum is `(s_0 + s_1) + (s_2 + s_3)`.
+///
+/// Not the kernel order of a plain sum: the result differs from it by
+/// rounding (a few ulp of `Σ |w_i Γ_i|`), but it is the same on every
+/// processor: [`weighted_sums_avx2`] is this code compiled for AVX2, the same
+/// IEEE operations in the same order (no fused multiply-add), so 4 lanes are
+/// one 256-bit instruction instead of two SSE2 ones.
+///
+/// Every run must lie within each row and `psi` (`Kernels` writes them so).
+#[inline(always)]
+fn weighted_sums<const B: usize>(
+    rows: [&[f64]; B],
+    psi: &[f64],
+    runs: &[(usize, usize)],
+) -> [f64; B] {
+    let mut acc = [[-0.0f64; LANES]; B];
+    for &(a, b) in runs {
+        let p = &psi[a..b];
+        let w: [&[f64]; B] = std::array::from_fn(|j| &rows[j][a..b]);
+        let mut i = 0;
+        while i < p.len() {
+            // A whole chunk of 4, or the run's last kernels padded with 0
+            // (0 · 0 adds +0 to the lane, as the AVX2 code's masked load).
+            let lane = |v: &[f64], l: usize| v.get(i + l).copied().unwrap_or(0.0);
+            let pv: [f64; LANES] = std::array::from_fn(|l| lane(p, l));
+            for j in 0..B {
+                for l in 0..LANES {
+                    acc[j][l] += lane(w[j], l) * pv[l];
+                }
+            }
+            i += LANES;
+        }
+    }
+    acc.map(|s| (s[0] + s[1]) + (s[2] + s[3]))
+}
+
+/// [`weighted_sums`] in 256-bit AVX2 instructions: the same IEEE operations
+/// in the same order on each lane (no fused multiply-add), so bit for bit
+/// the same result (tested); a run's last partial chunk by a masked load,
+/// which reads only the kernels of the run.
+///
+/// # Safety
+/// The processor must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn weighted_sums_avx2<const B: usize>(
+    rows: [&[f64]; B],
+    psi: &[f64],
+    runs: &[(usize, usize)],
+) -> [f64; B] {
+    use std::arch::x86_64::*;
+    /// `MASK[4 − k..][..4]` selects the first `k` lanes.
+    const MASK: [i64; 8] = [-1, -1, -1, -1, 0, 0, 0, 0];
+    let mut acc = [_mm256_set1_pd(-0.0); B];
+    // No closures or `array::from_fn` here: they would not be inlined into
+    // this AVX2 function.
+    let mut w = [std::ptr::null::<f64>(); B];
+    for &(a, b) in runs {
+        let p = &psi[a..b];
+        let len = p.len();
+        for j in 0..B {
+            w[j] = rows[j][a..b].as_ptr(); // `len` entries, as `p`
+        }
+        let mut i = 0;
+        while i + LANES <= len {
+            // SAFETY: `i + 4 ≤ len`, and `p` and every `w[j]` have `len`
+            // entries (all sliced `a..b`): the 4 loads are inside them.
+            unsafe {
+                let pv = _mm256_loadu_pd(p.as_ptr().add(i));
+                for j in 0..B {
+                    let wv = _mm256_loadu_pd(w[j].add(i));
+                    acc[j] = _mm256_add_pd(acc[j], _mm256_mul_pd(wv, pv));
+                }
+            }
+            i += LANES;
+        }
+        let rest = len - i; // 0 to 3
+        if rest > 0 {
+            // SAFETY: the mask enables lanes `0..rest`, which are inside `p`
+            // and every `w[j]` (`i + rest = len`); the disabled lanes are not
+            // read (and give 0). `MASK[4 − rest..]` has 4 + rest ≥ 4 entries.
+            unsafe {
+                let m = _mm256_loadu_si256(MASK[LANES - rest..].as_ptr().cast());
+                let pv = _mm256_maskload_pd(p.as_ptr().add(i), m);
+                for j in 0..B {
+                    let wv = _mm256_maskload_pd(w[j].add(i), m);
+                    acc[j] = _mm256_add_pd(acc[j], _mm256_mul_pd(wv, pv));
+                }
+            }
+        }
+    }
+    let mut out = [0.0; B];
+    let mut s = [0.0; LANES];
+    for j in 0..B {
+        // SAFETY: `s` is 4 `f64`s, 32 bytes.
+        unsafe { _mm256_storeu_pd(s.as_mut_ptr(), acc[j]) };
+        out[j] = (s[0] + s[1]) + (s[2] + s[3]);
+    }
+    out
 }
 
 /// Parameters of a [`PeriodicDmp`]: the fixed description, sized once.
@@ -354,10 +460,9 @@ impl PeriodicDmp {
     /// Eqs. (3), (1), (2) for the `B` DOFs from `d0`; returns `B`.
     ///
     /// Eq. (3), `f = r Σ w_i Γ_i / Σ Γ_i`, sums over the kernels whose
-    /// activation is not exactly 0 (the `runs`), in kernel order from −0.0 as
-    /// `Iterator::sum`: for finite weights that is bit for bit the sum over
-    /// all kernels, since every skipped term is ±0. (A non-finite weight of a
-    /// kernel at activation 0 is skipped instead of making the sum NaN.)
+    /// activation is not exactly 0 (the `runs`), in 4 lanes
+    /// ([`weighted_sums`]). (A non-finite weight of a kernel outside the runs
+    /// is skipped instead of making the sum NaN.)
     ///
     /// Eqs. (1)-(2) with the forcing term held over the cycle: all sub-steps
     /// but the last through the composed map of [`SubSteps`], then the last
@@ -372,17 +477,16 @@ impl PeriodicDmp {
         let psi = &self.psi[..n];
         let rows: [&[f64]; B] =
             std::array::from_fn(|j| &self.weights[(d0 + j) * n..(d0 + j + 1) * n]);
-        let mut wsum = [-0.0f64; B];
-        for &(a, b) in &self.runs {
-            let p = &psi[a..b];
-            // Sliced to p's length, so that the indexing below needs no checks.
-            let w: [&[f64]; B] = std::array::from_fn(|j| &rows[j][a..b][..p.len()]);
-            for (i, &pi) in p.iter().enumerate() {
-                for j in 0..B {
-                    wsum[j] += w[j][i] * pi;
-                }
-            }
-        }
+        #[cfg(target_arch = "x86_64")]
+        let wsum = if self.kernels.has_avx2() {
+            // SAFETY: `has_avx2` is true only where `is_x86_feature_detected!`
+            // found AVX2 on this processor (`Kernels::with_widths`).
+            unsafe { weighted_sums_avx2::<B>(rows, psi, &self.runs) }
+        } else {
+            weighted_sums::<B>(rows, psi, &self.runs)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let wsum = weighted_sums::<B>(rows, psi, &self.runs);
         let mut f = [0.0; B];
         let mut c = [0.0; B];
         let mut g = [0.0; B];
@@ -690,5 +794,72 @@ impl PeriodicDmp {
     pub fn weights_of(&self, dof: usize) -> &[f64] {
         let n = self.cfg.n_kernels;
         &self.weights[dof * n..(dof + 1) * n]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (no dependency in unit tests).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+
+    fn check<const B: usize>(seed: u64) {
+        let n = 50;
+        let mut st = seed;
+        let weights: Vec<f64> = (0..B * n).map(|_| 50.0 * lcg(&mut st)).collect();
+        let psi: Vec<f64> = (0..n).map(|_| lcg(&mut st).abs()).collect();
+        let rows: [&[f64]; B] = std::array::from_fn(|j| &weights[j * n..(j + 1) * n]);
+        // Every run length 0..=17 at several offsets, one or two runs.
+        for a in [0usize, 1, 3, 30, 33] {
+            for len in 0..=17 {
+                let b = (a + len).min(n);
+                for runs in [vec![(a, b)], vec![(a, b), (0, len.min(7))]] {
+                    let lanes = weighted_sums::<B>(rows, &psi, &runs);
+                    for (j, &got) in lanes.iter().enumerate() {
+                        let terms = runs.iter().flat_map(|&(a, b)| a..b);
+                        let plain: f64 = terms.clone().map(|i| rows[j][i] * psi[i]).sum();
+                        let size: f64 = terms.map(|i| (rows[j][i] * psi[i]).abs()).sum();
+                        assert!((got - plain).abs() <= 4.0 * f64::EPSILON * size);
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        // SAFETY: AVX2 was detected just above.
+                        let avx = unsafe { weighted_sums_avx2::<B>(rows, &psi, &runs) };
+                        assert_eq!(avx.map(f64::to_bits), lanes.map(f64::to_bits), "{runs:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_lane_sums_of_eq_3_are_the_plain_sums_within_rounding_and_the_same_with_avx2() {
+        check::<1>(1);
+        check::<2>(2);
+        check::<4>(3);
+        check::<6>(4);
+        check::<8>(5);
+    }
+
+    #[test]
+    fn a_non_finite_weight_outside_the_runs_is_not_read() {
+        let mut w = [1.0; 12];
+        w[5] = f64::NAN; // just past the run 0..5
+        w[11] = f64::INFINITY;
+        let psi = [0.5; 12];
+        let runs = [(0, 5), (6, 11)];
+        let plain = weighted_sums::<1>([&w], &psi, &runs);
+        assert_eq!(plain, [5.0]);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 was detected just above.
+            assert_eq!(unsafe { weighted_sums_avx2::<1>([&w], &psi, &runs) }, [5.0]);
+        }
     }
 }

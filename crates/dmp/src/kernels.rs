@@ -374,6 +374,12 @@ impl Kernels {
         (sums[0] + sums[1]) + (sums[2] + sums[3])
     }
 
+    /// Whether this processor has AVX2 (detected at construction): then the
+    /// evaluation, and the DMP's sums of eq. (3), run in code compiled for it.
+    pub(crate) fn has_avx2(&self) -> bool {
+        self.avx2
+    }
+
     /// Number of chunks of 4 kernels, the last one possibly partial:
     /// `ceil(N / 4)`.
     pub(crate) fn chunks(&self) -> usize {
