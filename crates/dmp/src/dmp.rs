@@ -487,18 +487,19 @@ impl PeriodicDmp {
         };
         #[cfg(not(target_arch = "x86_64"))]
         let wsum = weighted_sums::<B>(rows, psi, &self.runs);
-        let mut f = [0.0; B];
-        let mut c = [0.0; B];
-        let mut g = [0.0; B];
-        let mut y = [0.0; B];
-        let mut z = [0.0; B];
+        // The block's DOFs copied in (and out, below) with one slice each:
+        // fixed-size copies, no check per DOF.
+        let block = d0..d0 + B;
+        let (mut f, mut c, mut g, mut y, mut z) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B], [0.0; B]);
+        f.copy_from_slice(&self.amplitude[block.clone()]);
+        if !coupling.is_empty() {
+            c.copy_from_slice(&coupling[block.clone()]); // `dof` long (checked)
+        }
+        g.copy_from_slice(&self.goal[block.clone()]);
+        y.copy_from_slice(&self.y[block.clone()]);
+        z.copy_from_slice(&self.z[block.clone()]);
         for j in 0..B {
-            let d = d0 + j;
-            f[j] = self.amplitude[d] * wsum[j] * inv_sum; // (3)
-            c[j] = coupling.get(d).copied().unwrap_or(0.0);
-            g[j] = self.goal[d];
-            y[j] = self.y[d];
-            z[j] = self.z[d];
+            f[j] = f[j] * wsum[j] * inv_sum; // (3): r Σ w_i Γ_i / Σ Γ_i
         }
         if map.composed {
             let [[p00, p01], [p10, p11]] = map.p;
@@ -520,13 +521,10 @@ impl PeriodicDmp {
             z[j] += h * zd[j];
             y[j] += h * omega * z[j]; // (2)
         }
-        for j in 0..B {
-            let d = d0 + j;
-            self.forcing[d] = f[j];
-            self.zdot[d] = zd[j];
-            self.z[d] = z[j];
-            self.y[d] = y[j];
-        }
+        self.forcing[block.clone()].copy_from_slice(&f);
+        self.zdot[block.clone()].copy_from_slice(&zd);
+        self.z[block.clone()].copy_from_slice(&z);
+        self.y[block].copy_from_slice(&y);
         B
     }
 
