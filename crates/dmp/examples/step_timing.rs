@@ -62,7 +62,10 @@ fn main() {
         return;
     }
     let rounds: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(7);
-    let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(2_000_000);
+    let steps: usize = args
+        .get(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2_000_000);
     let mut per_step = Vec::with_capacity(rounds);
     for _ in 0..rounds {
         let (c0, t0) = (thread_cpu_ns(), Instant::now());

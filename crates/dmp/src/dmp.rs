@@ -490,7 +490,8 @@ impl PeriodicDmp {
         // The block's DOFs copied in (and out, below) with one slice each:
         // fixed-size copies, no check per DOF.
         let block = d0..d0 + B;
-        let (mut f, mut c, mut g, mut y, mut z) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B], [0.0; B]);
+        let (mut f, mut c, mut g, mut y, mut z) =
+            ([0.0; B], [0.0; B], [0.0; B], [0.0; B], [0.0; B]);
         f.copy_from_slice(&self.amplitude[block.clone()]);
         if !coupling.is_empty() {
             c.copy_from_slice(&coupling[block.clone()]); // `dof` long (checked)
