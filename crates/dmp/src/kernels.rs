@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 /// centres `c_i = 2π i / N` spread equally over `[0, 2π)`.
 ///
 /// Evaluation uses `cos(φ − c_i) = cos φ cos c_i + sin φ sin c_i`: one `sin`/`cos`
-/// of the phase per call, then the exponentials of the kernels that are not
+/// of the phase per call (`trig.rs`), then the exponentials of the kernels that are not
 /// negligible, a chunk of them at a time (see [`Kernels::activations`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Kernels {
@@ -23,7 +23,18 @@ pub struct Kernels {
     /// Whether this processor has AVX2: then the evaluation runs in code
     /// compiled for it, with the same result.
     avx2: bool,
+    /// Whether every width is at most [`MAX_POLY_WIDTH`]: then `sin`/`cos`
+    /// of the phase are `trig::sin_cos`'s polynomial instead of libm's.
+    poly_sincos: bool,
 }
+
+/// Widest kernels (`h_i`) for which the phase's `sin`/`cos` are the
+/// polynomial of `trig.rs` (within 1 ulp of libm's): a 1-ulp difference
+/// moves an exponent `h_i (cos φ cos c_i + sin φ sin c_i − 1)` by at most
+/// `h_i · 2.3e-16`, so at most `2.3e-13` relative in the activation, under
+/// the stated 1e-12. Narrower kernels (larger `h_i`) keep libm's `sin_cos`,
+/// bit for bit the evaluation before.
+const MAX_POLY_WIDTH: f64 = 1000.0;
 
 /// Largest window `2K + 1` evaluated on the stack.
 const MAX_WINDOW: usize = 32;
@@ -70,12 +81,14 @@ impl Kernels {
         let avx2 = std::arch::is_x86_feature_detected!("avx2");
         #[cfg(not(target_arch = "x86_64"))]
         let avx2 = false;
+        let poly_sincos = widths.iter().all(|&h| h <= MAX_POLY_WIDTH);
         Ok(Self {
             widths,
             cos_c,
             sin_c,
             window,
             avx2,
+            poly_sincos,
         })
     }
 
@@ -144,12 +157,17 @@ impl Kernels {
     /// polynomial in straight-line `f64` code, within 2 ulp of libm's; see
     /// `exp.rs`).
     ///
+    /// `sin φ`, `cos φ` are the polynomial of `trig.rs` (within 1 ulp of
+    /// libm's) when every width is at most 1000, libm's otherwise.
+    ///
     /// **Tolerance:** every `Γ_i` is within `1e-15` relative of
-    /// `exp(h_i (cos φ cos c_i + sin φ sin c_i − 1))` with libm's `exp` (the
-    /// evaluation before issue 19), the cut-off kernels exactly 0 as before,
-    /// and `Σ Γ_i` within `1e-15` relative too (it is summed per lane, not in
-    /// kernel order); `tests/vectorised.rs` asserts `1e-12` over a dense grid
-    /// of phases and widths.
+    /// `exp(h_i (cos φ cos c_i + sin φ sin c_i − 1))` with libm's `exp` and
+    /// the same `sin φ`, `cos φ`, and within `h_i · 2.3e-16` (at most
+    /// `2.3e-13`) of it with libm's `sin_cos` (the evaluation before issue
+    /// 19); the cut-off kernels exactly 0 as before, and `Σ Γ_i` within the
+    /// same bounds (it is summed per lane, not in kernel order);
+    /// `tests/vectorised.rs` asserts `1e-12` over a dense grid of phases and
+    /// widths (measured: 2.0e-13).
     ///
     /// `out` must have length `N`; this is checked in debug builds only because
     /// every caller in this crate sizes the buffer at construction.
@@ -169,7 +187,11 @@ impl Kernels {
         runs: Option<&mut Vec<(usize, usize)>>,
     ) -> f64 {
         debug_assert_eq!(out.len(), self.len());
-        let (s, c) = phase.sin_cos();
+        let (s, c) = if self.poly_sincos {
+            crate::trig::sin_cos(phase)
+        } else {
+            phase.sin_cos()
+        };
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is set only where `is_x86_feature_detected!`
@@ -479,12 +501,15 @@ mod tests {
                 .collect();
             let top = full.iter().copied().fold(0.0, f64::max);
             let s2: f64 = full.iter().sum();
-            assert!((sum - s2).abs() <= 1e-15 * s2, "sum at {phi}");
+            // Within 1e-13, not 1e-15: the phase's sin/cos are trig.rs's
+            // polynomial, within 1 ulp of libm's, which moves an exponent by
+            // up to h · 2.3e-16 = 2.9e-14 at h = 125.
+            assert!((sum - s2).abs() <= 1e-13 * s2, "sum at {phi}");
             for (i, (&o, &d)) in out.iter().zip(&full).enumerate() {
                 if o == 0.0 {
                     assert!(d < 5e-18 * top, "kernel {i} at {phi} dropped at {d}");
                 } else {
-                    assert!((o - d).abs() <= 1e-15 * d, "kernel {i} at {phi}");
+                    assert!((o - d).abs() <= 1e-13 * d, "kernel {i} at {phi}");
                 }
             }
             assert!(out.iter().filter(|&&o| o != 0.0).count() < n / 2);

@@ -28,6 +28,7 @@ pub mod learn;
 pub mod oscillator;
 pub mod pattern;
 pub mod skill;
+mod trig;
 
 pub use dmp::{DmpConfig, PeriodicDmp};
 pub use error::{DmpError, Result};

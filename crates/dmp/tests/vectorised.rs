@@ -9,7 +9,9 @@
 //! its own, and the forcing term `Σ w_i Γ_i` of weights of both signs
 //! cancels); `ż` within `1e-12 ·` the largest size of the terms it is the
 //! sum of. The phase and the period count exactly. Measured: activations
-//! within 1e-15 (about 2 ulp), the state within 2e-14.
+//! within 2.0e-13 (the phase's `sin`/`cos` within 1 ulp of libm's, times a
+//! width up to 1000; 1e-15 at widths above 1000, which keep libm's), the
+//! state within 2.7e-14.
 #![allow(clippy::needless_range_loop)]
 
 use perimo_dmp::{DmpConfig, Kernels, PeriodicDmp};
@@ -114,7 +116,10 @@ fn kernel_activations_equal_the_libm_evaluation_within_1e_12() {
             }
         }
     }
-    assert!(worst < 1e-15, "worst relative difference {worst:e}");
+    // Measured 2.0e-13 (1e-15 before the phase's sin/cos were trig.rs's
+    // polynomial): a 1-ulp difference from libm's sin/cos moves an exponent
+    // by up to h · 2.3e-16, and the polynomial is used up to h = 1000.
+    assert!(worst < 3e-13, "worst relative difference {worst:e}");
 }
 
 #[test]
@@ -365,7 +370,8 @@ fn dmp_step_equals_the_scalar_reference_within_1e_12_over_a_long_run() {
     worst = worst.max(run_against_reference(1, 1, None, 5_000, 3));
     worst = worst.max(run_against_reference(11, 13, Some(3.0), 10_000, 4));
     worst = worst.max(run_against_reference(2, 7, Some(400.0), 10_000, 5));
-    // Measured: 2.0e-14 (z near its zero crossings early in a run).
+    // Measured: 2.7e-14 (z near its zero crossings early in a run; 2.0e-14
+    // with libm's sin/cos of the phase and eq. (3) in kernel order).
     assert!(worst < 1e-13, "worst difference {worst:e} of the scale");
 }
 
