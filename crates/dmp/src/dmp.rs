@@ -418,12 +418,8 @@ impl PeriodicDmp {
         }
         let a = self.modulation_factor;
         self.omega += a * (self.omega_target - self.omega);
-        for (g, t) in self.goal.iter_mut().zip(&self.goal_target) {
-            *g += a * (t - *g);
-        }
-        for (r, t) in self.amplitude.iter_mut().zip(&self.amplitude_target) {
-            *r += a * (t - *r);
-        }
+        // g and r approach their targets the same way, per block of DOFs in
+        // `step_block`.
         let omega = self.omega;
         let inv_sum = 1.0 / self.psi_sum.max(f64::MIN_POSITIVE);
         if !self.substeps.is_for(dt, omega) {
@@ -437,15 +433,15 @@ impl PeriodicDmp {
         while d0 < self.cfg.dof {
             let left = self.cfg.dof - d0;
             d0 += if left >= 8 {
-                self.step_block::<8>(d0, coupling, inv_sum)
+                self.step_block::<8>(d0, coupling, a, inv_sum)
             } else if left >= 6 {
-                self.step_block::<6>(d0, coupling, inv_sum)
+                self.step_block::<6>(d0, coupling, a, inv_sum)
             } else if left >= 4 {
-                self.step_block::<4>(d0, coupling, inv_sum)
+                self.step_block::<4>(d0, coupling, a, inv_sum)
             } else if left >= 2 {
-                self.step_block::<2>(d0, coupling, inv_sum)
+                self.step_block::<2>(d0, coupling, a, inv_sum)
             } else {
-                self.step_block::<1>(d0, coupling, inv_sum)
+                self.step_block::<1>(d0, coupling, a, inv_sum)
             };
         }
         self.phi += dt * omega; // (5)
@@ -457,7 +453,8 @@ impl PeriodicDmp {
         Ok(())
     }
 
-    /// Eqs. (3), (1), (2) for the `B` DOFs from `d0`; returns `B`.
+    /// The modulation of g and r (factor `modulation`), eqs. (3), (1), (2)
+    /// for the `B` DOFs from `d0`; returns `B`.
     ///
     /// Eq. (3), `f = r Σ w_i Γ_i / Σ Γ_i`, sums over the kernels whose
     /// activation is not exactly 0 (the `runs`), in 4 lanes
@@ -468,7 +465,13 @@ impl PeriodicDmp {
     /// but the last through the composed map of [`SubSteps`], then the last
     /// one as written.
     #[inline(always)]
-    fn step_block<const B: usize>(&mut self, d0: usize, coupling: &[f64], inv_sum: f64) -> usize {
+    fn step_block<const B: usize>(
+        &mut self,
+        d0: usize,
+        coupling: &[f64],
+        modulation: f64,
+        inv_sum: f64,
+    ) -> usize {
         let n = self.cfg.n_kernels;
         let omega = self.omega;
         let (az, bz) = (self.cfg.alpha_z, self.cfg.beta_z);
@@ -490,17 +493,27 @@ impl PeriodicDmp {
         // The block's DOFs copied in (and out, below) with one slice each:
         // fixed-size copies, no check per DOF.
         let block = d0..d0 + B;
-        let (mut f, mut c, mut g, mut y, mut z) =
-            ([0.0; B], [0.0; B], [0.0; B], [0.0; B], [0.0; B]);
-        f.copy_from_slice(&self.amplitude[block.clone()]);
+        let (mut r, mut g, mut rt, mut gt) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B]);
+        r.copy_from_slice(&self.amplitude[block.clone()]);
+        g.copy_from_slice(&self.goal[block.clone()]);
+        rt.copy_from_slice(&self.amplitude_target[block.clone()]);
+        gt.copy_from_slice(&self.goal_target[block.clone()]);
+        // Smooth modulation of g and r towards their targets.
+        let a = modulation;
+        for j in 0..B {
+            g[j] += a * (gt[j] - g[j]);
+            r[j] += a * (rt[j] - r[j]);
+        }
+        self.amplitude[block.clone()].copy_from_slice(&r);
+        self.goal[block.clone()].copy_from_slice(&g);
+        let (mut f, mut c, mut y, mut z) = ([0.0; B], [0.0; B], [0.0; B], [0.0; B]);
         if !coupling.is_empty() {
             c.copy_from_slice(&coupling[block.clone()]); // `dof` long (checked)
         }
-        g.copy_from_slice(&self.goal[block.clone()]);
         y.copy_from_slice(&self.y[block.clone()]);
         z.copy_from_slice(&self.z[block.clone()]);
         for j in 0..B {
-            f[j] = f[j] * wsum[j] * inv_sum; // (3): r Σ w_i Γ_i / Σ Γ_i
+            f[j] = r[j] * wsum[j] * inv_sum; // (3): r Σ w_i Γ_i / Σ Γ_i
         }
         if map.composed {
             let [[p00, p01], [p10, p11]] = map.p;
