@@ -284,7 +284,8 @@ fn cylinder_aabb_is_that_of_its_support_points() {
         let c = Cylinder::new(0.01 + 0.5 * r.next().abs(), 0.01 + 0.2 * r.next().abs());
         let got = c.aabb(pos);
         let want = support_map_aabb(pos, &c);
-        let tol = 4.0 * f32::EPSILON * (c.half_height + c.radius + pos.translation.abs().max_element());
+        let tol =
+            4.0 * f32::EPSILON * (c.half_height + c.radius + pos.translation.abs().max_element());
         for (a, b) in [(got.mins, want.mins), (got.maxs, want.maxs)] {
             assert!(
                 (a - b).abs().max_element() <= tol,
