@@ -97,15 +97,7 @@ impl Reference {
             .robot
             .as_ref()
             .map(|r| LinkTree::from_urdf(&r.urdf, &options.joint_names).unwrap());
-        let joint_names = (0..MAX_JOINTS)
-            .map(|i| {
-                options
-                    .joint_names
-                    .get(i)
-                    .cloned()
-                    .unwrap_or_else(|| format!("joint_{i}"))
-            })
-            .collect();
+        let joint_names = crate::writer::padded_joint_names(&options.joint_names);
         Reference {
             options: options.clone(),
             path_points: Vec::new(),

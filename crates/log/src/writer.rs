@@ -88,6 +88,19 @@ impl core::fmt::Debug for McapLogger {
     }
 }
 
+/// The joint names of every `/joint_states` slot: those given, then
+/// `joint_i` for the rest up to [`MAX_JOINTS`].
+pub(crate) fn padded_joint_names(given: &[String]) -> Vec<String> {
+    (0..MAX_JOINTS)
+        .map(|i| {
+            given
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("joint_{i}"))
+        })
+        .collect()
+}
+
 /// Writes attachment `a` stamped `t` (closes the open chunk).
 fn attach(
     writer: &mut mcap::Writer<BufWriter<File>>,
@@ -229,15 +242,7 @@ impl McapLogger {
         for a in robot_attachment.iter().chain(&options.attachments) {
             attach(&mut writer, a, options.time_offset_ns).map_err(mcap_err)?;
         }
-        let joint_names = (0..MAX_JOINTS)
-            .map(|i| {
-                options
-                    .joint_names
-                    .get(i)
-                    .cloned()
-                    .unwrap_or_else(|| format!("joint_{i}"))
-            })
-            .collect();
+        let joint_names = padded_joint_names(&options.joint_names);
         let description_pending = options.robot.as_ref().map(|r| r.urdf.clone());
         let last_log_time = options.time_offset_ns;
         Ok(McapLogger {
