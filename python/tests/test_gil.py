@@ -57,7 +57,7 @@ def assert_released(call: Callable[[], object]) -> None:
 def test_world_run_releases_the_gil() -> None:
     world = perimo.World()
     s = world.state
-    assert_released(lambda: world.run_impedance(3000, s.tool_position, s.tool_orientation))
+    assert_released(lambda: world.run_impedance(6000, s.tool_position, s.tool_orientation))
 
 
 def test_dmp_rollout_releases_the_gil() -> None:
