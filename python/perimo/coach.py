@@ -352,9 +352,11 @@ def fig12_session(period_s: float = 1.3) -> List[Step]:
         Step("before", 2.2 * p),
         Step("pull", 6.0 * p, GestureKind.TWO_FINGER_PULL, window=(0.1, 0.4)),
         Step("after_pull", 2.2 * p),
-        # Longer: the pull has bent this part of the path, and the field
-        # (29) acts only where the tool moves straight away from its centre.
-        Step("push", 8.0 * p, GestureKind.FIST_PUSH, window=(0.1, 0.4)),
+        # Twice the pull's length: the hand stays where it was placed, and a
+        # push moves the path away from it, into the fade of (31), so each
+        # period moves it less (on ARMAR-III about 0.6 mm a period against
+        # the pull's 2 mm; 8 periods gave 4.7 mm, 12 give 7.2 mm).
+        Step("push", 12.0 * p, GestureKind.FIST_PUSH, window=(0.1, 0.4)),
         Step("after_push", 2.2 * p),
         Step(
             "point",
