@@ -158,20 +158,21 @@ impl ControllerConfig {
     /// force limit 30 N, and the adaptation gains of `AdaptationConfig::new`
     /// (tuned for a 2 kN/m contact) scaled for the contact the arm feels here:
     /// the 2 kN/m sponge in series with the 2 kN/m commanded impedance, about
-    /// 1 kN/m, so the gains are doubled; `k_i` and `k_p` are doubled once
-    /// more (8 mm/(N s), 0.8 mm/N), for Changing the reference to converge
-    /// in a few periods.
+    /// 1 kN/m, so the gains are doubled; `k_p` is doubled once more
+    /// (`k_i` 4 mm/(N s), `k_p` 0.8 mm/N), for Changing the reference to
+    /// converge in a few periods.
     #[must_use]
     pub fn new(method: Method, rate_hz: f64) -> Self {
         let contact_stiffness = 1000.0;
         let scale = 2000.0 / contact_stiffness;
         let mut adaptation = AdaptationConfig::new(3, method);
-        // k_i and k_p twice more: Changing the reference's learned
-        // correction lags the error by atan(k_i / (k_p Ω)) whatever their
-        // size, but how much it corrects per period grows with them
-        // (README "Choices": 15° tilts within 0.5 N from period 1-3
-        // instead of 7-9, back after coaching at once).
-        adaptation.k_i.iter_mut().for_each(|k| *k *= 2.0 * scale);
+        // k_p twice more: Changing the reference's learned correction lags
+        // the error by atan(k_i / (k_p Ω)), 44° at 0.8 Hz here instead of
+        // 63° with k_p as scaled (README "Choices"). k_i stays: twice it,
+        // the integral's rate k_i e_f reached a 30 mm/s approach speed's
+        // clamp from 3.75 N of error and the force rang at 2.1-2.8 N RMS
+        // per period over an external driver (tests/ownership.rs).
+        adaptation.k_i.iter_mut().for_each(|k| *k *= scale);
         adaptation.k_p.iter_mut().for_each(|k| *k *= 2.0 * scale);
         adaptation.k_l *= scale;
         let mut learner = LearnerConfig::new(3, 40);
