@@ -153,7 +153,10 @@ fn a_lost_surface_forgets_what_was_learned_without_it() {
     }
     assert!(sought, "never went back to seeking: {:?}", c.phase());
     // The law did learn without the contact before the surface counted as lost.
-    assert!(learned_meanwhile > 1e-3, "learned {learned_meanwhile} meanwhile");
+    assert!(
+        learned_meanwhile > 1e-3,
+        "learned {learned_meanwhile} meanwhile"
+    );
 }
 
 #[test]

@@ -380,7 +380,9 @@ fn the_table_dropped_5cm_is_sought_and_found_again_softly() {
     // threshold (Changing the reference's k_p e_f slows the offset as the
     // force rises, for as long as the DMP's own z motion keeps the touch
     // light: 75 cycles here): leave them out, and at least the last 50.
-    let touched = touched_at.expect("touched the lower table").min(offsets.len() - 50);
+    let touched = touched_at
+        .expect("touched the lower table")
+        .min(offsets.len() - 50);
     assert_approach_speed(&offsets[..touched], v_max);
     assert_eq!(
         &phases[..],

@@ -149,7 +149,9 @@ fn the_fitted_surface_gives_the_slope_of_the_table() {
         let (mut dmp, mut ilwr, mut law) = wiping(Method::ChangeReference);
         assert_eq!(law.surface_slope(2), None, "before any contact");
         let r = run(&mut law, &mut dmp, &mut ilwr, (-0.004, slope), true, 8);
-        let s = law.surface_slope(2).unwrap_or_else(|| panic!("{degrees}°: no plane: {r:?}"));
+        let s = law
+            .surface_slope(2)
+            .unwrap_or_else(|| panic!("{degrees}°: no plane: {r:?}"));
         assert!(
             s[0].abs() < tol && (s[1] - slope).abs() < tol,
             "{degrees}°: slope {s:?}, the table's [0, {slope}]"
@@ -175,7 +177,11 @@ fn a_noisy_reading_at_the_threshold_does_not_end_the_approach_into_the_contact()
         for k in 0..3 * steps {
             let noise = 0.4 * (k as f64 * 2.1).sin();
             let f = tilted(&p, -0.004, 0.0);
-            let read = if f > 0.0 { f + noise } else { noise.abs() * 0.1 };
+            let read = if f > 0.0 {
+                f + noise
+            } else {
+                noise.abs() * 0.1
+            };
             law.set_measured_position(&p);
             law.update(
                 &mut dmp,
@@ -194,6 +200,9 @@ fn a_noisy_reading_at_the_threshold_does_not_end_the_approach_into_the_contact()
             }
         }
         let mean = second_period.iter().sum::<f64>() / second_period.len() as f64;
-        assert!((5.0..=7.5).contains(&mean), "{method}: mean force {mean} N in period 1");
+        assert!(
+            (5.0..=7.5).contains(&mean),
+            "{method}: mean force {mean} N in period 1"
+        );
     }
 }
