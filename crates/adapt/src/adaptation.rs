@@ -336,6 +336,10 @@ pub struct ForceAdaptation {
     touched: Vec<bool>,
     /// How long each DOF has been out of contact since it last touched, s.
     out_of_contact_s: Vec<f64>,
+    /// Direct and Derived: time since the approach into the contact ended
+    /// per DOF, s, while the first-contact relief acts (see
+    /// [`first_contact_relief`]); negative when it does not.
+    relief_s: Vec<f64>,
     /// Per DOF: the surface as far as it was touched (see [`SurfaceFit`]).
     surface: Vec<SurfaceFit>,
     /// The measured tool position per DOF ([`Self::set_measured_position`]).
@@ -362,6 +366,7 @@ impl ForceAdaptation {
             seeking: vec![false; dof],
             touched: vec![false; dof],
             out_of_contact_s: vec![0.0; dof],
+            relief_s: vec![-1.0; dof],
             surface: vec![SurfaceFit::default(); dof],
             measured_position: vec![0.0; dof],
             has_measured_position: false,
@@ -402,7 +407,7 @@ impl ForceAdaptation {
     /// [`Self::update`] (its first DOFs: a task-space DMP's x, y, z). With
     /// it, the law knows where it touched the surface, and a part of the
     /// period that has not touched it yet is brought down to where the
-    /// touched part says the surface is (see [`SurfaceFit`]); without it
+    /// touched part says the surface is (see `SurfaceFit` in the module source); without it
     /// (never called) that part is adapted by the law alone. Copies, no
     /// allocation; non-finite values are ignored.
     pub fn set_measured_position(&mut self, position: &[f64]) {
@@ -415,7 +420,7 @@ impl ForceAdaptation {
 
     /// The slope of the surface touched so far along DOF `j`'s two
     /// regressors (for `z` of a task-space DMP: `∂z/∂x`, `∂z/∂y`), from the
-    /// plane fitted to the tool's positions in contact ([`SurfaceFit`]);
+    /// plane fitted to the tool's positions in contact (`SurfaceFit`);
     /// `None` before the contact has spanned 2 mm, for a slope above tan
     /// 30°, for a DOF beyond the first three, or without
     /// [`Self::set_measured_position`].
@@ -444,6 +449,7 @@ impl ForceAdaptation {
         self.seeking.iter_mut().for_each(|s| *s = false);
         self.touched.iter_mut().for_each(|s| *s = false);
         self.out_of_contact_s.iter_mut().for_each(|s| *s = 0.0);
+        self.relief_s.iter_mut().for_each(|s| *s = -1.0);
         self.surface.iter_mut().for_each(SurfaceFit::clear);
     }
 
@@ -503,6 +509,9 @@ impl ForceAdaptation {
             status.in_contact &= contact;
             if !self.feedback_on {
                 continue;
+            }
+            if self.relief_s[j] >= 0.0 {
+                self.relief_s[j] += dt;
             }
             // Out of contact: before the first touch, for longer than a
             // period, or after `seek_again` (the surface is gone), seek it
@@ -564,8 +573,19 @@ impl ForceAdaptation {
                 self.seeking[j] = false;
                 self.transfer_offset(dmp, j)?;
                 self.command[j] = dmp.y()[j];
+                if self.cfg.method != Method::ChangeReference {
+                    self.relief_s[j] = 0.0;
+                }
             }
             let e_j = self.law_error(dmp, ilwr, j, e_f, dt)?;
+            if self.relief_s[j] >= 0.0 {
+                let period = std::f64::consts::TAU / dmp.frequency();
+                match first_contact_relief(self.relief_s[j], period) {
+                    // Over F_0 only (e_f < 0): away from the surface.
+                    Some(w) => self.command[j] -= w * self.cfg.k_p[j] * e_f.min(0.0),
+                    None => self.relief_s[j] = -1.0,
+                }
+            }
             if contact
                 && self.has_measured_position
                 && let Some(u) = surface_regressors(&self.measured_position, j)
@@ -795,6 +815,25 @@ pub(crate) fn dmp_error(e: perimo_dmp::DmpError) -> AdaptError {
     AdaptError::Dmp(e)
 }
 
+/// Direct and Derived, the weight of the first-contact relief `s` seconds
+/// after their approach into the contact ended: 1 over the first period,
+/// then down to 0 over the next; `None` after that. The relief adds
+/// Changing the reference's proportional term `−k_p e_f` of (21) to their
+/// command where the force is above `F_0`: until the law has passed over
+/// the whole period once, a part of the stroke higher than where the
+/// contact was found is pressed with the arm's whole stiffness (ARMAR-III
+/// on the 5° tilt, seed 2: 11.9 N = 1.97 F_0 at the uphill end, found at
+/// the downhill end), and neither (22) nor (24) acts before the next pass.
+fn first_contact_relief(s: f64, period: f64) -> Option<f64> {
+    if s < period {
+        Some(1.0)
+    } else if s < 2.0 * period {
+        Some(2.0 - s / period)
+    } else {
+        None
+    }
+}
+
 /// Direct and Derived approach into the contact until the force is within
 /// this fraction of `F_0` (the rest is the law's: at `k_i e_f` the last
 /// part would take ever longer).
@@ -817,7 +856,7 @@ pub const SURFACE_MARGIN_M: f64 = 0.002;
 /// geometry, not a force, and shrinks as the DMP moves, so the loop has no
 /// contact in it to make unstable.
 const SURFACE_APPROACH_GAIN: f64 = 2.0;
-/// The largest approach [`SurfaceFit`] asks for at once, m.
+/// The largest approach `SurfaceFit` asks for at once, m.
 pub const SURFACE_MAX_SHIFT_M: f64 = 0.05;
 /// The contact's compliance [`SurfaceFit`] assumes, m/N: the 2 kN/m the
 /// default gains are tuned for (`AdaptationConfig::new`). A sample pressed

@@ -206,3 +206,50 @@ fn a_noisy_reading_at_the_threshold_does_not_end_the_approach_into_the_contact()
         );
     }
 }
+
+#[test]
+fn a_part_higher_than_where_the_contact_was_found_is_relieved_in_the_first_periods() {
+    // The table rises 5° towards −y, its top 4 mm under the stroke's centre:
+    // the descending tool first touches it on its way uphill, and Direct
+    // and Derived, whose laws act only on the next pass, would press the
+    // rest of the way up with the plant's whole 2 kN/m. The first-contact
+    // relief (k_p of (21) where the force is above F_0, over the first
+    // period, fading over the second) takes 1 / (1 + K k_p) of the excess
+    // back at once; once it has faded, the force is still held. This plant
+    // has no lag (the tool is at the command, the force read at once), so
+    // K k_p must stay under 1 here, or the relief alternates cycle by
+    // cycle: 4e-4 m/N (the arms' sensor filter and dynamics carry the
+    // controller's 8e-4 on ARMAR-III's 2 kN/m, as Changing the reference's).
+    let slope = -5f64.to_radians().tan();
+    let k_p = 4e-4;
+    for method in [Method::Direct, Method::Derived] {
+        let peaks = |k_p: f64| {
+            let (mut dmp, mut ilwr, _) = wiping(method);
+            let mut cfg = AdaptationConfig::new(3, method);
+            cfg.k_p = vec![k_p; 3];
+            let mut law = ForceAdaptation::new(cfg, 3).unwrap();
+            run(&mut law, &mut dmp, &mut ilwr, (-0.004, slope), true, 10)
+        };
+        let raw = peaks(0.0);
+        let relieved = peaks(k_p);
+        let first = |r: &[(f64, f64)]| r[..2].iter().map(|x| x.1).fold(0.0, f64::max);
+        let (raw_peak, peak) = (first(&raw), first(&relieved));
+        eprintln!("{method}: first-period peak {peak:.2} N, {raw_peak:.2} N without the relief");
+        assert!(
+            raw_peak > 1.5 * 6.0,
+            "{method}: the case presses {raw_peak} N only: {raw:?}"
+        );
+        let bound = 6.0 + 1.25 * (raw_peak - 6.0) / (1.0 + 2000.0 * k_p);
+        assert!(
+            peak <= bound,
+            "{method}: peak {peak} N > {bound} N: {relieved:?}"
+        );
+        // After the relief: in contact throughout and no larger peak than
+        // the law reaches without it.
+        let late = |r: &[(f64, f64)]| r[3..].iter().map(|x| x.1).fold(0.0, f64::max);
+        assert!(
+            relieved[3..].iter().all(|x| x.0 > 0.99) && late(&relieved) <= late(&raw) + 0.5,
+            "{method}: {relieved:?} (without the relief {raw:?})"
+        );
+    }
+}
