@@ -1041,3 +1041,79 @@ fn the_error_does_not_grow_over_long_adaptation() {
         assert!(peak <= 2.0 * 6.0 + 0.5, "{method}: peak {peak} N");
     }
 }
+
+/// The regression's forgetting factors are per cycle at 500 Hz and the
+/// controller rescales them to its rate (`ControllerConfig::forgetting_per_cycle`):
+/// with the same λ per cycle at 2 kHz the default wipe (Changing the
+/// reference, 10° tilt, the force coach) rang at 3.8 N mean |F − F₀|, and
+/// Direct and Derived ended on the force limit; at 100 Hz it was 0.71 N.
+/// Now every rate holds the force as 500 Hz does.
+#[test]
+fn the_force_is_held_at_the_lowest_and_highest_control_rates() {
+    for (rate, robot, surface, method, coach) in [
+        (
+            2000.0,
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            Method::ChangeReference,
+            CoachSpec::Force,
+        ),
+        (
+            2000.0,
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            Method::Derived,
+            CoachSpec::None,
+        ),
+        (
+            2000.0,
+            RobotModel::Armar3,
+            SurfaceSpec::Tilted { degrees: 15.0 },
+            Method::Direct,
+            CoachSpec::None,
+        ),
+        (
+            100.0,
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 10.0 },
+            Method::ChangeReference,
+            CoachSpec::Force,
+        ),
+    ] {
+        let mut sc = Scenario::new(robot, surface, method);
+        sc.coach = coach;
+        sc.controller.rate_hz = rate;
+        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{rate} Hz: {e}"));
+        eprintln!(
+            "{rate} Hz {robot:?} {surface} {method}: final {:.3} N mean, {:.3} N RMS",
+            r.metrics.final_.force_mean_error_n, r.metrics.final_.force_rms_error_n
+        );
+        check_force(&r, 0.5, 1.0);
+    }
+}
+
+#[test]
+fn the_forgetting_factors_keep_their_memory_in_seconds_at_every_rate() {
+    use perimo_controller::{ControllerConfig, FORGETTING_REFERENCE_RATE_HZ, RATE_RANGE_HZ};
+    let lambda = 0.998f64;
+    for rate in [
+        *RATE_RANGE_HZ.start(),
+        250.0,
+        500.0,
+        1000.0,
+        *RATE_RANGE_HZ.end(),
+    ] {
+        let cfg = ControllerConfig::new(Method::Direct, rate);
+        let per_cycle = cfg.forgetting_per_cycle(lambda);
+        // What is left of a sample after one second.
+        let per_second = per_cycle.powf(rate);
+        let reference = lambda.powf(FORGETTING_REFERENCE_RATE_HZ);
+        assert!(
+            (per_second - reference).abs() < 1e-12,
+            "{rate} Hz: {per_cycle}"
+        );
+    }
+    // At the reference rate, λ itself (the checked-in metrics stay).
+    let cfg = ControllerConfig::new(Method::Direct, FORGETTING_REFERENCE_RATE_HZ);
+    assert_eq!(cfg.forgetting_per_cycle(lambda).to_bits(), lambda.to_bits());
+}

@@ -12,6 +12,10 @@ use std::ops::RangeInclusive;
 /// rate, for the CLI, the configuration file and Python alike.
 pub const RATE_RANGE_HZ: RangeInclusive<f64> = 100.0..=2000.0;
 
+/// The control rate at which [`ControllerConfig::adaptation_forgetting_factor`]
+/// and [`ControllerConfig::coaching_forgetting_factor`] are given, Hz.
+pub const FORGETTING_REFERENCE_RATE_HZ: f64 = 500.0;
+
 /// The largest desired contact force the controller accepts, N. At 50 N
 /// every preset arm ended in a hold (the sponge bottoms out and the force
 /// passes 3 F_0 on impact); 35 N runs to the end on all three
@@ -106,10 +110,14 @@ pub struct ControllerConfig {
     /// Learning from the demonstration (oscillator, regression, filters).
     pub learner: LearnerConfig,
     /// Forgetting factor λ of the regression on the DOFs the force law
-    /// adapts (z on a table), while adapting.
+    /// adapts (z on a table), while adapting, per cycle at
+    /// [`FORGETTING_REFERENCE_RATE_HZ`]: at another rate the controller
+    /// uses [`ControllerConfig::forgetting_per_cycle`] of it, the same
+    /// memory in seconds.
     pub adaptation_forgetting_factor: f64,
     /// Forgetting factor λ of the regression on the other DOFs, which only
-    /// coaching changes (x, y on a table; every joint in joint space).
+    /// coaching changes (x, y on a table; every joint in joint space), per
+    /// cycle at [`FORGETTING_REFERENCE_RATE_HZ`] as above.
     /// Files written before it existed get the default, 0.999.
     #[serde(default = "default_coaching_forgetting_factor")]
     pub coaching_forgetting_factor: f64,
@@ -154,6 +162,22 @@ pub struct ControllerConfig {
 }
 
 impl ControllerConfig {
+    /// A forgetting factor given per cycle at
+    /// [`FORGETTING_REFERENCE_RATE_HZ`], per cycle at this configuration's
+    /// rate: `λ^(500 / rate_hz)`, which forgets as much per second (the
+    /// regression multiplies its memory by λ every cycle). The same λ at
+    /// 2 kHz would forget 4 × faster and, with Changing the reference's
+    /// `k_p`, made the default wipe ring at 4 N RMS.
+    #[must_use]
+    pub fn forgetting_per_cycle(&self, lambda: f64) -> f64 {
+        let ratio = FORGETTING_REFERENCE_RATE_HZ / self.rate_hz;
+        if ratio == 1.0 {
+            lambda
+        } else {
+            lambda.powf(ratio)
+        }
+    }
+
     /// The defaults for a method at a control rate: 40 kernels, F_0 = 6 N,
     /// force limit 30 N, and the adaptation gains of `AdaptationConfig::new`
     /// (tuned for a 2 kN/m contact) scaled for the contact the arm feels here:

@@ -65,12 +65,12 @@ pub struct Controller {
 
 /// The regression of the running DMP: the adaptation's forgetting factor
 /// on the DOFs the force law adapts (task space), the coaching's on the
-/// others.
+/// others, each per cycle at the control rate.
 fn running_ilwr(cfg: &ControllerConfig, dmp: &PeriodicDmp) -> Result<Ilwr, ConfigError> {
     let mut ilwr = Ilwr::for_dmp(
         dmp,
         IlwrConfig {
-            forgetting_factor: cfg.coaching_forgetting_factor,
+            forgetting_factor: cfg.forgetting_per_cycle(cfg.coaching_forgetting_factor),
             ..cfg.learner.ilwr.clone()
         },
     )
@@ -78,8 +78,11 @@ fn running_ilwr(cfg: &ControllerConfig, dmp: &PeriodicDmp) -> Result<Ilwr, Confi
     if cfg.space == MotionSpace::Task {
         for (d, adapted) in cfg.adaptation.selection.iter().enumerate() {
             if *adapted && d < dmp.dof() {
-                ilwr.set_forgetting_factor(d, cfg.adaptation_forgetting_factor)
-                    .map_err(|e| ConfigError::new("adaptation_forgetting_factor", e.to_string()))?;
+                ilwr.set_forgetting_factor(
+                    d,
+                    cfg.forgetting_per_cycle(cfg.adaptation_forgetting_factor),
+                )
+                .map_err(|e| ConfigError::new("adaptation_forgetting_factor", e.to_string()))?;
             }
         }
     }

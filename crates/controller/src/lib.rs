@@ -43,9 +43,9 @@ pub mod phase;
 pub mod rtqueue;
 
 pub use config::{
-    ConfigError, ControllerConfig, JOINT_DOFS, JOINT_SPACE_DAMPING, KERNEL_NEIGHBOUR_OVERLAP,
-    MAX_FORCE_TARGET_N, MAX_STIFFNESS_N_PER_M, MAX_STIFFNESS_NM_PER_RAD, MotionSpace, PushCoaching,
-    RATE_RANGE_HZ, kernel_width_range,
+    ConfigError, ControllerConfig, FORGETTING_REFERENCE_RATE_HZ, JOINT_DOFS, JOINT_SPACE_DAMPING,
+    KERNEL_NEIGHBOUR_OVERLAP, MAX_FORCE_TARGET_N, MAX_STIFFNESS_N_PER_M, MAX_STIFFNESS_NM_PER_RAD,
+    MotionSpace, PushCoaching, RATE_RANGE_HZ, kernel_width_range,
 };
 pub use controller::Controller;
 pub use io::{CartesianCommand, Feedback, Inputs, Output};
