@@ -38,6 +38,23 @@ fn feedback(t: f64, pos: [f64; 3], table_z: f64, vel: [f64; 3]) -> Feedback {
     table.feedback(t, pos, vel, 0.0)
 }
 
+/// One cycle at `t` with the table at z = 0.05 m (5 cm under
+/// `adapting(0.1)`'s), the tool at `pos` sliding along y; returns the new
+/// command.
+fn step_over_dropped_table(
+    c: &mut Controller,
+    t: f64,
+    pos: [f64; 3],
+    out: &mut Output,
+) -> [f64; 3] {
+    c.step(
+        &feedback(t, pos, 0.05, [0.0, 0.3, 0.0]),
+        &Inputs::default(),
+        out,
+    );
+    out.command.position
+}
+
 #[test]
 fn nan_force_keeps_the_last_command_then_holds() {
     let (mut c, pos, mut t) = adapting(0.1);
@@ -137,12 +154,7 @@ fn a_lost_surface_forgets_what_was_learned_without_it() {
     let mut sought = false;
     for k in 0..1000 {
         let tk = t + (k + 1) as f64 * DT;
-        c.step(
-            &feedback(tk, pos, 0.05, [0.0, 0.3, 0.0]),
-            &Inputs::default(),
-            &mut out,
-        );
-        pos = out.command.position;
+        pos = step_over_dropped_table(&mut c, tk, pos, &mut out);
         if c.phase() == Phase::SeekContact {
             let moved = distance(&c);
             assert!(moved < 1e-9, "z weights {moved} from the loss's");
@@ -169,12 +181,7 @@ fn a_lost_contact_sends_it_back_to_seeking_at_the_approach_speed() {
     let mut found: Option<(f64, f64)> = None;
     for k in 0..6000 {
         let tk = t + (k + 1) as f64 * DT;
-        c.step(
-            &feedback(tk, pos, 0.05, [0.0, 0.3, 0.0]),
-            &Inputs::default(),
-            &mut out,
-        );
-        pos = out.command.position;
+        pos = step_over_dropped_table(&mut c, tk, pos, &mut out);
         if phases.last() != Some(&c.phase()) {
             phases.push(c.phase());
             match c.phase() {

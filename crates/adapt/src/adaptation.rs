@@ -494,6 +494,7 @@ impl ForceAdaptation {
             self.coupling[j] = c;
         }
         dmp.step(dt, &self.coupling).map_err(dmp_error)?;
+        let period = std::f64::consts::TAU / dmp.frequency();
 
         status.in_contact = true;
         for j in 0..d {
@@ -523,7 +524,6 @@ impl ForceAdaptation {
                 self.out_of_contact_s[j] = 0.0;
             } else {
                 self.out_of_contact_s[j] += dt;
-                let period = std::f64::consts::TAU / dmp.frequency();
                 if self.out_of_contact_s[j] > period {
                     self.touched[j] = false;
                     self.surface[j].clear();
@@ -579,7 +579,6 @@ impl ForceAdaptation {
             }
             let e_j = self.law_error(dmp, ilwr, j, e_f, dt)?;
             if self.relief_s[j] >= 0.0 {
-                let period = std::f64::consts::TAU / dmp.frequency();
                 match first_contact_relief(self.relief_s[j], period) {
                     // Over F_0 only (e_f < 0): away from the surface.
                     Some(w) => self.command[j] -= w * self.cfg.k_p[j] * e_f.min(0.0),

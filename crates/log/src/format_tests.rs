@@ -207,26 +207,18 @@ impl Reference {
                 self.emit(Topic::Scene, t, &v);
             }
             LogRecord::PathPoint(r) => {
-                let count = usize::from(r.count).min(MAX_PATH_POINTS);
-                if r.index == 0 {
-                    self.path_points.clear();
-                }
-                if usize::from(r.index) == self.path_points.len() && self.path_points.len() < count
-                {
-                    self.path_points.push(r.point);
-                    if self.path_points.len() == count {
-                        let mut e = entity(stamp(t), &frame, "learned_path");
-                        e.insert(
-                            "lines".into(),
-                            json!([line_strip(
-                                &self.path_points,
-                                0.004,
-                                rgba(0.1, 0.8, 0.2, 1.0)
-                            )]),
-                        );
-                        let v = json!({"deletions": [], "entities": [Value::Object(e)]});
-                        self.emit(Topic::LearnedPath, t, &v);
-                    }
+                if crate::writer::collect_path_point(&mut self.path_points, r) {
+                    let mut e = entity(stamp(t), &frame, "learned_path");
+                    e.insert(
+                        "lines".into(),
+                        json!([line_strip(
+                            &self.path_points,
+                            0.004,
+                            rgba(0.1, 0.8, 0.2, 1.0)
+                        )]),
+                    );
+                    let v = json!({"deletions": [], "entities": [Value::Object(e)]});
+                    self.emit(Topic::LearnedPath, t, &v);
                 }
             }
         }

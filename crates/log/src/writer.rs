@@ -20,7 +20,7 @@ use crate::robot::LinkTree;
 use crate::schema::{TOPIC_COUNT, TOPICS, Topic, schema_bytes};
 use crate::{
     CoachSource, LogAttachment, LogLevel, LogRecord, MAX_LOG_WEIGHTS, MAX_PATH_POINTS,
-    MAX_SCENE_LINKS, McapLogError, McapLoggerOptions, SceneRecord,
+    MAX_SCENE_LINKS, McapLogError, McapLoggerOptions, PathPointRecord, SceneRecord,
 };
 
 /// What a finished log holds.
@@ -426,19 +426,10 @@ impl McapLogger {
             }
             LogRecord::Scene(r) => scene_update(out, frame, t, r)?,
             LogRecord::PathPoint(r) => {
-                let count = usize::from(r.count).min(MAX_PATH_POINTS);
-                if r.index == 0 {
-                    self.path_points.clear();
-                }
-                if usize::from(r.index) == self.path_points.len() && self.path_points.len() < count
-                {
-                    self.path_points.push(r.point);
-                    if self.path_points.len() == count {
-                        let lines = [LineStrip::new(&self.path_points, 0.004, PATH)];
-                        let path =
-                            Entity::new(ts, frame, "learned_path", &lines, Spheres::none(), &[]);
-                        out.emit(Topic::LearnedPath, t, &SceneUpdate::new(&path, None))?;
-                    }
+                if collect_path_point(&mut self.path_points, r) {
+                    let lines = [LineStrip::new(&self.path_points, 0.004, PATH)];
+                    let path = Entity::new(ts, frame, "learned_path", &lines, Spheres::none(), &[]);
+                    out.emit(Topic::LearnedPath, t, &SceneUpdate::new(&path, None))?;
                 }
             }
         }
@@ -549,4 +540,18 @@ fn scene_update(
         .as_ref()
         .map(|c| Entity::new(ts, frame, "surface", &[], Spheres::none(), c));
     out.emit(Topic::Scene, t, &SceneUpdate::new(&arm, surface.as_ref()))
+}
+
+/// Adds a learned path's point to `points` (index 0 starts a new path;
+/// a point out of order is dropped); true when the path is complete.
+pub(crate) fn collect_path_point(points: &mut Vec<[f64; 3]>, r: &PathPointRecord) -> bool {
+    let count = usize::from(r.count).min(MAX_PATH_POINTS);
+    if r.index == 0 {
+        points.clear();
+    }
+    if usize::from(r.index) != points.len() || points.len() >= count {
+        return false;
+    }
+    points.push(r.point);
+    points.len() == count
 }
