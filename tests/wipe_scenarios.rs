@@ -1092,6 +1092,31 @@ fn the_force_is_held_at_the_lowest_and_highest_control_rates() {
     }
 }
 
+/// A high force on a tilt, by Direct and by Changing the reference (the
+/// LWR-4, 12°, 30 N): Direct ended at 1.27 N mean error, a 7 Hz ripple its
+/// weights had learned from the approach of the touched surface switching
+/// on and off with the contact's ring, and Changing the reference hit the
+/// force limit 1.3 s after contact (its approach jumped the reference
+/// 35 mm down). Now 0.24 N and 0.28 N.
+#[test]
+fn a_high_force_on_a_tilt_is_held_without_a_ripple() {
+    for method in [Method::Direct, Method::ChangeReference] {
+        let mut sc = Scenario::new(
+            RobotModel::KukaLwr4,
+            SurfaceSpec::Tilted { degrees: 12.0 },
+            method,
+        );
+        sc.coach = CoachSpec::None;
+        sc.controller.force_target_n = 30.0;
+        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{method}: {e}"));
+        eprintln!(
+            "30 N {method}: final {:.3} N mean, {:.3} N RMS",
+            r.metrics.final_.force_mean_error_n, r.metrics.final_.force_rms_error_n
+        );
+        check_force(&r, 0.5, 1.0);
+    }
+}
+
 #[test]
 fn the_forgetting_factors_keep_their_memory_in_seconds_at_every_rate() {
     use perimo_controller::{ControllerConfig, FORGETTING_REFERENCE_RATE_HZ, RATE_RANGE_HZ};

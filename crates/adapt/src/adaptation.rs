@@ -534,16 +534,22 @@ impl ForceAdaptation {
                 continue;
             }
 
-            // Off the surface or touching it lightly (under F_0 / 2) where
-            // the part touched so far says it lies further on. Off it, the
-            // approach replaces the law; touching it, the law learns its
-            // force error as well (alone, the approach's last steps before
-            // its margin held the LWR-4's downhill end at 1.5-3 N for six
-            // periods: where its target is off by the arm's own tracking
-            // error, the law is what knows the force).
-            let light = force.measured[j].abs() < 0.5 * force.desired[j].abs();
-            if (!contact || light) && self.touched[j] {
-                let approached = self.approach_touched_surface(dmp, ilwr, j, force.desired[j])?;
+            // Off the surface, or (Direct and Derived) touching it lightly,
+            // where the part touched so far says it lies further on. Off
+            // it, the approach replaces the law; touching it, the law
+            // learns its force error as well (alone, the approach's last
+            // steps before its margin held the LWR-4's downhill end at
+            // 1.5-3 N for six periods: where its target is off by the
+            // arm's own tracking error, the law is what knows the force).
+            let weight = approach_weight(
+                self.cfg.method,
+                contact,
+                force.measured[j],
+                force.desired[j],
+            );
+            if weight > 0.0 && self.touched[j] {
+                let approached =
+                    self.approach_touched_surface(dmp, ilwr, j, force.desired[j], weight)?;
                 if approached && !contact {
                     continue;
                 }
@@ -637,7 +643,8 @@ impl ForceAdaptation {
     /// ([`SurfaceFit`]) says it lies more than [`SURFACE_MARGIN_M`] beyond
     /// the DMP's output, the DMP learns to go there (the forcing change
     /// `α_z β_z Δ` of the static offset `Δ`, or for Changing the reference
-    /// `y + Δ` as the reference), with the feedback offset held. Returns
+    /// `y + Δ` as the reference), with the feedback offset held, `Δ`
+    /// scaled by `weight` ([`approach_weight`]). Returns
     /// false (the law's own rule applies) without a fit, or within the
     /// margin: the last millimetres are the law's.
     fn approach_touched_surface(
@@ -646,6 +653,7 @@ impl ForceAdaptation {
         ilwr: &mut Ilwr,
         j: usize,
         f0: f64,
+        weight: f64,
     ) -> Result<bool> {
         let Some(u) = surface_regressors(dmp.y(), j) else {
             return Ok(false);
@@ -660,7 +668,7 @@ impl ForceAdaptation {
         if gap <= SURFACE_MARGIN_M {
             return Ok(false);
         }
-        let shift = -dir * SURFACE_APPROACH_GAIN * (gap - SURFACE_MARGIN_M);
+        let shift = -dir * weight * SURFACE_APPROACH_GAIN * (gap - SURFACE_MARGIN_M);
         self.command[j] = y + self.offset[j];
         if self.feedback_on && self.learning_on {
             match self.cfg.method {
@@ -830,6 +838,29 @@ fn first_contact_relief(s: f64, period: f64) -> Option<f64> {
         Some(2.0 - s / period)
     } else {
         None
+    }
+}
+
+/// How much of the approach of a touched surface acts on a DOF whose
+/// measured force is `f` (N) against the desired `f0`: all of it out of
+/// contact. In contact only Direct and Derived use it, all of it up to
+/// `F_0 / 2` and then less in proportion, to none at `F_0`. Changing the
+/// reference's own law (16)-(21) is its approach in contact: with the
+/// approach too, the LWR-4 on the 8°-15° tilts hit the force limit at
+/// 30-35 N (the approach's imitated reference jumped 35 mm at the first
+/// touch), and ended at 0.44-0.54 N instead of 0.28-0.35 N at 20-25 N.
+/// The fade is continuous in `f`: an approach switched off at `F_0 / 2`
+/// turned the contact's 7 Hz ring into a square wave of learning errors,
+/// which the kernels kept (the LWR-4 on the 12° tilt at 30 N held a
+/// 7 Hz ripple of ±2 N in its weights, 1.27 N mean error after 16
+/// periods; with the fade 0.25 N).
+fn approach_weight(method: Method, contact: bool, f: f64, f0: f64) -> f64 {
+    if !contact {
+        1.0
+    } else if method == Method::ChangeReference {
+        0.0
+    } else {
+        (2.0 * (1.0 - f.abs() / f0.abs())).clamp(0.0, 1.0)
     }
 }
 
