@@ -1092,25 +1092,28 @@ fn the_force_is_held_at_the_lowest_and_highest_control_rates() {
     }
 }
 
-/// A high force on a tilt, by Direct and by Changing the reference (the
-/// LWR-4, 12°, 30 N): Direct ended at 1.27 N mean error, a 7 Hz ripple its
-/// weights had learned from the approach of the touched surface switching
-/// on and off with the contact's ring, and Changing the reference hit the
-/// force limit 1.3 s after contact (its approach jumped the reference
-/// 35 mm down). Now 0.24 N and 0.28 N.
+/// High forces on tilts. The LWR-4 on the 12° tilt at 30 N: Direct ended
+/// at 1.27 N mean error, a 7 Hz ripple its weights had learned from the
+/// approach of the touched surface switching on and off with the
+/// contact's ring, and Changing the reference hit the force limit 1.3 s
+/// after contact (its approach jumped the reference 35 mm down); now
+/// 0.15 N and 0.28 N. The CB-i on the 15° tilt at 35 N, Direct: the
+/// approach's target, scaled from the impedance's lag while it moved the
+/// command, dropped the command into the force limit; now 0.28 N.
 #[test]
-fn a_high_force_on_a_tilt_is_held_without_a_ripple() {
-    for method in [Method::Direct, Method::ChangeReference] {
-        let mut sc = Scenario::new(
-            RobotModel::KukaLwr4,
-            SurfaceSpec::Tilted { degrees: 12.0 },
-            method,
-        );
+fn high_forces_on_tilts_are_held_without_a_ripple_or_a_plunge() {
+    for (robot, degrees, force, method) in [
+        (RobotModel::KukaLwr4, 12.0, 30.0, Method::Direct),
+        (RobotModel::KukaLwr4, 12.0, 30.0, Method::ChangeReference),
+        (RobotModel::Cbi, 15.0, 35.0, Method::Direct),
+    ] {
+        let mut sc = Scenario::new(robot, SurfaceSpec::Tilted { degrees }, method);
         sc.coach = CoachSpec::None;
-        sc.controller.force_target_n = 30.0;
-        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{method}: {e}"));
+        sc.controller.force_target_n = force;
+        let tag = format!("{robot:?} {degrees} deg {force} N {method}");
+        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{tag}: {e}"));
         eprintln!(
-            "30 N {method}: final {:.3} N mean, {:.3} N RMS",
+            "{tag}: final {:.3} N mean, {:.3} N RMS",
             r.metrics.final_.force_mean_error_n, r.metrics.final_.force_rms_error_n
         );
         check_force(&r, 0.5, 1.0);

@@ -1004,8 +1004,14 @@ impl SurfaceFit {
     /// force in contact to `f0` (an impedance deflects in proportion to
     /// the force: unscaled, the mean deflection at the 1-3 N of a first
     /// light contact aimed the approach 2.5 mm short of F0 on the LWR-4),
-    /// once the samples span enough of the positions and the slope is
-    /// believable.
+    /// at most `f0` × [`SURFACE_COMPLIANCE_M_PER_N`] (an impedance as stiff
+    /// as the contact the gains are tuned for: a larger mean deflection is
+    /// the impedance lagging the command while the approach moves it, and
+    /// scaled to `f0` it fed the approach's own movement back into its
+    /// target: the LWR-4 on the 15° tilt at 35 N measured 1.7 mm/N as the
+    /// command came down, the command dropped 50 mm in 80 ms and the force
+    /// passed the limit; 0.3–0.7 mm/N in steady wiping at 30 N), once the
+    /// samples span enough of the positions and the slope is believable.
     fn predict(&self, u: [f64; 2], f0: f64) -> Option<f64> {
         let (m, mz, [s0, s1]) = self.plane()?;
         let deflection = if self.sf > 0.0 {
@@ -1013,6 +1019,8 @@ impl SurfaceFit {
         } else {
             self.sd / self.w
         };
+        let most = SURFACE_COMPLIANCE_M_PER_N * f0;
+        let deflection = deflection.clamp(-most, most);
         let z = mz + s0 * (u[0] - m[0]) + s1 * (u[1] - m[1]) + deflection;
         z.is_finite().then_some(z)
     }
