@@ -731,7 +731,11 @@ impl ForceAdaptation {
                     let y_r = self.command[j];
                     let yd = dmp.velocity(j) + od;
                     let ydd = dmp.acceleration(j) + odd;
-                    ilwr.update_imitation_dof(dmp, j, y_r, yd, ydd)
+                    // Attributed to the phase of the command that caused
+                    // the force error (`CHANGED_REFERENCE_DELAY_CYCLES`).
+                    let delay = CHANGED_REFERENCE_DELAY_CYCLES * dt;
+                    let phase = dmp.phase() - dmp.frequency() * delay;
+                    ilwr.update_imitation_dof_at_phase(dmp, j, y_r, yd, ydd, phase)
                         .map_err(dmp_error)?;
                 }
                 // As the DMP learns y_r, the contact moves with it, the force
@@ -863,6 +867,18 @@ fn approach_weight(method: Method, contact: bool, f: f64, f0: f64) -> f64 {
         (2.0 * (1.0 - f.abs() / f0.abs())).clamp(0.0, 1.0)
     }
 }
+
+/// Changing the reference learns its changed reference `y_r` of (18) at
+/// the phase this many control cycles before the DMP's current one: the
+/// command computed in a cycle is held by the robot over the next one and
+/// its force read at that cycle's end, and the DMP holds its forcing term
+/// over a cycle (half a cycle each, on average), so the force error a
+/// cycle's `y_r` corrects was caused by the command of one and a half
+/// cycles before. Learned at the current phase, the DMP's path lagged by
+/// that much, and at 100 Hz (15 ms) the LWR-4 on the 15° tilt ended at
+/// 0.51 N mean error (0.24 N at 500 Hz, 0.17 N at 1 kHz); now 0.12 N and
+/// 0.16 N at 100 and 500 Hz, the CB-i and ARMAR-III alike (issue 17).
+const CHANGED_REFERENCE_DELAY_CYCLES: f64 = 1.5;
 
 /// Direct and Derived approach into the contact until the force is within
 /// this fraction of `F_0` (the rest is the law's: at `k_i e_f` the last

@@ -226,13 +226,25 @@ impl Ilwr {
         yd: f64,
         ydd: f64,
     ) -> Result<()> {
+        let f_targ = self.imitation_target(dmp, dof, y, yd, ydd)?;
+        self.update_dof(dmp, dof, Target::Imitation(f_targ));
+        Ok(())
+    }
+
+    /// The checks of one DOF's imitation sample, and its forcing target.
+    fn imitation_target(
+        &self,
+        dmp: &PeriodicDmp,
+        dof: usize,
+        y: f64,
+        yd: f64,
+        ydd: f64,
+    ) -> Result<f64> {
         self.check_dof(dmp, dof)?;
         finite("y", y)?;
         finite("yd", yd)?;
         finite("ydd", ydd)?;
-        let f_targ = Self::forcing_target(dmp, dof, y, yd, ydd);
-        self.update_dof(dmp, dof, Target::Imitation(f_targ));
-        Ok(())
+        Ok(Self::forcing_target(dmp, dof, y, yd, ydd))
     }
 
     /// Eqs. (13)–(14) with an error signal `e_j` in place of (15) for one DOF:
@@ -242,6 +254,24 @@ impl Ilwr {
         self.check_dof(dmp, dof)?;
         finite("e", e)?;
         self.update_dof(dmp, dof, Target::Error(e));
+        Ok(())
+    }
+
+    /// Like [`Ilwr::update_imitation_dof`], but the sample is attributed to
+    /// the kernels at `phase` instead of the DMP's current phase.
+    pub fn update_imitation_dof_at_phase(
+        &mut self,
+        dmp: &mut PeriodicDmp,
+        dof: usize,
+        y: f64,
+        yd: f64,
+        ydd: f64,
+        phase: f64,
+    ) -> Result<()> {
+        finite("phase", phase)?;
+        let f_targ = self.imitation_target(dmp, dof, y, yd, ydd)?;
+        self.activations_at(dmp, phase);
+        self.apply_at(dmp, dof, Target::Imitation(f_targ), false);
         Ok(())
     }
 
@@ -260,14 +290,20 @@ impl Ilwr {
         self.check_dof(dmp, dof)?;
         finite("e", e)?;
         finite("phase", phase)?;
+        self.activations_at(dmp, phase);
+        self.apply_at(dmp, dof, Target::Error(e), false);
+        Ok(())
+    }
+
+    /// The activations at `phase` into `self.psi` (kept while the phase and
+    /// the widths stay the same).
+    fn activations_at(&mut self, dmp: &PeriodicDmp, phase: f64) {
         let widths = dmp.kernels().widths();
         if self.psi_phase != Some(phase.to_bits()) || self.psi_widths != widths {
             dmp.kernels().activations(phase, &mut self.psi);
             self.psi_widths.copy_from_slice(widths);
             self.psi_phase = Some(phase.to_bits());
         }
-        self.apply_at(dmp, dof, Target::Error(e), false);
-        Ok(())
     }
 
     fn update_dof(&mut self, dmp: &mut PeriodicDmp, d: usize, target: Target) {
