@@ -1120,31 +1120,36 @@ fn high_forces_on_tilts_are_held_without_a_ripple_or_a_plunge() {
     }
 }
 
-/// Changing the reference learns its changed reference at the phase of the
-/// command that caused the force error, one and a half cycles back
-/// (`CHANGED_REFERENCE_DELAY_CYCLES`): learned at the current phase, its
-/// path lagged by 15 ms at 100 Hz and the LWR-4 on the 15° tilt ended at
-/// 0.51 N (0.34 N at 500 Hz); now 0.13 N and 0.23 N.
+/// Every law learns at the phase of the command that caused the force
+/// error, one and a half cycles back (`LOOP_DELAY_CYCLES`). Learned at the
+/// current phase, Changing the reference's path lagged by 15 ms at 100 Hz
+/// and the LWR-4 on the 15° tilt ended at 0.51 N (0.34 N at 500 Hz), now
+/// 0.13 N and 0.23 N; Direct at 100 Hz 0.107 N, now 0.076 N.
 #[test]
-fn changing_the_reference_holds_a_steep_tilt_at_a_low_rate() {
-    for rate in [100.0, 500.0] {
+fn the_laws_hold_a_steep_tilt_at_a_low_rate() {
+    for (method, rate, bound) in [
+        (Method::ChangeReference, 100.0, 0.3),
+        (Method::ChangeReference, 500.0, 0.3),
+        (Method::Direct, 100.0, 0.095),
+    ] {
         let mut sc = Scenario::new(
             RobotModel::KukaLwr4,
             SurfaceSpec::Tilted { degrees: 15.0 },
-            Method::ChangeReference,
+            method,
         );
         sc.coach = CoachSpec::None;
         sc.controller.rate_hz = rate;
-        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{rate} Hz: {e}"));
+        let tag = format!("{method} {rate} Hz");
+        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{tag}: {e}"));
         let f = &r.metrics.final_;
         eprintln!(
-            "{rate} Hz: final {:.3} N mean, {:.3} N RMS",
+            "{tag}: final {:.3} N mean, {:.3} N RMS",
             f.force_mean_error_n, f.force_rms_error_n
         );
         check_force(&r, 0.5, 1.0);
         assert!(
-            f.force_mean_error_n <= 0.3,
-            "{rate} Hz: mean |F-F0| {:.3} N",
+            f.force_mean_error_n <= bound,
+            "{tag}: mean |F-F0| {:.3} N",
             f.force_mean_error_n
         );
     }

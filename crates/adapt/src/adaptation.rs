@@ -607,7 +607,7 @@ impl ForceAdaptation {
             }
             status.learning_error = status.learning_error.max(e_j.abs());
             if self.learning_on {
-                self.learn_error(dmp, ilwr, j, e_j)?;
+                self.learn_error(dmp, ilwr, j, e_j, dt)?;
             }
         }
         Ok(status)
@@ -732,8 +732,8 @@ impl ForceAdaptation {
                     let yd = dmp.velocity(j) + od;
                     let ydd = dmp.acceleration(j) + odd;
                     // Attributed to the phase of the command that caused
-                    // the force error (`CHANGED_REFERENCE_DELAY_CYCLES`).
-                    let delay = CHANGED_REFERENCE_DELAY_CYCLES * dt;
+                    // the force error (`LOOP_DELAY_CYCLES`).
+                    let delay = LOOP_DELAY_CYCLES * dt;
                     let phase = dmp.phase() - dmp.frequency() * delay;
                     ilwr.update_imitation_dof_at_phase(dmp, j, y_r, yd, ydd, phase)
                         .map_err(dmp_error)?;
@@ -776,6 +776,7 @@ impl ForceAdaptation {
         ilwr: &mut Ilwr,
         j: usize,
         e_j: f64,
+        dt: f64,
     ) -> Result<()> {
         match self.cfg.method {
             Method::ChangeReference => {}
@@ -791,20 +792,24 @@ impl ForceAdaptation {
                 // given to the kernels of the phase whose forcing
                 // term caused it: the filter's delay 2/ω_c plus the
                 // DMP's own, 2/ω_n with ω_n = Ω √(α_z β_z) (its
-                // transformation system is critically damped).
+                // transformation system is critically damped), plus the
+                // loop's (`LOOP_DELAY_CYCLES`).
                 let c = dmp.config();
                 let omega = dmp.frequency();
-                let delay =
-                    self.filters[j].delay_s() + 2.0 / (omega * (c.alpha_z * c.beta_z).sqrt());
+                let delay = self.filters[j].delay_s()
+                    + 2.0 / (omega * (c.alpha_z * c.beta_z).sqrt())
+                    + LOOP_DELAY_CYCLES * dt;
                 let phase = dmp.phase() - omega * delay;
                 ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
                     .map_err(dmp_error)?;
             }
             Method::Derived => {
-                // The derivative filter delays q by about 2/ω_c: give the
-                // correction to the kernels of the phase it was measured at.
-                // (Derived's δf already inverts the DMP's dynamics.)
-                let phase = dmp.phase() - dmp.frequency() * self.filters[j].delay_s();
+                // The derivative filter delays q by about 2/ω_c, the loop
+                // by `LOOP_DELAY_CYCLES`: give the correction to the
+                // kernels of the phase it was measured at. (Derived's δf
+                // already inverts the DMP's dynamics.)
+                let delay = self.filters[j].delay_s() + LOOP_DELAY_CYCLES * dt;
+                let phase = dmp.phase() - dmp.frequency() * delay;
                 ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
                     .map_err(dmp_error)?;
             }
@@ -868,17 +873,19 @@ fn approach_weight(method: Method, contact: bool, f: f64, f0: f64) -> f64 {
     }
 }
 
-/// Changing the reference learns its changed reference `y_r` of (18) at
-/// the phase this many control cycles before the DMP's current one: the
-/// command computed in a cycle is held by the robot over the next one and
-/// its force read at that cycle's end, and the DMP holds its forcing term
-/// over a cycle (half a cycle each, on average), so the force error a
-/// cycle's `y_r` corrects was caused by the command of one and a half
-/// cycles before. Learned at the current phase, the DMP's path lagged by
-/// that much, and at 100 Hz (15 ms) the LWR-4 on the 15° tilt ended at
-/// 0.51 N mean error (0.24 N at 500 Hz, 0.17 N at 1 kHz); now 0.12 N and
-/// 0.16 N at 100 and 500 Hz, the CB-i and ARMAR-III alike (issue 17).
-const CHANGED_REFERENCE_DELAY_CYCLES: f64 = 1.5;
+/// The control loop's delay from a command to the force read for it, in
+/// cycles: the command computed in a cycle is held by the robot over the
+/// next one and its force read at that cycle's end, and the DMP holds its
+/// forcing term over a cycle (half a cycle each, on average). Every law
+/// learns at the phase this much before the DMP's current one, on top of
+/// its filters' delays: the force error of a cycle was caused by the
+/// command of one and a half cycles before. Learned at the current phase,
+/// Changing the reference's path lagged by that much: at 100 Hz (15 ms)
+/// the LWR-4 on the 15° tilt ended at 0.51 N mean error (0.24 N at
+/// 500 Hz, 0.17 N at 1 kHz), now 0.12 N and 0.16 N at 100 and 500 Hz, the
+/// CB-i and ARMAR-III alike; Direct and Derived over 36 scenarios at
+/// 100 Hz: at most 0.34 → 0.31 N (issue 17).
+const LOOP_DELAY_CYCLES: f64 = 1.5;
 
 /// Direct and Derived approach into the contact until the force is within
 /// this fraction of `F_0` (the rest is the law's: at `k_i e_f` the last
