@@ -67,6 +67,17 @@ fn check_force(r: &RunResult, mean: f64, rms: f64) {
     assert!(m.transitions.iter().all(|t| !t.3.is_empty()));
 }
 
+/// Runs `sc`, printing its final force error under `tag`; panics with
+/// `tag` if the run fails.
+fn run_tagged(sc: &Scenario, tag: &str) -> RunResult {
+    let r = run_scenario(sc, None).unwrap_or_else(|e| panic!("{tag}: {e}"));
+    eprintln!(
+        "{tag}: final {:.3} N mean, {:.3} N RMS",
+        r.metrics.final_.force_mean_error_n, r.metrics.final_.force_rms_error_n
+    );
+    r
+}
+
 #[test]
 fn lwr4_holds_6n_on_flat_tilted_and_curved_surfaces() {
     for surface in [
@@ -1083,11 +1094,7 @@ fn the_force_is_held_at_the_lowest_and_highest_control_rates() {
         let mut sc = Scenario::new(robot, surface, method);
         sc.coach = coach;
         sc.controller.rate_hz = rate;
-        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{rate} Hz: {e}"));
-        eprintln!(
-            "{rate} Hz {robot:?} {surface} {method}: final {:.3} N mean, {:.3} N RMS",
-            r.metrics.final_.force_mean_error_n, r.metrics.final_.force_rms_error_n
-        );
+        let r = run_tagged(&sc, &format!("{rate} Hz {robot:?} {surface} {method}"));
         check_force(&r, 0.5, 1.0);
     }
 }
@@ -1110,12 +1117,7 @@ fn high_forces_on_tilts_are_held_without_a_ripple_or_a_plunge() {
         let mut sc = Scenario::new(robot, SurfaceSpec::Tilted { degrees }, method);
         sc.coach = CoachSpec::None;
         sc.controller.force_target_n = force;
-        let tag = format!("{robot:?} {degrees} deg {force} N {method}");
-        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{tag}: {e}"));
-        eprintln!(
-            "{tag}: final {:.3} N mean, {:.3} N RMS",
-            r.metrics.final_.force_mean_error_n, r.metrics.final_.force_rms_error_n
-        );
+        let r = run_tagged(&sc, &format!("{robot:?} {degrees} deg {force} N {method}"));
         check_force(&r, 0.5, 1.0);
     }
 }
@@ -1140,12 +1142,8 @@ fn the_laws_hold_a_steep_tilt_at_a_low_rate() {
         sc.coach = CoachSpec::None;
         sc.controller.rate_hz = rate;
         let tag = format!("{method} {rate} Hz");
-        let r = run_scenario(&sc, None).unwrap_or_else(|e| panic!("{tag}: {e}"));
+        let r = run_tagged(&sc, &tag);
         let f = &r.metrics.final_;
-        eprintln!(
-            "{tag}: final {:.3} N mean, {:.3} N RMS",
-            f.force_mean_error_n, f.force_rms_error_n
-        );
         check_force(&r, 0.5, 1.0);
         assert!(
             f.force_mean_error_n <= bound,
