@@ -1104,9 +1104,9 @@ fn the_force_is_held_at_the_lowest_and_highest_control_rates() {
 /// approach of the touched surface switching on and off with the
 /// contact's ring, and Changing the reference hit the force limit 1.3 s
 /// after contact (its approach jumped the reference 35 mm down); now
-/// 0.15 N and 0.28 N. The CB-i on the 15° tilt at 35 N, Direct: the
+/// 0.13 N and 0.21 N. The CB-i on the 15° tilt at 35 N, Direct: the
 /// approach's target, scaled from the impedance's lag while it moved the
-/// command, dropped the command into the force limit; now 0.28 N.
+/// command, dropped the command into the force limit; now 0.27 N.
 #[test]
 fn high_forces_on_tilts_are_held_without_a_ripple_or_a_plunge() {
     for (robot, degrees, force, method) in [
