@@ -997,8 +997,12 @@ fn a_15_degree_tilt_is_held_within_a_few_periods_and_never_coached() {
         );
         let m = &r.metrics;
         check_force(&r, 0.5, 1.0);
+        // Direct: 3 periods (5 with the surface fit's deflection bounded
+        // at F0 x 0.5 mm/N alone, without its 5 mm floor); Changing the
+        // reference 4.
+        let most = if method == Method::Direct { 4 } else { 5 };
         let k = m.task.periods_to_force_tolerance;
-        assert!(k.is_some_and(|k| k <= 7), "{method}: to tolerance {k:?}");
+        assert!(k.is_some_and(|k| k <= most), "{method}: to tolerance {k:?}");
         let peak = m.task.max_peak_after_period_3_n.unwrap();
         assert!(peak <= 2.0 * 6.0, "{method}: peak after period 3: {peak} N");
         let coached: Vec<_> = m.transitions.iter().filter(|t| t.2 == "coach").collect();

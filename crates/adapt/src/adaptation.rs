@@ -915,6 +915,14 @@ pub const SURFACE_MAX_SHIFT_M: f64 = 0.05;
 /// default gains are tuned for (`AdaptationConfig::new`). A sample pressed
 /// by `F` lies `(F − F_0) × this` below where the tool is at `F_0`.
 const SURFACE_COMPLIANCE_M_PER_N: f64 = 0.5e-3;
+/// The bound on [`SurfaceFit`]'s deflection at F0 is at least this, m: the
+/// lag that fed on itself needs a large F0 to reach tens of millimetres
+/// (scaled up to 6×), while at the default 6 N the LWR-4's impedance
+/// deflects up to 7 mm at the 15° tilt's uphill end, and the 3 mm of
+/// `F0 × 0.5 mm/N` aimed the downhill end short: Direct and Derived took a
+/// period more to the tolerance there (5 instead of 4, seed 1; 3-4 with
+/// this floor).
+const SURFACE_MIN_DEFLECTION_BOUND_M: f64 = 0.005;
 /// The most [`SurfaceFit`] scales the deflection measured at the mean
 /// force in contact up to F0 (the contact threshold's 1 N against 6 N).
 const SURFACE_MAX_FORCE_RATIO: f64 = 6.0;
@@ -1027,7 +1035,8 @@ impl SurfaceFit {
     /// force in contact to `f0` (an impedance deflects in proportion to
     /// the force: unscaled, the mean deflection at the 1-3 N of a first
     /// light contact aimed the approach 2.5 mm short of F0 on the LWR-4),
-    /// at most `f0` × [`SURFACE_COMPLIANCE_M_PER_N`] (an impedance as stiff
+    /// at most `f0` × [`SURFACE_COMPLIANCE_M_PER_N`] or
+    /// [`SURFACE_MIN_DEFLECTION_BOUND_M`], the larger (an impedance as stiff
     /// as the contact the gains are tuned for: a larger mean deflection is
     /// the impedance lagging the command while the approach moves it, and
     /// scaled to `f0` it fed the approach's own movement back into its
@@ -1042,7 +1051,7 @@ impl SurfaceFit {
         } else {
             self.sd / self.w
         };
-        let most = SURFACE_COMPLIANCE_M_PER_N * f0;
+        let most = (SURFACE_COMPLIANCE_M_PER_N * f0).max(SURFACE_MIN_DEFLECTION_BOUND_M);
         let deflection = deflection.clamp(-most, most);
         let z = mz + s0 * (u[0] - m[0]) + s1 * (u[1] - m[1]) + deflection;
         z.is_finite().then_some(z)
