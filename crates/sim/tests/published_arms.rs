@@ -188,3 +188,90 @@ fn a_tool_behind_the_fingers_is_refused_and_the_remedy_works() {
         assert!(moved < 1e-3, "{flange}: moved {moved} rad at rest");
     }
 }
+
+/// `<texture />` without a file name, which the URDF schema allows and
+/// urdfdom writes (iCub, Romeo), loads; the texture is dropped from the
+/// description logged for display, the material kept.
+#[test]
+fn a_texture_without_a_file_loads() {
+    let panda = PUBLISHED_ARMS[0];
+    let text = std::fs::read_to_string(panda.urdf_path()).expect("panda.urdf");
+    let textured = text.replacen(
+        "</robot>",
+        r#"<material name="perimo_test_grey"><texture /><color rgba="0.5 0.5 0.5 1"/></material></robot>"#,
+        1,
+    );
+    assert_ne!(text, textured);
+    let path = panda
+        .urdf_path()
+        .with_file_name(format!("perimo-test-{}-texture.urdf", std::process::id()));
+    std::fs::write(&path, &textured).unwrap();
+    let arm =
+        perimo_sim::Arm::load(&ArmSpec::new(&path, panda.base_link, panda.flange_link).into());
+    std::fs::remove_file(&path).ok();
+    let arm = arm.unwrap_or_else(|e| panic!("refused: {e}"));
+    assert!(!arm.urdf().contains("<texture"), "{}", arm.urdf());
+    // And the published file that has them.
+    let icub = perimo_test_support::arms::robots_dir().join("icub_description/robots/icub.urdf");
+    let arm = perimo_sim::Arm::load(&ArmSpec::new(&icub, "chest", "l_hand").into())
+        .unwrap_or_else(|e| panic!("icub: {e}"));
+    assert_eq!(arm.dof(), 7);
+}
+
+/// An arm whose flange frame is not REP 103's `tool0` (Unitree's Z1: its
+/// `link06` has x along the last joint's axis, out of the wrist) cannot
+/// point a tool mounted along that frame's z down; the refusal names the
+/// axis and the `--tool-mount` that mounts the tool along it. Mounted so,
+/// the link's own shape reaches past the sponge: that refusal names the
+/// mount further out, which places the arm with the tool pointing down.
+#[test]
+fn a_flange_across_its_axis_is_refused_with_the_mount_that_works() {
+    let z1 = perimo_test_support::arms::robots_dir().join("z1_description/urdf/z1.urdf");
+    let quoted_mount = |e: &str| -> [f64; 6] {
+        let quoted = e
+            .split("--tool-mount \"")
+            .nth(1)
+            .and_then(|t| t.split('"').next())
+            .unwrap_or_else(|| panic!("no --tool-mount in: {e}"));
+        let v: Vec<f64> = quoted.split(' ').map(|v| v.parse().unwrap()).collect();
+        v.try_into()
+            .unwrap_or_else(|v| panic!("not 6 numbers: {v:?}"))
+    };
+    let mut spec = ArmSpec::new(&z1, "link00", "link06");
+    let e = SimConfig::for_arm(spec.clone())
+        .expect_err("placed with the tool across the wrist")
+        .to_string();
+    assert!(e.contains("+x of the flange frame"), "{e}");
+    spec.tool_mount = quoted_mount(&e);
+    assert_eq!(spec.tool_mount[..3], [0.0; 3], "{e}");
+    assert!(
+        (spec.tool_mount[4] - std::f64::consts::FRAC_PI_2).abs() < 1e-4,
+        "{e}"
+    );
+    let e = SimConfig::for_arm(spec.clone())
+        .expect_err("the link's own shape is past the sponge")
+        .to_string();
+    assert!(
+        e.contains("link `link06`") && e.contains("further out"),
+        "{e}"
+    );
+    spec.tool_mount = quoted_mount(&e);
+    assert!(spec.tool_mount[0] > 0.0 && spec.tool_mount[0] < 0.05, "{e}");
+    let config = SimConfig::for_arm(spec.clone()).unwrap_or_else(|e| panic!("{spec:?}: {e}"));
+    let mut world = World::new(config).unwrap();
+    let s = *world.state();
+    let down = world.kinematics().frames(&s.q).tool_tip.rotation * nalgebra::Vector3::z();
+    assert!(down.z < -0.999, "tool axis {down:?}");
+    // Placed clear of the table: at the first centre tried (0.36 m out)
+    // the table's near edge cut its first link and the simulation
+    // diverged within 12 ms.
+    let hold =
+        Command::CartesianImpedance(ImpedanceCommand::hold(s.tool_position, s.tool_orientation));
+    for _ in 0..500 {
+        world.step(&hold).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let moved = (0..6)
+        .map(|k| (world.state().q[k] - s.q[k]).abs())
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-3, "moved {moved} rad at rest");
+}

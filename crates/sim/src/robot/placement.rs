@@ -4,6 +4,9 @@
 
 use nalgebra::{Isometry3, SMatrix, Translation3, UnitQuaternion, Vector3};
 use perimo_adapt::{Chain, ChainWorkspace, IkOptions};
+use rapier3d::parry::query::intersection_test;
+use rapier3d::prelude::SharedShape;
+use rapier3d_urdf::urdf_rs;
 
 use super::{Arm, MAX_DOF};
 use crate::error::SimError;
@@ -92,30 +95,56 @@ impl Placement {
     /// [`SimError::Unreachable`] with the reach when no candidate works.
     pub fn find(arm: &Arm) -> Result<Self, SimError> {
         let kin = arm.kinematics();
-        let reach: f64 = kin.joints[1..kin.dof]
-            .iter()
-            .map(|j| j.origin.translation.vector.norm())
-            .sum::<f64>()
-            + (kin.last_to_ft * kin.ft_sensor_to_tool_tip())
-                .translation
-                .vector
-                .norm();
+        let tool = (kin.last_to_ft * kin.ft_sensor_to_tool_tip())
+            .translation
+            .vector
+            .norm();
+        let link = |i: usize| kin.joints[i].origin.translation.vector.norm();
+        let reach: f64 = (1..kin.dof).map(link).sum::<f64>() + tool;
         let mut candidates = Vec::new();
         for d in [0.45, 0.40, 0.50, 0.35, 0.55, 0.30, 0.60] {
             for z in [0.10, 0.0, 0.20, -0.10, 0.30] {
                 candidates.push([d * reach, 0.0, z * reach]);
             }
         }
+        // Then in front of the shoulder (the second joint at q = 0) and
+        // lower: an arm mounted beside or above its base's origin, a
+        // humanoid's from its torso, wipes below and in front of it.
+        let shoulder = if kin.dof > 1 {
+            (kin.joints[0].origin * kin.joints[1].origin)
+                .translation
+                .vector
+        } else {
+            Vector3::zeros()
+        };
+        let arm_reach: f64 = (2..kin.dof).map(link).sum::<f64>() + tool;
+        for d in [0.45, 0.35, 0.55, 0.25, 0.65] {
+            for z in [-0.30, -0.15, -0.45, 0.0, -0.60] {
+                candidates.push([
+                    shoulder.x + d * arm_reach,
+                    shoulder.y,
+                    shoulder.z + z * arm_reach,
+                ]);
+            }
+        }
+        let mut first_reason = None;
         for c in &candidates {
-            if let Ok(p) = Self::at(arm, *c) {
-                return Ok(p);
+            match Self::at(arm, *c) {
+                Ok(p) => return Ok(p),
+                Err(SimError::Unreachable { reason, .. }) => {
+                    first_reason.get_or_insert(reason);
+                }
+                Err(e) => return Err(e),
             }
         }
         Err(SimError::Unreachable {
             robot: arm.name().to_string(),
             reason: format!(
-                "no centre in front of it (0.3–0.6 of its {reach:.2} m reach) lets the tool point \
-                 down over a ±{PATTERN_HALF_EXTENT_M} m square"
+                "no centre in front of it (0.3–0.6 of its {reach:.2} m reach, or in front of and \
+                 below its shoulder) lets the tool point down over a ±{PATTERN_HALF_EXTENT_M} m \
+                 square (the first tried: {}){}",
+                first_reason.unwrap_or_default(),
+                tool_axis_hint(arm)
             ),
         })
     }
@@ -200,7 +229,7 @@ impl Placement {
                         format!("the postures found are near singular (σ_min {smallest:.3} m/rad)");
                     continue;
                 }
-                match pattern_fits(&mut s, &q, c, rot) {
+                match pattern_fits(&mut s, &q, c, rot).and_then(|()| clear_of_table(arm, &q, c)) {
                     Ok(()) => {
                         return Ok(Self {
                             wiping_center: center,
@@ -246,6 +275,144 @@ fn pattern_fits(
             return Err(format!(
                 "the pattern's corner ({dx:+.2}, {dy:+.2}, {dz:+.2}) m is at a joint limit"
             ));
+        }
+    }
+    Ok(())
+}
+
+/// Where the tool is mounted across the last joint's axis, which on most
+/// arms is the flange's roll (REP 103's `tool0` has its z along it, and the
+/// tool is mounted along the mount frame's z): the `--tool-mount` that
+/// mounts it along that axis, for the error of [`Placement::find`]; empty
+/// when the axes agree.
+fn tool_axis_hint(arm: &Arm) -> String {
+    let kin = arm.kinematics();
+    let n = kin.dof;
+    // The last joint's axis and origin in the sensor's mounting frame
+    // (the mount frame is `last_to_ft` up to the sensor's own offset
+    // along its z, which does not turn it).
+    let to_mount = kin.last_to_ft.inverse();
+    let axis = to_mount.rotation * kin.joints[n - 1].axis.into_inner();
+    if axis.z.abs() > 0.9 {
+        return String::new();
+    }
+    // Outwards: away from the joint before the last.
+    let from_prev = to_mount * kin.joints[n - 1].origin.inverse() * nalgebra::Point3::origin();
+    let outward = if from_prev.coords.dot(&axis) > 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let a = axis * outward;
+    let (name, mount) = if a.x.abs() >= a.y.abs() {
+        (
+            "x",
+            format!(
+                "0 0 0 0 {:.4} 0",
+                std::f64::consts::FRAC_PI_2 * a.x.signum()
+            ),
+        )
+    } else {
+        (
+            "y",
+            format!(
+                "0 0 0 {:.4} 0 0",
+                -std::f64::consts::FRAC_PI_2 * a.y.signum()
+            ),
+        )
+    };
+    let sign = if a[if name == "x" { 0 } else { 1 }] > 0.0 {
+        "+"
+    } else {
+        "-"
+    };
+    format!(
+        "; the tool is mounted along the flange's z, across its last joint's axis ({sign}{name} of \
+         the flange frame): --tool-mount \"{mount}\" (tool_mount = [{}]) mounts it along that \
+         axis",
+        mount.replace(' ', ", ")
+    )
+}
+
+/// No moving link of the arm (the sponge aside) is inside the table that
+/// [`crate::World`] puts around `center` (its 0.7 m square, the top at the
+/// centre's height), with the arm at `q`: an arm placed close to its base
+/// (Unitree's Z1, at 0.36 m) had its first link inside the table's near
+/// edge, and the simulation diverged in its first steps. The links fixed
+/// to the base do not count: the physics does not collide them with the
+/// fixed table.
+fn clear_of_table(arm: &Arm, q: &[f64], center: Vector3<f64>) -> Result<(), String> {
+    use super::urdf::{SPONGE, pose_of};
+    let robot = &arm.prepared().robot;
+    let joints = arm.joint_names();
+    let base = arm.link_names()[0].as_str();
+    // Each link's pose at q, and whether a chain joint moves it.
+    let mut poses: Vec<(&str, Isometry3<f64>, bool)> = vec![(base, Isometry3::identity(), false)];
+    let mut k = 0;
+    while k < poses.len() {
+        let (parent, at, moved) = poses[k];
+        for j in robot.joints.iter().filter(|j| j.parent.link == parent) {
+            let mut pose = at * pose_of(&j.origin);
+            let mut moves = moved;
+            if let Some(i) = joints.iter().position(|n| *n == j.name) {
+                let [x, y, z] = j.axis.xyz.0;
+                if let Some(axis) = nalgebra::Unit::try_new(Vector3::new(x, y, z), 1e-12) {
+                    pose *= UnitQuaternion::from_axis_angle(&axis, q[i]);
+                }
+                moves = true;
+            }
+            poses.push((j.child.link.as_str(), pose, moves));
+        }
+        k += 1;
+    }
+    let half = crate::surface::SLAB_HALF_EXTENT as f32;
+    let slab_half = 0.05;
+    let table = SharedShape::cuboid(half, half, slab_half as f32);
+    let table_pose = crate::world::rapier_pose(&Isometry3::translation(
+        center.x,
+        center.y,
+        center.z - slab_half,
+    ));
+    let cylinder_to_z =
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    for &(name, pose, moves) in &poses {
+        if !moves || name == SPONGE {
+            continue;
+        }
+        let Some(link) = robot.links.iter().find(|l| l.name == name) else {
+            continue;
+        };
+        for c in &link.collision {
+            let mut at = pose * pose_of(&c.origin);
+            let shape = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => {
+                    let [x, y, z] = size.0.map(|v| (v / 2.0) as f32);
+                    SharedShape::cuboid(x, y, z)
+                }
+                urdf_rs::Geometry::Sphere { radius } => SharedShape::ball(*radius as f32),
+                urdf_rs::Geometry::Cylinder { radius, length } => {
+                    at *= cylinder_to_z;
+                    SharedShape::cylinder((length / 2.0) as f32, *radius as f32)
+                }
+                urdf_rs::Geometry::Capsule { radius, length } => {
+                    SharedShape::capsule_z((length / 2.0) as f32, *radius as f32)
+                }
+                // Not given to the physics.
+                urdf_rs::Geometry::Mesh { .. } => continue,
+            };
+            let hit = intersection_test(
+                &crate::world::rapier_pose(&at),
+                shape.as_ref(),
+                &table_pose,
+                table.as_ref(),
+            )
+            .is_ok_and(|r| r.intersecting);
+            if hit {
+                return Err(format!(
+                    "link `{name}` is inside the table around the centre (its {:.1} m square)",
+                    2.0 * crate::surface::SLAB_HALF_EXTENT
+                ));
+            }
         }
     }
     Ok(())

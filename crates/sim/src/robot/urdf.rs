@@ -132,10 +132,29 @@ pub(crate) fn read_urdf(path: &Path) -> Result<urdf_rs::Robot, SimError> {
         path: path.to_path_buf(),
         source,
     })?;
-    urdf_rs::read_from_string(&text).map_err(|e| SimError::UrdfParse {
+    parse_urdf(&text, path)
+}
+
+/// Parses URDF `text` (read from `path`), without the textures that name
+/// no file: the schema allows `<texture />`, which urdfdom writes (the
+/// vendored urdf-rs reads it as an empty name, PERIMO_PATCHES.md), and a
+/// texture without a file is no texture.
+fn parse_urdf(text: &str, path: &Path) -> Result<urdf_rs::Robot, SimError> {
+    let mut robot = urdf_rs::read_from_string(text).map_err(|e| SimError::UrdfParse {
         path: path.to_path_buf(),
         message: e.to_string(),
-    })
+    })?;
+    let link_materials = robot
+        .links
+        .iter_mut()
+        .flat_map(|l| l.visual.iter_mut())
+        .filter_map(|v| v.material.as_mut());
+    for m in robot.materials.iter_mut().chain(link_materials) {
+        if m.texture.as_ref().is_some_and(|t| t.filename.is_empty()) {
+            m.texture = None;
+        }
+    }
+    Ok(robot)
 }
 
 /// Builds the errors of one file.
@@ -163,10 +182,7 @@ impl Report<'_> {
 pub(crate) fn prepare(spec: &ArmSpec, text: Option<&str>) -> Result<PreparedArm, SimError> {
     let path = spec.urdf_path.as_path();
     let mut robot = match text {
-        Some(t) => urdf_rs::read_from_string(t).map_err(|e| SimError::UrdfParse {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?,
+        Some(t) => parse_urdf(t, path)?,
         None => read_urdf(path)?,
     };
     let rep = Report(path);
@@ -257,9 +273,10 @@ fn check_tool_reach(
     rep: &Report,
 ) -> Result<(), SimError> {
     let joint_to = |link: &str| robot.joints.iter().find(|j| j.child.link == link);
-    let Some(mount) = joint_to(FT_SENSOR).map(|j| pose_of(&j.origin)) else {
+    let Some(mount_joint) = joint_to(FT_SENSOR) else {
         return Ok(());
     };
+    let mount = pose_of(&mount_joint.origin);
     let mut tip = mount;
     for link in [SPONGE, TOOL_TIP] {
         if let Some(j) = joint_to(link) {
@@ -311,14 +328,28 @@ fn check_tool_reach(
     if let Some((reach, link)) = furthest
         && reach > face - TOOL_CLEARANCE_M
     {
+        // The mount moved out along the tool axis (the flange's z unless
+        // the mount is turned), rounded up to the millimetre.
+        let out = reach - face + TOOL_CLEARANCE_M;
+        let moved = mount.translation.vector + axis * ((out + 0.0005) * 1000.0).ceil() / 1000.0;
+        let [r, p, y] = mount_joint.origin.rpy.0;
+        let fmt = |v: f64| {
+            let t = format!("{v:.4}");
+            let t = t.trim_end_matches('0').trim_end_matches('.');
+            if t == "-0" {
+                "0".to_string()
+            } else {
+                t.to_string()
+            }
+        };
+        let remedy = [moved.x, moved.y, moved.z, r, p, y].map(fmt).join(" ");
         return Err(rep.err(
             format!("link `{link}`"),
             format!(
                 "its collision shapes reach {reach:.3} m along the tool axis from the \
                  sensor's mounting face, past the sponge's face at {face:.3} m: they, \
                  not the sponge, would touch the surface. Mount the tool at least \
-                 {:.3} m further out (tool_mount z), or at a link beyond them",
-                reach - face + TOOL_CLEARANCE_M
+                 {out:.3} m further out (--tool-mount \"{remedy}\"), or at a link beyond them"
             ),
         ));
     }

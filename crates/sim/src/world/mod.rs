@@ -172,7 +172,7 @@ pub(super) fn from_rapier(v: Vector) -> Vector3<f64> {
     Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
 }
 
-pub(super) fn rapier_pose(p: &Isometry3<f64>) -> Pose {
+pub(crate) fn rapier_pose(p: &Isometry3<f64>) -> Pose {
     let q = p.rotation.quaternion();
     Pose::from_parts(
         to_rapier(&p.translation.vector),
