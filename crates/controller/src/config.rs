@@ -331,8 +331,10 @@ impl ControllerConfig {
             return Err(ConfigError::new(
                 "force_target_n",
                 format!(
-                    "the desired force ({lowest} N at its lowest) must be at least the contact \
-                     threshold adaptation.contact_threshold_n = {threshold} N"
+                    "the desired force at its lowest, F_0 (1 - M) = {} N x (1 - {}) = {lowest:.4} N, \
+                     must be at least the contact threshold adaptation.contact_threshold_n = \
+                     {threshold} N",
+                    self.force_target_n, self.force_modulation
                 ),
             ));
         }
