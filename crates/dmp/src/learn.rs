@@ -17,9 +17,16 @@ use std::path::Path;
 pub enum DriveSignal {
     /// This DOF drives the oscillator (for a left–right wipe along x: 0).
     Dof(usize),
-    /// The DOF with the largest variance. Offline, it is chosen from the whole
-    /// recording. Streaming, the first [`LearnerConfig::drive_selection_s`]
-    /// seconds only measure each DOF's variance; then the largest drives.
+    /// The DOF with the largest variance, unless another DOF that moves
+    /// (at least a tenth of its standard deviation) repeats 1.3–3.5 times
+    /// more slowly: then that one, whose period is the motion's (a figure
+    /// eight's wider side repeats twice per period). Offline, it is chosen
+    /// from the whole recording. Streaming, the first
+    /// [`LearnerConfig::drive_selection_s`] seconds only measure each DOF's
+    /// variance; then the choice is made once the largest DOF's crossing
+    /// detector has its period (and, when another DOF moves, theirs, for at
+    /// most 8 of the largest's periods): nothing is learned before the
+    /// oscillator has a period either way.
     LargestAmplitude,
 }
 
@@ -140,6 +147,9 @@ pub struct Learner {
     /// One crossing detector per DOF while the drive is being chosen, so
     /// the chosen one's oscillator starts with what its detector saw.
     boots: Vec<Bootstrap>,
+    /// The drive choice's standard deviations and periods per DOF.
+    std: Vec<f64>,
+    periods: Vec<Option<f64>>,
     time: f64,
     was_bootstrapping: bool,
     converged_at: Option<f64>,
@@ -177,6 +187,8 @@ impl Learner {
             var: vec![0.0; d],
             drive,
             boots: vec![Bootstrap::new(); d],
+            std: vec![0.0; d],
+            periods: vec![None; d],
             time: 0.0,
             was_bootstrapping: true,
             converged_at: None,
@@ -216,8 +228,9 @@ impl Learner {
                     self.boots[d].feed(y[d], dt, cutoff);
                 }
             }
-            if self.time >= self.cfg.drive_selection_s {
-                let d = argmax(&self.var);
+            if self.time >= self.cfg.drive_selection_s
+                && let Some(d) = self.choose_drive()
+            {
                 self.drive = Some(d);
                 if self.boots[d].done() || self.var[d].sqrt() >= self.cfg.min_amplitude {
                     self.osc.adopt_bootstrap(self.boots[d]);
@@ -263,6 +276,37 @@ impl Learner {
             self.periods_at_convergence = self.osc.periods();
         }
         Ok(())
+    }
+
+    /// The drive DOF once it can be told ([`fundamental_dof`]): once the
+    /// largest DOF's crossing detector has its period (until then the
+    /// oscillator would only be bootstrapping: nothing is learned either
+    /// way), and, when other DOFs move by [`FUNDAMENTAL_MIN_RATIO`] of it,
+    /// theirs, or [`FUNDAMENTAL_WAIT_PERIODS`] of its periods have passed.
+    /// Without a period after [`FUNDAMENTAL_MAX_WAIT_S`], the largest.
+    fn choose_drive(&mut self) -> Option<usize> {
+        for (s, v) in self.std.iter_mut().zip(&self.var) {
+            *s = v.sqrt();
+        }
+        for (p, b) in self.periods.iter_mut().zip(&self.boots) {
+            *p = b.period();
+        }
+        let (std, periods) = (&self.std, &self.periods);
+        let top = argmax(std);
+        let Some(p_top) = periods[top] else {
+            let late = self.time >= self.cfg.drive_selection_s + FUNDAMENTAL_MAX_WAIT_S;
+            return late.then_some(top);
+        };
+        let others = |d: usize| {
+            d != top
+                && std[d] >= FUNDAMENTAL_MIN_RATIO * std[top]
+                && std[d] >= self.cfg.min_amplitude
+        };
+        let waiting = (0..std.len()).any(|d| others(d) && !self.boots[d].done());
+        if waiting && self.time < self.cfg.drive_selection_s + FUNDAMENTAL_WAIT_PERIODS * p_top {
+            return None;
+        }
+        Some(fundamental_dof(std, periods, self.cfg.min_amplitude))
     }
 
     fn estimate_derivatives(&mut self, y: &[f64], phi: f64, omega: f64, dt: f64) {
@@ -419,6 +463,47 @@ impl Learner {
             start_z,
         )
     }
+}
+
+/// Another DOF counts for the choice of the drive when it moves by at least
+/// this fraction of the largest one's standard deviation.
+const FUNDAMENTAL_MIN_RATIO: f64 = 0.1;
+/// The periods, as multiples of the largest DOF's, that make another DOF's
+/// motion the fundamental of the largest's (2:1 and 3:1, with margin).
+const FUNDAMENTAL_PERIOD_RATIO: [f64; 2] = [1.3, 3.5];
+/// How long, in the largest DOF's periods after the drive selection time,
+/// the learner waits for the other moving DOFs' periods (a 3:1 one needs
+/// about 6 for its detector).
+const FUNDAMENTAL_WAIT_PERIODS: f64 = 8.0;
+/// How long after the drive selection time the learner waits for the
+/// largest DOF's period before it takes that DOF anyway, s.
+const FUNDAMENTAL_MAX_WAIT_S: f64 = 10.0;
+
+/// The DOF that drives the oscillator: the one with the largest standard
+/// deviation `std`, unless another moving DOF (at least
+/// [`FUNDAMENTAL_MIN_RATIO`] of it) has a period (from its crossing
+/// detector) 1.3–3.5 times the largest's. Then the motion's period is
+/// that one's: a figure eight `x = a sin 2φ`, `y = b sin φ` with `a > b`
+/// repeats once per period of y, and locked on x the shared phase would
+/// run twice per period (0.8 Hz shown, 1.6 Hz learned, y not
+/// reproducible); the longest such period drives.
+fn fundamental_dof(std: &[f64], periods: &[Option<f64>], min_amplitude: f64) -> usize {
+    let top = argmax(std);
+    let Some(p_top) = periods.get(top).copied().flatten() else {
+        return top;
+    };
+    let [lo, hi] = FUNDAMENTAL_PERIOD_RATIO;
+    let mut best = top;
+    let mut best_period = p_top;
+    for (d, (&s, p)) in std.iter().zip(periods).enumerate() {
+        let Some(p) = *p else { continue };
+        let moving = s >= FUNDAMENTAL_MIN_RATIO * std[top] && s >= min_amplitude;
+        if d != top && moving && (lo * p_top..=hi * p_top).contains(&p) && p > best_period {
+            best = d;
+            best_period = p;
+        }
+    }
+    best
 }
 
 fn argmax(v: &[f64]) -> usize {
@@ -636,16 +721,29 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
     check_len("demonstration dof", config.dmp.dof, demo.dof)?;
     let mut cfg = config.clone();
     if cfg.drive == DriveSignal::LargestAmplitude {
-        let mut var = vec![0.0; demo.dof];
+        // The whole recording's spread and each DOF's period (the
+        // streaming learner's crossing detector run over it).
         let n = demo.len() as f64;
+        let mut std = vec![0.0; demo.dof];
+        let mut periods = vec![None; demo.dof];
+        let cutoff = cfg.oscillator.max_frequency;
         for d in 0..demo.dof {
             let mean: f64 = (0..demo.len()).map(|k| demo.sample(k)[d]).sum::<f64>() / n;
-            var[d] = (0..demo.len())
+            std[d] = ((0..demo.len())
                 .map(|k| (demo.sample(k)[d] - mean).powi(2))
                 .sum::<f64>()
-                / n;
+                / n)
+                .sqrt();
+            let mut boot = Bootstrap::new();
+            for k in 1..demo.len() {
+                boot.feed(demo.sample(k)[d], demo.times[k] - demo.times[k - 1], cutoff);
+                if boot.done() {
+                    break;
+                }
+            }
+            periods[d] = boot.period();
         }
-        cfg.drive = DriveSignal::Dof(argmax(&var));
+        cfg.drive = DriveSignal::Dof(fundamental_dof(&std, &periods, cfg.min_amplitude));
     }
     let mut learner = Learner::new(cfg)?;
     let mut phases = Vec::with_capacity(demo.len());

@@ -325,6 +325,11 @@ impl Bootstrap {
     pub(crate) fn done(&self) -> bool {
         self.done
     }
+
+    /// The period found (s), until an oscillator takes the seed.
+    pub(crate) fn period(&self) -> Option<f64> {
+        self.seed.map(|s| s.period)
+    }
 }
 
 impl AdaptiveOscillator {

@@ -232,3 +232,78 @@ fn learner_rejects_bad_samples_without_changing_state() {
     assert!(Learner::new(LearnerConfig::new(0, 10)).is_err());
     assert!(Learner::new(LearnerConfig::new(2, 0)).is_err());
 }
+
+/// A figure eight whose wider side is the one that repeats twice a period
+/// (`x = 0.10 sin 2ωt`, `y = 0.03 sin ωt`): the motion's period is y's, so y
+/// drives, streaming and offline, and both sides are reproduced. Locked on
+/// the wide side (the largest variance) the phase ran twice per period:
+/// 1.6 Hz learned of 0.8 Hz shown, and the narrow side, which does not
+/// repeat at 1.6 Hz, reproduced with 36 % of its amplitude as error.
+#[test]
+fn a_figure_eight_is_learned_at_its_own_period() {
+    for &(f, rate, amps) in &[
+        (0.8, 500.0, [0.10, 0.03]),
+        (0.5, 120.0, [0.08, 0.01]),
+        (1.3, 250.0, [0.05, 0.04]),
+    ] {
+        let eight = |t: f64| {
+            [
+                amps[0] * (2.0 * TAU * f * t).sin(),
+                amps[1] * (TAU * f * t).sin() + 0.2,
+                0.0,
+            ]
+        };
+        let dt = 1.0 / rate;
+        let n = (20.0 / f * rate) as usize;
+        let mut learner = Learner::new(LearnerConfig::new(3, N_KERNELS)).unwrap();
+        for k in 0..n {
+            learner.update(&eight(k as f64 * dt), dt).unwrap();
+        }
+        let label = format!("{f} Hz, amplitudes {amps:?}");
+        assert_eq!(learner.drive_dof(), Some(1), "{label}");
+        let learned = learner.frequency() / TAU;
+        assert!((learned - f).abs() / f < 0.01, "{label}: {learned} Hz");
+        let times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let positions: Vec<f64> = times.iter().flat_map(|&t| eight(t)).collect();
+        let demo = Demonstration::new(times, positions, 3).unwrap();
+        let report = learn_offline(&demo, &LearnerConfig::new(3, N_KERNELS)).unwrap();
+        assert_eq!(report.drive_dof, 1, "{label}");
+        assert!(
+            (report.frequency_hz - f).abs() / f < 0.005,
+            "{label}: {}",
+            report.frequency_hz
+        );
+        for d in 0..2 {
+            let rel = report.reconstruction_rms[d] / amps[d];
+            assert!(
+                rel < 0.03,
+                "{label}: DOF {d} reproduced within {:.1} %",
+                rel * 100.0
+            );
+        }
+    }
+}
+
+/// A circle (both sides at the motion's frequency) and the usual figure
+/// eight (the wider side once a period) keep the largest side as the drive.
+#[test]
+fn a_circle_and_a_wide_figure_eight_keep_the_largest_side() {
+    let f = 0.8;
+    let rate = 500.0;
+    let dt = 1.0 / rate;
+    type Shape = fn(f64) -> [f64; 3];
+    let shapes: [(&str, Shape, usize); 2] = [
+        ("circle", |p| [0.06 * p.cos(), 0.1 * p.sin(), 0.0], 1),
+        ("eight", |p| [0.1 * p.sin(), 0.04 * (2.0 * p).sin(), 0.0], 0),
+    ];
+    for (name, shape, drive) in shapes {
+        let mut learner = Learner::new(LearnerConfig::new(3, N_KERNELS)).unwrap();
+        for k in 0..(15.0 / f * rate) as usize {
+            learner.update(&shape(TAU * f * k as f64 * dt), dt).unwrap();
+        }
+        assert_eq!(learner.drive_dof(), Some(drive), "{name}");
+        let learned = learner.frequency() / TAU;
+        assert!((learned - f).abs() / f < 0.01, "{name}: {learned} Hz");
+        assert!(learner.ready(), "{name}");
+    }
+}
