@@ -757,6 +757,24 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
         learner.update(demo.sample(k), dt)?;
     }
     let Some(converged_at_s) = learner.converged_at() else {
+        let drive = learner.drive_dof().unwrap_or(0);
+        let n = demo.len() as f64;
+        let mean = (0..demo.len()).map(|k| demo.sample(k)[drive]).sum::<f64>() / n;
+        let std = ((0..demo.len())
+            .map(|k| (demo.sample(k)[drive] - mean).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
+        if std < learner.config().min_amplitude {
+            return Err(DmpError::Demonstration {
+                reason: format!(
+                    "nothing moved enough to learn from: the largest motion (DOF {drive}) has a \
+                     standard deviation of {std:.3e}, below min_amplitude = {:.3e} (in the \
+                     recording's units)",
+                    learner.config().min_amplitude
+                ),
+            });
+        }
         return Err(DmpError::Demonstration {
             reason: format!(
                 "the frequency did not converge in {:.1} s of demonstration (estimate {:.3} Hz); record more periods",

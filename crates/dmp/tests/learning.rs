@@ -191,6 +191,20 @@ fn offline_learning_reports_a_demonstration_too_short_to_converge() {
     let demo = Demonstration::new(times, positions, 1).unwrap();
     let err = learn_offline(&demo, &LearnerConfig::new(1, 10)).unwrap_err();
     assert!(err.to_string().contains("did not converge"), "{err}");
+    // Long enough, but too small to be motion (0.5 mm against the default
+    // 5 mm floor): said so, not "record more periods".
+    let times: Vec<f64> = (0..6000).map(|k| k as f64 * 0.002).collect();
+    let positions: Vec<f64> = times
+        .iter()
+        .flat_map(|t| [0.0005 * (TAU * 0.8 * t).sin(), 0.3])
+        .collect();
+    let demo = Demonstration::new(times, positions, 2).unwrap();
+    let err = learn_offline(&demo, &LearnerConfig::new(2, 10)).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("nothing moved enough") && msg.contains("min_amplitude"),
+        "{msg}"
+    );
 }
 
 #[test]
