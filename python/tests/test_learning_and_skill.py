@@ -164,3 +164,21 @@ def test_bad_skill_files_raise_file_error_with_the_path(tmp_path: Path) -> None:
         perimo.Skill.from_dict({"format": "perimo-skill"})
     with pytest.raises(perimo.ShapeError):
         learned_skill().labels = ["only one"]
+
+
+@pytest.mark.parametrize("seed", [3, 8])
+def test_a_figure_eight_wide_across_is_learned_at_the_persons_frequency(seed: int) -> None:
+    # The wide side (x, 0.1 m) goes back and forth twice a period, the
+    # narrow one (y) once: y carries the period and drives the oscillator,
+    # offline and streaming. (Driven by x, 1.6 Hz was learned.)
+    demo = perimo.Demonstrator("figure_eight", amplitude=(0.1, 0.03), frequency_hz=0.8, seed=seed)
+    times, positions, freqs = demo.record(20.0)
+    rep = perimo.learn_offline(times, positions)
+    assert rep.drive_dof == 1
+    assert abs(rep.frequency_hz - freqs[-1]) / freqs[-1] < 0.02
+    assert rep.reconstruction_rms[0] < 0.1 * 0.1 and rep.reconstruction_rms[1] < 0.1 * 0.03
+    learner = perimo.Learner(3, 50)
+    for k in range(1, len(times)):
+        learner.update(positions[k], times[k] - times[k - 1])
+    assert learner.drive_dof == 1
+    assert abs(learner.frequency_hz - freqs[-1]) / freqs[-1] < 0.02
