@@ -56,6 +56,17 @@ fn zero_mass_link_loads_and_negative_mass_is_refused() {
         }
         other => panic!("expected InvalidMass, got {:?}", other.err()),
     }
+    // A diagonal inertia a rounding below zero (iCub's hips: -5.42101e-20)
+    // is zero, raised to the floor; a negative one is refused.
+    let first = r#"ixx="0.011430000000000003""#;
+    assert!(lwr_text().contains(first));
+    let text = lwr_text().replacen(first, r#"ixx="-5.42101e-20""#, 1);
+    World::new(config_with_urdf(&text, "rounding-inertia.urdf")).expect("loads");
+    let text = lwr_text().replacen(first, r#"ixx="-1e-6""#, 1);
+    match World::new(config_with_urdf(&text, "negative-inertia.urdf")) {
+        Err(SimError::InvalidMass { inertia, .. }) => assert_eq!(inertia[0], -1e-6),
+        other => panic!("expected InvalidMass, got {:?}", other.err()),
+    }
 }
 
 #[test]

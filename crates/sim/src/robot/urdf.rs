@@ -36,6 +36,8 @@ const MAX_SHAPE_SIZE_M: f64 = 10.0;
 pub const MIN_LINK_MASS_KG: f64 = 0.01;
 /// Smallest principal inertia of an arm link, kg m².
 pub const MIN_LINK_INERTIA: f64 = 1.0e-5;
+/// Diagonal inertia entries down to minus this (kg m²) are rounding, read as 0.
+const INERTIA_ROUNDING: f64 = 1.0e-12;
 
 /// Names of the tool's links and joints, mounted at the flange.
 pub(crate) const FT_SENSOR: &str = "ft_sensor";
@@ -704,6 +706,13 @@ fn check_links(
             "the mass or inertia",
             &[m, i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz],
         )?;
+        // A diagonal entry a rounding below zero is zero (iCub's hips have
+        // `ixx="-5.42101e-20"`, a massless link's 0 written by a tool).
+        for d in [&mut i.ixx, &mut i.iyy, &mut i.izz] {
+            if (-INERTIA_ROUNDING..0.0).contains(d) {
+                *d = 0.0;
+            }
+        }
         if m < 0.0 || [i.ixx, i.iyy, i.izz].iter().any(|&d| d < 0.0) {
             return Err(SimError::InvalidMass {
                 link: link.name.clone(),
