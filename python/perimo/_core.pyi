@@ -1010,11 +1010,14 @@ class World:
         seed: int = 0,
         base_link: Optional[str] = None,
         flange_link: Optional[str] = None,
+        tool_mount: Optional[ArrayLike] = None,
+        package_dirs: Sequence[_Path] = ...,
     ) -> World:
         """A simulated ``robot`` on ``surface``, controlled at ``rate_hz`` Hz; keyword arguments: the
         configuration's fields. ``urdf_path`` with ``base_link`` and ``flange_link``: any serial
-        arm from its URDF, the sensor and sponge mounted at the flange, placed over the table by
-        inverse kinematics (``surface`` defaults to a flat table at its wiping centre);
+        arm from its URDF, the sensor and sponge mounted at the flange (``tool_mount`` = x y z
+        roll pitch yaw from it; ``package_dirs`` resolve ``package://`` meshes), placed over the
+        table by inverse kinematics (``surface`` defaults to a flat table at its wiping centre);
         ``urdf_path`` alone: a file with the presets' link names, placed as ``robot``.
         """
     @staticmethod

@@ -87,3 +87,27 @@ def test_bad_arm_arguments_are_named() -> None:
         perimo.run_wipe(robot=str(path), base_link=base, flange_link="no_such_link")
     with pytest.raises(perimo.PerimoError, match="does-not-exist"):
         perimo.World(urdf_path="/does-not-exist/arm.urdf", base_link="a", flange_link="b")
+
+
+def test_world_takes_the_tool_mount_an_arm_needs() -> None:
+    # Unitree's Z1: its flange frame has x along the wrist's axis; the
+    # refusal names the mount along it, and World takes it (as run_wipe).
+    z1 = ROBOTS / "z1_description/urdf/z1.urdf"
+    with pytest.raises(perimo.PerimoError, match=r"across its last joint's axis \(\+x"):
+        perimo.World(urdf_path=z1, base_link="link00", flange_link="link06")
+    w = perimo.World(
+        urdf_path=z1,
+        base_link="link00",
+        flange_link="link06",
+        tool_mount=np.array([0.007, 0.0, 0.0, 0.0, np.pi / 2, 0.0]),
+        package_dirs=[ROBOTS],
+    )
+    axis = np.asarray(w.state.tool_orientation)
+    assert np.isfinite(axis).all()
+    for _ in range(200):
+        w.step_impedance(w.state.tool_position, w.state.tool_orientation)
+    assert np.isfinite(np.asarray(w.state.q)).all()
+    with pytest.raises(perimo.InvalidParameterError, match="tool_mount"):
+        perimo.World(tool_mount=[0.0] * 6)
+    with pytest.raises(perimo.ShapeError):
+        perimo.World(urdf_path=z1, base_link="link00", flange_link="link06", tool_mount=[0.0] * 5)

@@ -498,17 +498,22 @@ impl PyWorld {
     /// over `surface` (None: a flat table at the robot's wiping centre).
     /// `control`: None (the robot's paper mode), "joint_position",
     /// "torque_impedance", or a dict as in `config`. `sponge`, `sensor`:
-    /// dicts overriding SpongeParams / SensorParams fields.
+    /// dicts overriding SpongeParams / SensorParams fields. With
+    /// `urdf_path`, `base_link` and `flange_link`: `tool_mount` (6,), the
+    /// sensor's mounting face x y z roll pitch yaw in the flange frame, and
+    /// `package_dirs` where `package://` meshes are looked up.
     #[new]
     #[pyo3(
         signature = (
             robot=String::from("kuka-lwr4"), surface=None, rate_hz=500.0, *, control=None,
             substeps=1, solver_iterations=1, initial_q=None, urdf_path=None, sponge=None,
-            sensor=None, seed=0, base_link=None, flange_link=None
+            sensor=None, seed=0, base_link=None, flange_link=None, tool_mount=None,
+            package_dirs=Vec::new()
         ),
         text_signature = "(robot='kuka-lwr4', surface=None, rate_hz=500.0, *, control=None, \
             substeps=1, solver_iterations=1, initial_q=None, urdf_path=None, sponge=None, \
-            sensor=None, seed=0, base_link=None, flange_link=None)"
+            sensor=None, seed=0, base_link=None, flange_link=None, tool_mount=None, \
+            package_dirs=[])"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -528,6 +533,8 @@ impl PyWorld {
         #[pyo3(from_py_with = crate::convert::arg::int::seed)] seed: i128,
         base_link: Option<String>,
         flange_link: Option<String>,
+        tool_mount: Option<&Bound<'_, PyAny>>,
+        package_dirs: Vec<PathBuf>,
     ) -> Result<Self> {
         let substeps: u32 = crate::convert::count(substeps, "substeps")?;
         let solver_iterations: u32 = crate::convert::count(solver_iterations, "solver_iterations")?;
@@ -547,12 +554,24 @@ impl PyWorld {
         if let Some(q) = initial_q {
             cfg.initial_q = Some(fixed::<DOF>(q, "initial_q")?);
         }
+        if tool_mount.is_some() && (base_link.is_none() || flange_link.is_none()) {
+            return Err(Error::Param(
+                "`tool_mount` goes with `urdf_path`, `base_link` and `flange_link`".into(),
+            ));
+        }
+        if !package_dirs.is_empty() && urdf_path.is_none() {
+            return Err(Error::Param("`package_dirs` goes with `urdf_path`".into()));
+        }
         match (urdf_path, base_link, flange_link) {
             (None, None, None) => {}
             // An arm from its URDF: placed by perimo-sim (the wiping centre,
             // a posture with the tool down), the table under the centre.
             (Some(path), Some(base), Some(flange)) => {
-                let spec = ArmSpec::new(path, &base, &flange);
+                let mut spec = ArmSpec::new(path, &base, &flange);
+                if let Some(m) = tool_mount {
+                    spec.tool_mount = fixed::<6>(m, "tool_mount")?;
+                }
+                spec.package_dirs = package_dirs;
                 let placed = detached(py, move || Ok(SimConfig::for_arm(spec)?))?;
                 cfg.robot = placed.robot;
                 cfg.wiping_center = placed.wiping_center;
@@ -568,7 +587,9 @@ impl PyWorld {
             }
             // A file with the presets' names: placed as `robot`.
             (Some(path), None, None) => {
-                cfg.robot = ArmSpec::new(path, "base_link", "flange").into();
+                let mut spec = ArmSpec::new(path, "base_link", "flange");
+                spec.package_dirs = package_dirs;
+                cfg.robot = spec.into();
                 cfg.wiping_center = Some(model.nominal_wiping_center());
                 cfg.initial_q.get_or_insert(model.home_configuration());
             }
@@ -578,6 +599,7 @@ impl PyWorld {
                 ));
             }
         }
+
         cfg.sponge = config_from_kwargs(&SpongeParams::default(), sponge, "sponge")?;
         cfg.sensor = config_from_kwargs(&SensorParams::default(), sensor, "sensor")?;
         cfg.seed = seed;
