@@ -465,6 +465,11 @@ impl Learner {
     }
 }
 
+/// Offline, a demonstration whose frequency estimate moved by more than this
+/// fraction over its last three periods without converging is reported as
+/// a changing pace (the simulated person drifts by 3 % over 20 s).
+const PACE_CHANGE: f64 = 0.03;
+
 /// Another DOF counts for the choice of the drive when it moves by at least
 /// this fraction of the largest one's standard deviation.
 const FUNDAMENTAL_MIN_RATIO: f64 = 0.1;
@@ -747,6 +752,7 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
     }
     let mut learner = Learner::new(cfg)?;
     let mut phases = Vec::with_capacity(demo.len());
+    let mut estimates = Vec::with_capacity(demo.len());
     for k in 0..demo.len() {
         let dt = if k == 0 {
             demo.times[1] - demo.times[0]
@@ -755,6 +761,7 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
         };
         phases.push(learner.oscillator().phase());
         learner.update(demo.sample(k), dt)?;
+        estimates.push(learner.oscillator().frequency_hz());
     }
     let Some(converged_at_s) = learner.converged_at() else {
         let drive = learner.drive_dof().unwrap_or(0);
@@ -772,6 +779,28 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
                      standard deviation of {std:.3e}, below min_amplitude = {:.3e} (in the \
                      recording's units)",
                     learner.config().min_amplitude
+                ),
+            });
+        }
+        // A pace that kept changing (the estimate followed it over the last
+        // three periods) is not helped by a longer recording.
+        let now = learner.oscillator().frequency_hz();
+        let t_end = demo.times[demo.len() - 1];
+        let window = (3.0 / now).max(2.0);
+        let then = (0..demo.len())
+            .rev()
+            .find(|&k| t_end - demo.times[k] >= window)
+            .map(|k| estimates[k]);
+        if let Some(then) = then
+            && !learner.oscillator().bootstrapping()
+            && (now - then).abs() > PACE_CHANGE * now
+        {
+            return Err(DmpError::Demonstration {
+                reason: format!(
+                    "the frequency did not converge in {:.1} s of demonstration: the pace kept \
+                     changing, from {then:.3} to {now:.3} Hz over the last {window:.1} s; \
+                     demonstrate at a steady pace",
+                    learner.time()
                 ),
             });
         }

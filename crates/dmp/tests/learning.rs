@@ -205,6 +205,21 @@ fn offline_learning_reports_a_demonstration_too_short_to_converge() {
         msg.contains("nothing moved enough") && msg.contains("min_amplitude"),
         "{msg}"
     );
+    // A person who speeds up from 0.7 to 0.9 Hz over 12 s: the pace, not
+    // the length, is the problem, and the error says so.
+    let times: Vec<f64> = (0..6250).map(|k| k as f64 * 0.002).collect();
+    let positions: Vec<f64> = times
+        .iter()
+        .map(|&t| 0.1 * (TAU * (0.7 * t + 0.2 * t * t / (2.0 * 12.0))).sin())
+        .collect();
+    let demo = Demonstration::new(times, positions, 1).unwrap();
+    let msg = learn_offline(&demo, &LearnerConfig::new(1, 10))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("did not converge") && msg.contains("steady pace"),
+        "{msg}"
+    );
 }
 
 #[test]
