@@ -20,7 +20,9 @@ pub enum DriveSignal {
     /// The DOF with the largest variance, unless another DOF that moves
     /// (at least a tenth of its standard deviation) repeats 1.3–3.5 times
     /// more slowly: then that one, whose period is the motion's (a figure
-    /// eight's wider side repeats twice per period). Offline, it is chosen
+    /// eight's wider side repeats twice per period); and a largest DOF
+    /// that never repeats (a drift) gives way to the largest moving one
+    /// that does. Offline, it is chosen
     /// from the whole recording. Streaming, the first
     /// [`LearnerConfig::drive_selection_s`] seconds only measure each DOF's
     /// variance; then the choice is made once the largest DOF's crossing
@@ -293,14 +295,24 @@ impl Learner {
         }
         let (std, periods) = (&self.std, &self.periods);
         let top = argmax(std);
-        let Some(p_top) = periods[top] else {
-            let late = self.time >= self.cfg.drive_selection_s + FUNDAMENTAL_MAX_WAIT_S;
-            return late.then_some(top);
-        };
         let others = |d: usize| {
             d != top
                 && std[d] >= FUNDAMENTAL_MIN_RATIO * std[top]
                 && std[d] >= self.cfg.min_amplitude
+        };
+        let Some(p_top) = periods[top] else {
+            // No period on the largest DOF yet: it may be slower than the
+            // others (then it comes), or not periodic at all (a drift):
+            // after as long as a slower one would take, a moving DOF that
+            // has a period drives ([`fundamental_dof`]).
+            let shortest = (0..std.len())
+                .filter(|&d| others(d))
+                .filter_map(|d| periods[d])
+                .fold(f64::INFINITY, f64::min);
+            let waited = self.time - self.cfg.drive_selection_s;
+            let late =
+                waited >= FUNDAMENTAL_MAX_WAIT_S || waited >= FUNDAMENTAL_WAIT_PERIODS * shortest;
+            return late.then(|| fundamental_dof(std, periods, self.cfg.min_amplitude));
         };
         let waiting = (0..std.len()).any(|d| others(d) && !self.boots[d].done());
         if waiting && self.time < self.cfg.drive_selection_s + FUNDAMENTAL_WAIT_PERIODS * p_top {
@@ -487,23 +499,29 @@ const FUNDAMENTAL_MAX_WAIT_S: f64 = 10.0;
 /// The DOF that drives the oscillator: the one with the largest standard
 /// deviation `std`, unless another moving DOF (at least
 /// [`FUNDAMENTAL_MIN_RATIO`] of it) has a period (from its crossing
-/// detector) 1.3–3.5 times the largest's. Then the motion's period is
+/// detector) 1.3–3.5 times the largest's, or the largest has none (it
+/// drifted, it did not repeat) and another moving DOF has one. Then the motion's period is
 /// that one's: a figure eight `x = a sin 2φ`, `y = b sin φ` with `a > b`
 /// repeats once per period of y, and locked on x the shared phase would
 /// run twice per period (0.8 Hz shown, 1.6 Hz learned, y not
 /// reproducible); the longest such period drives.
 fn fundamental_dof(std: &[f64], periods: &[Option<f64>], min_amplitude: f64) -> usize {
     let top = argmax(std);
+    let moving = |d: usize| std[d] >= FUNDAMENTAL_MIN_RATIO * std[top] && std[d] >= min_amplitude;
     let Some(p_top) = periods.get(top).copied().flatten() else {
-        return top;
+        // The largest DOF never repeated (a drift, a slow reach): the
+        // largest moving DOF that does.
+        return (0..std.len())
+            .filter(|&d| moving(d) && periods.get(d).copied().flatten().is_some())
+            .max_by(|&a, &b| std[a].total_cmp(&std[b]))
+            .unwrap_or(top);
     };
     let [lo, hi] = FUNDAMENTAL_PERIOD_RATIO;
     let mut best = top;
     let mut best_period = p_top;
-    for (d, (&s, p)) in std.iter().zip(periods).enumerate() {
+    for (d, p) in periods.iter().enumerate() {
         let Some(p) = *p else { continue };
-        let moving = s >= FUNDAMENTAL_MIN_RATIO * std[top] && s >= min_amplitude;
-        if d != top && moving && (lo * p_top..=hi * p_top).contains(&p) && p > best_period {
+        if d != top && moving(d) && (lo * p_top..=hi * p_top).contains(&p) && p > best_period {
             best = d;
             best_period = p;
         }

@@ -336,3 +336,31 @@ fn a_circle_and_a_wide_figure_eight_keep_the_largest_side() {
         assert!(learner.ready(), "{name}");
     }
 }
+
+/// A person who wipes along y while drifting 25 cm along x: x has the
+/// largest variance but never repeats; y, which does, drives (x drove
+/// before, and the demonstration never converged).
+#[test]
+fn a_drift_larger_than_the_wipe_does_not_drive() {
+    let (f, rate) = (0.8, 200.0);
+    let sample = |t: f64| [0.25 * t / 20.0, 0.05 * (TAU * f * t).sin(), 0.1];
+    let dt = 1.0 / rate;
+    let n = (20.0 * rate) as usize;
+    let mut learner = Learner::new(LearnerConfig::new(3, N_KERNELS)).unwrap();
+    for k in 0..n {
+        learner.update(&sample(k as f64 * dt), dt).unwrap();
+    }
+    assert_eq!(learner.drive_dof(), Some(1));
+    let learned = learner.frequency() / TAU;
+    assert!((learned - f).abs() / f < 0.01, "{learned} Hz");
+    let times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+    let positions: Vec<f64> = times.iter().flat_map(|&t| sample(t)).collect();
+    let demo = Demonstration::new(times, positions, 3).unwrap();
+    let report = learn_offline(&demo, &LearnerConfig::new(3, N_KERNELS)).unwrap();
+    assert_eq!(report.drive_dof, 1);
+    assert!(
+        (report.frequency_hz - f).abs() / f < 0.005,
+        "{}",
+        report.frequency_hz
+    );
+}
