@@ -733,8 +733,7 @@ impl ForceAdaptation {
                     let ydd = dmp.acceleration(j) + odd;
                     // Attributed to the phase of the command that caused
                     // the force error (`LOOP_DELAY_CYCLES`).
-                    let delay = LOOP_DELAY_CYCLES * dt;
-                    let phase = dmp.phase() - dmp.frequency() * delay;
+                    let phase = phase_before(dmp, LOOP_DELAY_CYCLES * dt);
                     ilwr.update_imitation_dof_at_phase(dmp, j, y_r, yd, ydd, phase)
                         .map_err(dmp_error)?;
                 }
@@ -799,7 +798,7 @@ impl ForceAdaptation {
                 let delay = self.filters[j].delay_s()
                     + 2.0 / (omega * (c.alpha_z * c.beta_z).sqrt())
                     + LOOP_DELAY_CYCLES * dt;
-                let phase = dmp.phase() - omega * delay;
+                let phase = phase_before(dmp, delay);
                 ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
                     .map_err(dmp_error)?;
             }
@@ -809,7 +808,7 @@ impl ForceAdaptation {
                 // kernels of the phase it was measured at. (Derived's δf
                 // already inverts the DMP's dynamics.)
                 let delay = self.filters[j].delay_s() + LOOP_DELAY_CYCLES * dt;
-                let phase = dmp.phase() - dmp.frequency() * delay;
+                let phase = phase_before(dmp, delay);
                 ilwr.update_with_error_at_phase(dmp, j, e_j, phase)
                     .map_err(dmp_error)?;
             }
@@ -886,6 +885,12 @@ fn approach_weight(method: Method, contact: bool, f: f64, f0: f64) -> f64 {
 /// CB-i and ARMAR-III alike; Direct and Derived over 36 scenarios at
 /// 100 Hz: at most 0.34 → 0.31 N (issue 17).
 const LOOP_DELAY_CYCLES: f64 = 1.5;
+
+/// The DMP's phase `delay_s` seconds ago, at its current frequency: where a
+/// law attributes what it learns (its filters' and the loop's delays).
+fn phase_before(dmp: &PeriodicDmp, delay_s: f64) -> f64 {
+    dmp.phase() - dmp.frequency() * delay_s
+}
 
 /// Direct and Derived approach into the contact until the force is within
 /// this fraction of `F_0` (the rest is the law's: at `k_i e_f` the last

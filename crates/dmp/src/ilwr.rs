@@ -270,8 +270,7 @@ impl Ilwr {
     ) -> Result<()> {
         finite("phase", phase)?;
         let f_targ = self.imitation_target(dmp, dof, y, yd, ydd)?;
-        self.activations_at(dmp, phase);
-        self.apply_at(dmp, dof, Target::Imitation(f_targ), false);
+        self.update_dof_at(dmp, dof, Target::Imitation(f_targ), phase);
         Ok(())
     }
 
@@ -290,8 +289,7 @@ impl Ilwr {
         self.check_dof(dmp, dof)?;
         finite("e", e)?;
         finite("phase", phase)?;
-        self.activations_at(dmp, phase);
-        self.apply_at(dmp, dof, Target::Error(e), false);
+        self.update_dof_at(dmp, dof, Target::Error(e), phase);
         Ok(())
     }
 
@@ -308,6 +306,12 @@ impl Ilwr {
 
     fn update_dof(&mut self, dmp: &mut PeriodicDmp, d: usize, target: Target) {
         self.apply_at(dmp, d, target, true);
+    }
+
+    /// [`Self::update_dof`] with the activations at `phase`.
+    fn update_dof_at(&mut self, dmp: &mut PeriodicDmp, d: usize, target: Target, phase: f64) {
+        self.activations_at(dmp, phase);
+        self.apply_at(dmp, d, target, false);
     }
 
     /// Eqs. (13)–(14) for DOF `d`, with the activations at the DMP's current

@@ -295,11 +295,7 @@ impl Learner {
         }
         let (std, periods) = (&self.std, &self.periods);
         let top = argmax(std);
-        let others = |d: usize| {
-            d != top
-                && std[d] >= FUNDAMENTAL_MIN_RATIO * std[top]
-                && std[d] >= self.cfg.min_amplitude
-        };
+        let others = |d: usize| d != top && moving(std, top, d, self.cfg.min_amplitude);
         let Some(p_top) = periods[top] else {
             // No period on the largest DOF yet: it may be slower than the
             // others (then it comes), or not periodic at all (a drift):
@@ -505,9 +501,27 @@ const FUNDAMENTAL_MAX_WAIT_S: f64 = 10.0;
 /// repeats once per period of y, and locked on x the shared phase would
 /// run twice per period (0.8 Hz shown, 1.6 Hz learned, y not
 /// reproducible); the longest such period drives.
+/// DOF `d` moves enough to count for the drive choice: at least
+/// [`FUNDAMENTAL_MIN_RATIO`] of the largest DOF `top`'s standard deviation,
+/// and at least `min_amplitude`.
+fn moving(std: &[f64], top: usize, d: usize, min_amplitude: f64) -> bool {
+    std[d] >= FUNDAMENTAL_MIN_RATIO * std[top] && std[d] >= min_amplitude
+}
+
+/// The standard deviation of DOF `d` over the whole recording.
+fn dof_std(demo: &Demonstration, d: usize) -> f64 {
+    let n = demo.len() as f64;
+    let mean = (0..demo.len()).map(|k| demo.sample(k)[d]).sum::<f64>() / n;
+    let var = (0..demo.len())
+        .map(|k| (demo.sample(k)[d] - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    var.sqrt()
+}
+
 fn fundamental_dof(std: &[f64], periods: &[Option<f64>], min_amplitude: f64) -> usize {
     let top = argmax(std);
-    let moving = |d: usize| std[d] >= FUNDAMENTAL_MIN_RATIO * std[top] && std[d] >= min_amplitude;
+    let moving = |d: usize| moving(std, top, d, min_amplitude);
     let Some(p_top) = periods.get(top).copied().flatten() else {
         // The largest DOF never repeated (a drift, a slow reach): the
         // largest moving DOF that does.
@@ -746,17 +760,8 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
     if cfg.drive == DriveSignal::LargestAmplitude {
         // The whole recording's spread and each DOF's period (the
         // streaming learner's crossing detector run over it).
-        let n = demo.len() as f64;
-        let mut std = vec![0.0; demo.dof];
-        let mut periods = vec![None; demo.dof];
         let cutoff = cfg.oscillator.max_frequency;
-        for d in 0..demo.dof {
-            let mean: f64 = (0..demo.len()).map(|k| demo.sample(k)[d]).sum::<f64>() / n;
-            std[d] = ((0..demo.len())
-                .map(|k| (demo.sample(k)[d] - mean).powi(2))
-                .sum::<f64>()
-                / n)
-                .sqrt();
+        let period = |d: usize| {
             let mut boot = Bootstrap::new();
             for k in 1..demo.len() {
                 boot.feed(demo.sample(k)[d], demo.times[k] - demo.times[k - 1], cutoff);
@@ -764,8 +769,10 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
                     break;
                 }
             }
-            periods[d] = boot.period();
-        }
+            boot.period()
+        };
+        let std: Vec<f64> = (0..demo.dof).map(|d| dof_std(demo, d)).collect();
+        let periods: Vec<Option<f64>> = (0..demo.dof).map(period).collect();
         cfg.drive = DriveSignal::Dof(fundamental_dof(&std, &periods, cfg.min_amplitude));
     }
     let mut learner = Learner::new(cfg)?;
@@ -783,13 +790,7 @@ pub fn learn_offline(demo: &Demonstration, config: &LearnerConfig) -> Result<Lea
     }
     let Some(converged_at_s) = learner.converged_at() else {
         let drive = learner.drive_dof().unwrap_or(0);
-        let n = demo.len() as f64;
-        let mean = (0..demo.len()).map(|k| demo.sample(k)[drive]).sum::<f64>() / n;
-        let std = ((0..demo.len())
-            .map(|k| (demo.sample(k)[drive] - mean).powi(2))
-            .sum::<f64>()
-            / n)
-            .sqrt();
+        let std = dof_std(demo, drive);
         if std < learner.config().min_amplitude {
             return Err(DmpError::Demonstration {
                 reason: format!(

@@ -304,28 +304,20 @@ fn tool_axis_hint(arm: &Arm) -> String {
         1.0
     };
     let a = axis * outward;
-    let (name, mount) = if a.x.abs() >= a.y.abs() {
-        (
-            "x",
-            format!(
-                "0 0 0 0 {:.4} 0",
-                std::f64::consts::FRAC_PI_2 * a.x.signum()
-            ),
-        )
+    let (k, name) = if a.x.abs() >= a.y.abs() {
+        (0, "x")
     } else {
-        (
-            "y",
-            format!(
-                "0 0 0 {:.4} 0 0",
-                -std::f64::consts::FRAC_PI_2 * a.y.signum()
-            ),
-        )
+        (1, "y")
     };
-    let sign = if a[if name == "x" { 0 } else { 1 }] > 0.0 {
-        "+"
+    let s = a[k].signum();
+    let turn = std::f64::consts::FRAC_PI_2 * s;
+    // A pitch turns z onto ±x, a roll onto ∓y.
+    let mount = if k == 0 {
+        format!("0 0 0 0 {turn:.4} 0")
     } else {
-        "-"
+        format!("0 0 0 {:.4} 0 0", -turn)
     };
+    let sign = if s > 0.0 { "+" } else { "-" };
     format!(
         "; the tool is mounted along the flange's z, across its last joint's axis ({sign}{name} of \
          the flange frame): --tool-mount \"{mount}\" (tool_mount = [{}]) mounts it along that \
