@@ -123,10 +123,29 @@ fn exp_formula(x: f64) -> f64 {
 pub(crate) unsafe fn exp_chunk_in_range_avx2(x: [f64; LANES]) -> [f64; LANES] {
     use std::arch::x86_64::*;
     let mut y = [0.0; LANES];
-    // SAFETY: AVX2 is available (the caller's promise); the loads and the
-    // store are of `[f64; 4]`s, exactly 32 bytes each, unaligned access.
+    // SAFETY: `x` and `y` are 4 `f64`s, 32 bytes; AVX2 is the caller's promise.
     unsafe {
-        let x = _mm256_loadu_pd(x.as_ptr());
+        _mm256_storeu_pd(
+            y.as_mut_ptr(),
+            exp_in_range_m256(_mm256_loadu_pd(x.as_ptr())),
+        )
+    };
+    y
+}
+
+/// [`exp_chunk_in_range_avx2`] on a register, for callers that keep their
+/// lanes in registers (the kernels' window).
+///
+/// # Safety
+/// The processor must support AVX2; the caller checks it at run time.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) unsafe fn exp_in_range_m256(
+    x: std::arch::x86_64::__m256d,
+) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    // SAFETY: register arithmetic only; AVX2 is the caller's promise.
+    unsafe {
         let c = |i: usize| _mm256_set1_pd(C[i]);
         let t = _mm256_add_pd(
             _mm256_mul_pd(x, _mm256_set1_pd(LOG2E)),
@@ -161,9 +180,8 @@ pub(crate) unsafe fn exp_chunk_in_range_avx2(x: [f64; LANES]) -> [f64; LANES] {
             k,
             _mm256_set1_epi64x(1023),
         )));
-        _mm256_storeu_pd(y.as_mut_ptr(), _mm256_mul_pd(p, scale));
+        _mm256_mul_pd(p, scale)
     }
-    y
 }
 
 /// `e^x` of one value through the chunk formula (the other lanes idle).

@@ -20,6 +20,11 @@ pub struct Kernels {
     /// (see [`Kernels::activations`]); `None` for unequal widths or when the
     /// window would hold (nearly) every kernel.
     window: Option<usize>,
+    /// With a window: `cos c_i`, `sin c_i` for `i` in `0 .. N + MAX_WINDOW`,
+    /// index `i mod N`, so that any window's centres are contiguous (empty
+    /// without a window).
+    cos_wrapped: Vec<f64>,
+    sin_wrapped: Vec<f64>,
     /// Whether this processor has AVX2: then the evaluation runs in code
     /// compiled for it, with the same result.
     avx2: bool,
@@ -77,6 +82,13 @@ impl Kernels {
             })
             .unzip();
         let window = Self::window_half_width(&widths);
+        let wrapped = |v: &Vec<f64>| -> Vec<f64> {
+            match window {
+                Some(_) => (0..n + MAX_WINDOW).map(|i| v[i % n]).collect(),
+                None => Vec::new(),
+            }
+        };
+        let (cos_wrapped, sin_wrapped) = (wrapped(&cos_c), wrapped(&sin_c));
         #[cfg(target_arch = "x86_64")]
         let avx2 = std::arch::is_x86_feature_detected!("avx2");
         #[cfg(not(target_arch = "x86_64"))]
@@ -87,6 +99,8 @@ impl Kernels {
             cos_c,
             sin_c,
             window,
+            cos_wrapped,
+            sin_wrapped,
             avx2,
             poly_sincos,
         })
@@ -202,8 +216,10 @@ impl Kernels {
     }
 
     /// [`Kernels::evaluate`] compiled for AVX2, with the exponentials in
-    /// 256-bit instructions (`exp_chunk_in_range_avx2`): bit for bit the
-    /// result of the portable code (same operations, no fused multiply-add).
+    /// 256-bit instructions (`exp_chunk_in_range_avx2`), and a window's
+    /// exponents, maximum and cut-off too
+    /// ([`Kernels::window_activations_avx2`]): bit for bit the result of the
+    /// portable code (same operations, no fused multiply-add).
     ///
     /// # Safety
     /// The processor must support AVX2.
@@ -244,10 +260,32 @@ impl Kernels {
                 f64::NAN
             };
             if p.is_finite() {
+                #[cfg(target_arch = "x86_64")]
+                if AVX2 {
+                    // SAFETY: AVX2 is true only in code reached from
+                    // `Kernels::evaluate_avx2`, called only where AVX2 was detected.
+                    return unsafe { self.window_activations_avx2(p, s, c, k, out, runs) };
+                }
                 return self.window_activations::<AVX2>(p, s, c, k, out, runs);
             }
         }
         self.all_activations::<AVX2>(s, c, out, runs)
+    }
+
+    /// The window of the phase `p` in `[0, 2π)`: its first kernel `start`,
+    /// `K` before (mod `N`) the kernel nearest to the phase, `floor(p N / 2π
+    /// + 1/2)` with `N` taken as 0 (no integer division: `K < N`); its length
+    /// `2K + 1`; and how many of its kernels come before the wrap, `start ..
+    /// start + first`, then `0 .. len − first`.
+    #[inline(always)]
+    fn window_span(&self, p: f64, k: usize) -> (usize, usize, usize) {
+        let n = self.len();
+        let len = 2 * k + 1;
+        let nearest = (p * (n as f64 / TAU) + 0.5) as usize; // 0 ..= N
+        let nearest = if nearest >= n { nearest - n } else { nearest };
+        let start = nearest + n - k; // N − K .. 2N − K
+        let start = if start >= n { start - n } else { start };
+        (start, len, len.min(n - start))
     }
 
     /// Equal widths: only the `2K + 1` kernels around the nearest one.
@@ -261,12 +299,7 @@ impl Kernels {
         out: &mut [f64],
         runs: Option<&mut Vec<(usize, usize)>>,
     ) -> f64 {
-        let n = self.len();
-        let len = 2 * k + 1;
-        // Nearest centre: floor(p N / 2π + 1/2) (p ≥ 0), N taken as 0.
-        let nearest = ((p * (n as f64 / TAU) + 0.5) as usize) % n;
-        let start = (nearest + n - k) % n;
-        let first = len.min(n - start); // start .. start + first, then 0 .. len - first
+        let (start, len, first) = self.window_span(p, k);
         // The window's exponents in order, in one or two contiguous pieces,
         // padded to whole chunks with −∞ (below any cut-off).
         let len4 = len.div_ceil(LANES) * LANES;
@@ -303,6 +336,118 @@ impl Kernels {
             let g = live_chunk::<AVX2>(xs, cut, &mut sums, None).unwrap_or([0.0; LANES]);
             chunk.copy_from_slice(&g);
         }
+        Self::place_window(&x[..len], start, first, out, runs);
+        (sums[0] + sums[1]) + (sums[2] + sums[3])
+    }
+
+    /// [`Kernels::window_activations`] with the window's exponents, their
+    /// maximum, the cut-off and the exponentials in 256-bit registers, from
+    /// the wrapped centres (one contiguous piece): the same IEEE operations
+    /// per lane in the same order, so bit for bit the same result (tested).
+    /// A cut-off beyond the vectorised `exp`'s range (widths far from any
+    /// realistic one) takes the portable window instead.
+    ///
+    /// # Safety
+    /// The processor must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn window_activations_avx2(
+        &self,
+        p: f64,
+        s: f64,
+        c: f64,
+        k: usize,
+        out: &mut [f64],
+        runs: Option<&mut Vec<(usize, usize)>>,
+    ) -> f64 {
+        use std::arch::x86_64::*;
+        let (start, len, first) = self.window_span(p, k);
+        let len4 = len.div_ceil(LANES) * LANES; // ≤ MAX_WINDOW
+        // `start < N` and `len4 ≤ MAX_WINDOW`: inside the wrapped tables.
+        let cw = &self.cos_wrapped[start..start + len4];
+        let sw = &self.sin_wrapped[start..start + len4];
+        let mut x = [0.0; MAX_WINDOW];
+        let top;
+        // SAFETY: every load and store is of 4 lanes at `j < len4` (a
+        // multiple of 4) in `cw`, `sw` (`len4` long) or `x` (`MAX_WINDOW ≥
+        // len4`); AVX2 is the caller's promise.
+        unsafe {
+            let (hv, cv, sv) = (
+                _mm256_set1_pd(self.widths[0]),
+                _mm256_set1_pd(c),
+                _mm256_set1_pd(s),
+            );
+            let (one, neg_inf) = (_mm256_set1_pd(1.0), _mm256_set1_pd(f64::NEG_INFINITY));
+            let lane = _mm256_setr_pd(0.0, 1.0, 2.0, 3.0);
+            let lenv = _mm256_set1_pd(len as f64);
+            let mut tops = neg_inf;
+            let mut j = 0;
+            while j < len4 {
+                let cc = _mm256_loadu_pd(cw.as_ptr().add(j));
+                let sc = _mm256_loadu_pd(sw.as_ptr().add(j));
+                // h (c cos c_i + s sin c_i − 1), as the portable window.
+                let e = _mm256_mul_pd(
+                    hv,
+                    _mm256_sub_pd(
+                        _mm256_add_pd(_mm256_mul_pd(cv, cc), _mm256_mul_pd(sv, sc)),
+                        one,
+                    ),
+                );
+                // Lanes past the window: −∞ (below any cut-off).
+                let past = _mm256_cmp_pd::<_CMP_GE_OQ>(
+                    _mm256_add_pd(lane, _mm256_set1_pd(j as f64)),
+                    lenv,
+                );
+                let e = _mm256_blendv_pd(e, neg_inf, past);
+                // `e > top ? e : top` per lane, as the portable window.
+                tops = _mm256_max_pd(e, tops);
+                _mm256_storeu_pd(x.as_mut_ptr().add(j), e);
+                j += LANES;
+            }
+            let mut t = [0.0; LANES];
+            _mm256_storeu_pd(t.as_mut_ptr(), tops);
+            top = t[0].max(t[1]).max(t[2].max(t[3]));
+        }
+        let cut = top - Self::NEGLIGIBLE_LOG;
+        if !(cut >= EXP_LO && cut + Self::NEGLIGIBLE_LOG <= EXP_HI) {
+            return self.window_activations::<true>(p, s, c, k, out, runs);
+        }
+        let mut sum = [0.0; LANES];
+        // SAFETY: as above.
+        unsafe {
+            let cutv = _mm256_set1_pd(cut);
+            let mut sums = _mm256_setzero_pd();
+            let mut j = 0;
+            while j < len4 {
+                let e = _mm256_loadu_pd(x.as_ptr().add(j));
+                // Live lanes (`x ≥ cut`; the exponents are finite here): the
+                // others are evaluated at 0 and written and summed as +0,
+                // which leaves the sums as the portable window's.
+                let live = _mm256_cmp_pd::<_CMP_GE_OQ>(e, cutv);
+                let g = _mm256_and_pd(crate::exp::exp_in_range_m256(_mm256_and_pd(e, live)), live);
+                sums = _mm256_add_pd(sums, g);
+                _mm256_storeu_pd(x.as_mut_ptr().add(j), g);
+                j += LANES;
+            }
+            _mm256_storeu_pd(sum.as_mut_ptr(), sums);
+        }
+        Self::place_window(&x[..len], start, first, out, runs);
+        (sum[0] + sum[1]) + (sum[2] + sum[3])
+    }
+
+    /// Writes the window's activations `g` (kernels `start ..`, wrapping
+    /// after `first`) into `out`, zeroing what the previous call left
+    /// outside it (its `runs`, or all of `out` without them), and records
+    /// the window as the new runs.
+    #[inline(always)]
+    fn place_window(
+        g: &[f64],
+        start: usize,
+        first: usize,
+        out: &mut [f64],
+        runs: Option<&mut Vec<(usize, usize)>>,
+    ) {
+        let len = g.len();
         match runs.as_deref() {
             // `out` is what the previous call left (the caller's promise):
             // zero outside its runs.
@@ -313,8 +458,8 @@ impl Kernels {
             }
             None => out.fill(0.0),
         }
-        out[start..start + first].copy_from_slice(&x[..first]);
-        out[..len - first].copy_from_slice(&x[first..len]);
+        out[start..start + first].copy_from_slice(&g[..first]);
+        out[..len - first].copy_from_slice(&g[first..len]);
         if let Some(r) = runs {
             r.clear();
             r.push((start, start + first));
@@ -322,7 +467,6 @@ impl Kernels {
                 r.push((0, len - first));
             }
         }
-        (sums[0] + sums[1]) + (sums[2] + sums[3])
     }
 
     /// Any widths: every exponent, then the exponentials of the chunks of 4
@@ -516,6 +660,53 @@ mod tests {
         }
         // A NaN phase still gives NaN, not silently 0.
         assert!(k.activations(f64::NAN, &mut out).is_nan());
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_window_is_bit_for_bit_the_portable_one() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return; // nothing to compare on this processor
+        }
+        let mut windows = 0;
+        // Small N with narrow kernels put the window's padding lanes on
+        // kernels beside the nearest one again (N = 2K + 2, 2K + 3).
+        let ns = (4..=14).chain([25, 50, 51, 100, 257]);
+        for n in ns {
+            let widths = [
+                1.0,
+                10.0,
+                30.0,
+                100.0,
+                300.0,
+                2.5 * n as f64,
+                40.0 * n as f64,
+                1e4,
+                1e6,
+            ];
+            for width in widths {
+                let k = Kernels::new(n, width).unwrap();
+                windows += usize::from(k.window.is_some());
+                let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+                let (mut ra, mut rb) = (
+                    Vec::with_capacity(k.chunks() + 1),
+                    Vec::with_capacity(k.chunks() + 1),
+                );
+                for step in 0..1500 {
+                    // Three periods and a little beside them.
+                    let phi = -0.5 + (3.0 * TAU + 1.0) * f64::from(step) / 1500.0;
+                    let (s, c) = crate::trig::sin_cos(phi);
+                    let sa = k.evaluate::<false>(phi, s, c, &mut a, Some(&mut ra));
+                    // SAFETY: AVX2 was detected above.
+                    let sb = unsafe { k.evaluate_avx2(phi, s, c, &mut b, Some(&mut rb)) };
+                    assert_eq!(sa.to_bits(), sb.to_bits(), "sum, n {n}, h {width}, {phi}");
+                    assert_eq!(ra, rb, "runs, n {n}, h {width}, {phi}");
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&a), bits(&b), "n {n}, h {width}, {phi}");
+                }
+            }
+        }
+        assert!(windows >= 40, "{windows} configurations with a window");
     }
 
     #[test]
