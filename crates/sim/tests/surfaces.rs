@@ -16,11 +16,18 @@ use perimo_sim::{Command, ImpedanceCommand, RobotModel, Surface, World};
 /// step is in contact and the true contact force is within ±1 N of 6 N,
 /// and within 0.2 N on average.
 fn wipe_and_check(robot: RobotModel, surface: Surface) {
+    wipe_and_check_from(robot, surface.clone(), surface);
+}
+
+/// [`wipe_and_check`] in a world built on `start` whose surface is then set
+/// to `surface` before the first step.
+fn wipe_and_check_from(robot: RobotModel, start: Surface, surface: Surface) {
     let rate = 500.0;
     let mut config = impedance_config(robot);
     config.rate_hz = rate;
-    config.surface = surface.clone();
+    config.surface = start;
     let mut world = World::new(config).expect("world");
+    world.set_surface(surface.clone()).expect("surface");
     let s0 = *world.state();
     let mut cmd = ImpedanceCommand::hold(s0.tool_position, s0.tool_orientation);
     cmd.stiffness[2] = 0.0;
@@ -97,6 +104,33 @@ fn large_spheres_and_cylinders_on_every_arm() {
                 top_height: c[2],
             },
         );
+    }
+}
+
+/// A large sphere or cylinder set on a world built on a slab clips the
+/// arm's contacts to its square as one built on it: the arm's links carry
+/// the footprint hook only while a surface has a footprint (without it a
+/// 10 m sphere reaches under the LWR-4's base), and a slab set after a
+/// sphere drops it again.
+#[test]
+fn a_surface_set_later_clips_the_arm_s_contacts_as_one_built_on() {
+    for robot in RobotModel::ALL {
+        let c = robot.nominal_wiping_center();
+        let flat = Surface::Flat { height: c[2] };
+        let sphere = Surface::Sphere {
+            radius: 10.0,
+            center: [c[0], c[1]],
+            top_height: c[2],
+        };
+        let cylinder = Surface::Cylinder {
+            radius: 10.0,
+            axis_yaw_rad: 0.0,
+            center: [c[0], c[1]],
+            top_height: c[2],
+        };
+        wipe_and_check_from(robot, flat.clone(), sphere.clone());
+        wipe_and_check_from(robot, Surface::None, cylinder);
+        wipe_and_check_from(robot, sphere, flat);
     }
 }
 

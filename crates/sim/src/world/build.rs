@@ -4,7 +4,7 @@
 use super::footprint::Footprint;
 use super::*;
 use crate::robot::urdf::{PreparedArm, SPONGE, fold_off_chain};
-use rapier3d::prelude::{Group, InteractionGroups, InteractionTestMode};
+use rapier3d::prelude::{ActiveHooks, Collider, Group, InteractionGroups, InteractionTestMode};
 
 /// The arm's handles in the physics world.
 pub(super) struct ArmHandles {
@@ -118,19 +118,22 @@ pub(super) fn load_arm(
         .ok_or_else(|| SimError::MalformedChain {
             reason: "link `sponge` has no collision shape".into(),
         })?;
-    // The arm's links, all but the sponge, carry the footprint hook, so that
-    // their contacts with a sphere or a cylinder count only inside the
-    // surface's square (footprint.rs). The sponge's pair stays without
-    // hooks: rapier recycles the contacts only of pairs without them, and
-    // the sponge's contact on a curved surface is as before.
+    // The arm's links, all but the sponge, carry the footprint hook while
+    // the surface is a sphere or a cylinder (`World::set_footprint_hooks`).
     //
     // The sponge never touches the arm: rapier's multibody self-contact
     // filter let a Panda's finger boxes, which reach past its link 8,
     // push on the sponge mounted there. The arm's colliders are in group
     // 1, the sponge in group 2, and neither filters the other.
+    //
+    // Nor does the arm touch itself: its links are one multibody, whose
+    // self-contacts rapier filters out in the narrow phase at every step.
+    // Leaving group 1 out of the arm's own filter keeps those pairs (15 on
+    // the LWR-4, every pair of links whose boxes overlap) out of the broad
+    // phase altogether, which never creates a pair the groups would drop.
     let arm_groups = InteractionGroups::new(
         Group::GROUP_1,
-        Group::ALL.difference(Group::GROUP_2),
+        Group::ALL.difference(Group::GROUP_1 | Group::GROUP_2),
         InteractionTestMode::And,
     );
     let sponge_groups = InteractionGroups::new(
@@ -143,7 +146,6 @@ pub(super) fn load_arm(
             if c.handle == sponge_collider {
                 co.set_collision_groups(sponge_groups);
             } else {
-                co.set_active_hooks(Footprint::HOOKS);
                 co.set_collision_groups(arm_groups);
             }
         }
@@ -362,9 +364,44 @@ impl World {
                 colliders.push(slab(Isometry3::translation(cx, cy, 0.0), hx, hx));
             }
         }
-        if colliders.is_empty() {
-            return;
+        if !colliders.is_empty() {
+            self.insert_surface_body(surface, colliders, moving, clip);
         }
+        self.set_footprint_hooks();
+    }
+
+    /// The arm's link colliders (group 1: all but the sponge) carry the
+    /// footprint hook exactly while a surface collider has a footprint, so
+    /// that their contacts with a sphere or a cylinder count only inside the
+    /// surface's square (footprint.rs). Without one (the slabs: flat, tilted,
+    /// step, moving) the hook would change nothing, and rapier recycles the
+    /// contacts only of pairs without hooks: the LWR-4's links near a tilted
+    /// table then cost 4 % less of a step. The sponge's pair never has one,
+    /// so its contact on a curved surface is as before.
+    fn set_footprint_hooks(&mut self) {
+        let hooks = if self.footprints.is_empty() {
+            ActiveHooks::empty()
+        } else {
+            Footprint::HOOKS
+        };
+        for (_, co) in self.physics.colliders.iter_mut() {
+            if co.collision_groups().memberships == Group::GROUP_1 && co.active_hooks() != hooks {
+                co.set_active_hooks(hooks);
+            }
+        }
+    }
+
+    /// The body of `surface` (fixed, or kinematic when `moving`) with its
+    /// `colliders`, each clipped to the square footprint `clip` if given.
+    fn insert_surface_body(
+        &mut self,
+        surface: &Surface,
+        colliders: Vec<Collider>,
+        moving: bool,
+        clip: Option<([f64; 2], [f64; 2])>,
+    ) {
+        let ht = SLAB_HALF_THICKNESS;
+        let hx = SLAB_HALF_EXTENT as f32;
         let body = if moving {
             let z = surface.moving_height(self.time) - ht;
             RigidBodyBuilder::kinematic_position_based()

@@ -13,11 +13,12 @@
 //! sponge) and this hook drops the solver contacts outside the footprint.
 //!
 //! The hook flag is on the arm's link colliders, not on the surface's nor
-//! the sponge's: rapier recycles a pair's contacts between full updates
-//! only when no hook is involved, and the sponge's contact keeps that (a
-//! flag on the sphere made every step a full update and changed the
-//! checked-in metrics of a `curved:0.5` run by ~0.5 %). The sponge wipes
-//! at the centre of the square, so it is not clipped.
+//! the sponge's, and only while a surface has a footprint: rapier recycles
+//! a pair's contacts between full updates only when no hook is involved,
+//! and the sponge's contact keeps that (a flag on the sphere made every
+//! step a full update and changed the checked-in metrics of a `curved:0.5`
+//! run by ~0.5 %), as do the arm's links over a slab. The sponge wipes at
+//! the centre of the square, so it is not clipped.
 
 use rapier3d::prelude::{ActiveHooks, ColliderHandle, ContactModificationContext, PhysicsHooks};
 
