@@ -273,10 +273,10 @@ impl Kernels {
     }
 
     /// The window of the phase `p` in `[0, 2π)`: its first kernel `start`,
-    /// `K` before (mod `N`) the kernel nearest to the phase, `floor(p N / 2π
-    /// + 1/2)` with `N` taken as 0 (no integer division: `K < N`); its length
-    /// `2K + 1`; and how many of its kernels come before the wrap, `start ..
-    /// start + first`, then `0 .. len − first`.
+    /// `K` before (mod `N`) the kernel nearest to the phase, which is
+    /// `floor(p N / 2π + 1/2)` with `N` taken as 0 (no integer division:
+    /// `K < N`); its length `2K + 1`; and how many of its kernels come before
+    /// the wrap: `start .. start + first`, then `0 .. len − first`.
     #[inline(always)]
     fn window_span(&self, p: f64, k: usize) -> (usize, usize, usize) {
         let n = self.len();
