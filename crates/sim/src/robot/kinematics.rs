@@ -161,23 +161,66 @@ impl ArmKinematics {
     /// 0–2 linear velocity, rows 3–5 angular velocity, one column per joint
     /// (zero beyond [`Self::dof`]).
     pub fn jacobian(&self, q: &[f64; MAX_DOF], out: &mut SMatrix<f64, 6, MAX_DOF>) {
+        self.frames_and_jacobian(q, out);
+    }
+
+    /// [`Self::frames`] and [`Self::jacobian`] from one pass along the
+    /// chain, each bit for bit as on its own.
+    pub(crate) fn frames_and_jacobian(
+        &self,
+        q: &[f64; MAX_DOF],
+        out: &mut SMatrix<f64, 6, MAX_DOF>,
+    ) -> ToolFrames {
         let mut axes = [Vector3::zeros(); MAX_DOF];
         let mut origins = [Vector3::zeros(); MAX_DOF];
         let mut t = Isometry3::identity();
         for (i, (j, &qi)) in self.joints[..self.dof].iter().zip(q).enumerate() {
+            // `t * origin * rotation`, as `frames`, with the joint's axis
+            // and origin taken between the two.
             t *= j.origin;
             axes[i] = t.rotation * j.axis.into_inner();
             origins[i] = t.translation.vector;
             t *= UnitQuaternion::from_axis_angle(&j.axis, qi);
         }
-        let tip = (t * self.last_to_ft * self.ft_sensor_to_tool_tip())
-            .translation
-            .vector;
+        let ft = t * self.last_to_ft;
+        let frames = ToolFrames {
+            last_link: t,
+            ft_sensor: ft,
+            tool_tip: ft * self.ft_sensor_to_tool_tip(),
+        };
+        let tip = frames.tool_tip.translation.vector;
         out.fill(0.0);
         for i in 0..self.dof {
             let lin = axes[i].cross(&(tip - origins[i]));
             let col = Matrix6x1::new(lin.x, lin.y, lin.z, axes[i].x, axes[i].y, axes[i].z);
             out.set_column(i, &col);
+        }
+        frames
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::RobotModel;
+
+    #[test]
+    fn the_one_pass_gives_the_frames_bit_for_bit() {
+        let bits = |t: &Isometry3<f64>| {
+            let (v, r) = (t.translation.vector, t.rotation.coords);
+            [v.x, v.y, v.z, r.x, r.y, r.z, r.w].map(f64::to_bits)
+        };
+        for robot in RobotModel::ALL {
+            let k = ArmKinematics::from_urdf_file(&robot.urdf_path()).expect("URDF");
+            for i in 0..200 {
+                let q = std::array::from_fn(|j| ((i * 7 + j * 13) % 37) as f64 * 0.17 - 3.0);
+                let mut j1 = SMatrix::zeros();
+                let both = k.frames_and_jacobian(&q, &mut j1);
+                let alone = k.frames(&q);
+                assert_eq!(bits(&both.last_link), bits(&alone.last_link), "{robot}");
+                assert_eq!(bits(&both.ft_sensor), bits(&alone.ft_sensor), "{robot}");
+                assert_eq!(bits(&both.tool_tip), bits(&alone.tool_tip), "{robot}");
+            }
         }
     }
 }

@@ -19,7 +19,7 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot, urdf_rs}
 
 use crate::config::{ControlMode, SimConfig, finite};
 use crate::error::SimError;
-use crate::robot::{Arm, ArmKinematics, MAX_DOF, Placement, Robot};
+use crate::robot::{Arm, ArmKinematics, MAX_DOF, Placement, Robot, ToolFrames};
 use crate::surface::{SLAB_HALF_EXTENT, SLAB_HALF_THICKNESS, Surface};
 
 mod build;
@@ -157,6 +157,10 @@ pub struct World {
     sensor_rng: StdRng,
     sensor_filtered: Vector6<f64>,
     sensor_primed: bool,
+    /// The tool frames and the Jacobian of [`Self::kinematics_at`], for the
+    /// joint angles (bits) they were computed at.
+    kin_q: [u64; MAX_DOF],
+    kin_frames: ToolFrames,
     jacobian: SMatrix<f64, 6, MAX_DOF>,
     state: RobotState,
     time: f64,
@@ -212,6 +216,7 @@ impl World {
         config.validate()?;
         let arm = Arm::load(&config.robot)?;
         let kin = arm.kinematics().clone();
+        let kin_frames0 = kin.frames(&[0.0; MAX_DOF]);
         let (center, home) = match &config.robot {
             Robot::Preset(m) => (
                 config.wiping_center.unwrap_or(m.nominal_wiping_center()),
@@ -263,6 +268,8 @@ impl World {
             sensor_rng: StdRng::seed_from_u64(config.seed),
             sensor_filtered: Vector6::zeros(),
             sensor_primed: false,
+            kin_q: [f64::NAN.to_bits(); MAX_DOF],
+            kin_frames: kin_frames0,
             jacobian: SMatrix::zeros(),
             state: RobotState::default(),
             time: 0.0,

@@ -84,6 +84,19 @@ impl World {
         (q, qd, s, sd)
     }
 
+    /// The tool frames at the joint angles `q`, and their Jacobian in
+    /// `self.jacobian`: computed once per configuration, so that the law of
+    /// a step reuses what the measurement of the step before computed at the
+    /// same angles (bit for bit the same; one pass of the chain for both).
+    pub(super) fn kinematics_at(&mut self, q: &[f64; MAX_DOF]) -> ToolFrames {
+        let bits = q.map(f64::to_bits);
+        if bits != self.kin_q {
+            self.kin_frames = self.kin.frames_and_jacobian(q, &mut self.jacobian);
+            self.kin_q = bits;
+        }
+        self.kin_frames
+    }
+
     /// Sets the generalized forces for one physics step: the impedance law
     /// (torque mode) and the coach's push.
     ///
@@ -96,8 +109,7 @@ impl World {
     pub(super) fn apply_forces(&mut self, command: &Command) {
         const SPRING_MIN: f64 = 1.0;
         let (q, qd, s, _) = self.read_joints();
-        let frames = self.kin.frames(&q);
-        self.kin.jacobian(&q, &mut self.jacobian);
+        let frames = self.kinematics_at(&q);
         let j = self.jacobian;
         let n = self.dof;
         let mut tau = SVector::<f64, MAX_DOF>::zeros();
@@ -213,8 +225,7 @@ impl World {
     /// contact wrench from rapier's contact impulses, and the sensor model.
     pub(super) fn measure(&mut self) {
         let (q, qd, s, _) = self.read_joints();
-        let frames = self.kin.frames(&q);
-        self.kin.jacobian(&q, &mut self.jacobian);
+        let frames = self.kinematics_at(&q);
         let twist = self.jacobian * SVector::<f64, MAX_DOF>::from(qd);
         let origin = frames.ft_sensor.translation.vector;
 
