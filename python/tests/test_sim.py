@@ -113,7 +113,7 @@ def test_all_robots_build() -> None:
 def test_world_config_round_trip_and_options() -> None:
     w = perimo.World(
         "kuka_lwr4",
-        perimo.Surface.tilted(0.15, 0.1),
+        perimo.Surface.tilted(0.15, 0.1, center=(0.55, 0.0)),
         1000.0,
         control="joint_position",
         sponge={"stiffness_n_per_m": 3000.0},
@@ -153,6 +153,23 @@ def test_world_errors(lwr: perimo.World) -> None:
         perimo.World(urdf_path="/nonexistent/arm.urdf")
     with pytest.raises(perimo.InvalidParameterError, match="finite"):
         lwr.set_external_force([np.nan, 0, 0])
+
+
+def test_a_surface_through_the_arm_is_refused() -> None:
+    # The LWR-4's tool starts at z = 0.2 m in its base frame: a table whose
+    # height is taken from the floor (0.7 m) goes through the arm.
+    with pytest.raises(perimo.InvalidParameterError, match=r"cuts through the arm's link `link_\d`"):
+        perimo.World("kuka-lwr4", perimo.Surface.flat(0.7))
+    w = perimo.World("kuka-lwr4", perimo.Surface.flat(0.15))
+    with pytest.raises(perimo.InvalidParameterError, match="base frame"):
+        w.set_surface(perimo.Surface.tilted(0.6, 0.1, 0.0, (0.55, 0.0)))
+    assert w.surface.to_dict() == {"Flat": {"height": 0.15}}
+    # Pressing into the sponge is allowed.
+    perimo.World("kuka-lwr4", perimo.Surface.flat(0.22))
+    # A sphere left at its default centre, the robot's base, names the fix.
+    with pytest.raises(perimo.InvalidParameterError, match=r"give the surface that centre"):
+        perimo.World("kuka-lwr4", perimo.Surface.sphere(0.3, 0.15))
+    perimo.World("kuka-lwr4", perimo.Surface.sphere(0.3, 0.15, center=(0.55, 0.0)))
 
 
 def test_surfaces() -> None:

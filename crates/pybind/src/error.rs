@@ -269,7 +269,8 @@ fn kind_of_sim(e: &SimError) -> Kind {
         SimError::NonFinite { .. }
         | SimError::OutOfRange { .. }
         | SimError::JointLimit { .. }
-        | SimError::CommandMismatch { .. } => Kind::InvalidParameter,
+        | SimError::CommandMismatch { .. }
+        | SimError::SurfaceThroughArm { .. } => Kind::InvalidParameter,
         SimError::Diverged { .. } => Kind::Simulation,
         _ => Kind::Perimo,
     }

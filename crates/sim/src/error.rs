@@ -46,6 +46,18 @@ pub enum SimError {
         /// Why, with the numbers.
         reason: String,
     },
+    /// The surface cuts through a moving link of the arm (the sponge aside)
+    /// at its posture: the physics would push the arm out of it, or
+    /// diverge. Heights are in the robot's base frame.
+    #[error("{surface} cuts through the arm's link `{link}`: {reason}")]
+    SurfaceThroughArm {
+        /// The surface, as given.
+        surface: String,
+        /// The first link found inside it.
+        link: String,
+        /// Where the surface is against the arm, with the numbers.
+        reason: String,
+    },
     /// A link or joint the simulator relies on is missing from the URDF.
     #[error("URDF {path} has no {kind} named `{name}`")]
     MissingFrame {

@@ -86,6 +86,35 @@ pub enum Surface {
 }
 
 impl Surface {
+    /// A short description with the numbers, for messages: `the flat table
+    /// at z = 0.700 m`.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        match *self {
+            Self::None => "no surface".into(),
+            Self::Flat { height } => format!("the flat table at z = {height:.3} m"),
+            Self::Tilted { height, .. } => format!("the tilted table at z = {height:.3} m"),
+            Self::Cylinder {
+                radius, top_height, ..
+            } => {
+                format!("the cylinder of radius {radius} m with its top at z = {top_height:.3} m")
+            }
+            Self::Sphere {
+                radius, top_height, ..
+            } => {
+                format!("the sphere of radius {radius} m with its top at z = {top_height:.3} m")
+            }
+            Self::Step {
+                height,
+                step_height,
+                ..
+            } => {
+                format!("the step at z = {height:.3} m ({step_height:+.3} m)")
+            }
+            Self::Moving { height, .. } => format!("the moving table at z = {height:.3} m"),
+        }
+    }
+
     /// Height of the surface top at (x, y) at time `t` (s), `None` where there
     /// is no surface below (free space, beside a cylinder or sphere).
     #[must_use]

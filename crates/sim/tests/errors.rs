@@ -222,3 +222,107 @@ fn divergence_is_detected_and_sticky() {
     world.reset().expect("reset");
     world.step(&cmd).expect("after reset");
 }
+
+/// A surface through the arm is refused, at construction and when set, with
+/// the link it cuts and the heights; the old surface stays. A surface that
+/// only presses into the sponge, or lies anywhere below the tool, is taken.
+/// (Above the hanging arms of ARMAR-III and CB-i a table 0.4 m or more over
+/// the wiping centre is beside the upper arm, not through it.)
+#[test]
+fn a_surface_through_the_arm_is_refused_with_the_link_and_the_heights() {
+    for robot in RobotModel::ALL {
+        let c = robot.nominal_wiping_center();
+        for above in [0.15, 0.3] {
+            for surface in [
+                Surface::Flat {
+                    height: c[2] + above,
+                },
+                Surface::Tilted {
+                    height: c[2] + above,
+                    angle_x_rad: 0.1,
+                    angle_y_rad: 0.0,
+                    center: [c[0], c[1]],
+                },
+                Surface::Sphere {
+                    radius: 2.0,
+                    center: [c[0], c[1]],
+                    top_height: c[2] + above,
+                },
+            ] {
+                let mut config = common::impedance_config(robot);
+                config.surface = surface.clone();
+                match World::new(config) {
+                    Err(SimError::SurfaceThroughArm { link, reason, .. }) => {
+                        assert!(!link.is_empty() && link != "sponge", "{robot} {surface:?}");
+                        assert!(reason.contains("base frame"), "{reason}");
+                    }
+                    other => panic!("{robot} {surface:?}: {:?}", other.err()),
+                }
+                let mut config = common::impedance_config(robot);
+                config.surface = Surface::Flat { height: c[2] };
+                let mut world = World::new(config).expect("world");
+                let cmd = common::press_command(&world, 6.0);
+                common::run(&mut world, &cmd, 600);
+                assert!(world.state().in_contact, "{robot}");
+                let err = world.set_surface(surface.clone()).unwrap_err();
+                assert!(
+                    err.to_string().contains("cuts through the arm's link"),
+                    "{robot} {surface:?}: {err}"
+                );
+                assert_eq!(world.config().surface, Surface::Flat { height: c[2] });
+                common::run(&mut world, &cmd, 10);
+                assert!(world.state().in_contact, "{robot}: the old table is gone");
+            }
+        }
+    }
+    for robot in RobotModel::ALL {
+        let c = robot.nominal_wiping_center();
+        // Into the sponge (its 4 cm) and below the tool: taken.
+        for below in [-0.02, 0.0, 0.05, 0.3] {
+            let mut config = common::impedance_config(robot);
+            config.surface = Surface::Flat {
+                height: c[2] - below,
+            };
+            World::new(config).unwrap_or_else(|e| panic!("{robot} at -{below}: {e}"));
+        }
+    }
+}
+
+/// A URDF joint that closes a loop (a link that is its own child, a chain
+/// link that is also the child of a later one, the base the child of the
+/// tool's last joint) is refused, and never makes `World::new` walk the
+/// links forever.
+#[test]
+fn a_joint_that_closes_a_loop_never_hangs_the_world() {
+    for extra in [
+        r#"<joint name="self_loop" type="fixed"><parent link="link_3"/><child link="link_3"/><origin xyz="0 0 0"/></joint>"#,
+        r#"<joint name="back_loop" type="fixed"><parent link="link_5"/><child link="link_2"/><origin xyz="0 0 0"/></joint>"#,
+        // The fuzzing's case: the tool's last joint names the base as its
+        // child (every link then has one parent, and the links' walk from
+        // the base never ended).
+        "base_link",
+    ] {
+        let text = if extra == "base_link" {
+            let t = lwr_text();
+            let at = t
+                .find("<joint name=\"tool_tip_joint\"")
+                .expect("tool_tip_joint");
+            let child =
+                at + t[at..].find("<child link=\"").expect("child") + "<child link=\"".len();
+            let end = child + t[child..].find('"').expect("quote");
+            format!("{}base_link{}", &t[..child], &t[end..])
+        } else {
+            lwr_text().replace("</robot>", &format!("{extra}</robot>"))
+        };
+        let c = config_with_urdf(&text, "loop.urdf");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(World::new(c).map(|_| ()).map_err(|e| e.to_string()));
+        });
+        let got = rx
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .unwrap_or_else(|_| panic!("World::new did not return with {extra}"));
+        let e = got.expect_err("a closed loop is refused");
+        assert!(e.contains("closed loop") || e.contains("to itself"), "{e}");
+    }
+}

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use crate::config::{ArmControl, ControlMode};
 
 pub use kinematics::{ArmKinematics, ToolFrames};
+pub(crate) use placement::link_inside;
 pub use placement::{PATTERN_HALF_EXTENT_M, Placement};
 pub use urdf::{MIN_LINK_INERTIA, MIN_LINK_MASS_KG};
 

@@ -330,20 +330,55 @@ fn tool_axis_hint(arm: &Arm) -> String {
 /// [`crate::World`] puts around `center` (its 0.7 m square, the top at the
 /// centre's height), with the arm at `q`: an arm placed close to its base
 /// (Unitree's Z1, at 0.36 m) had its first link inside the table's near
-/// edge, and the simulation diverged in its first steps. The links fixed
-/// to the base do not count: the physics does not collide them with the
-/// fixed table.
+/// edge, and the simulation diverged in its first steps.
 fn clear_of_table(arm: &Arm, q: &[f64], center: Vector3<f64>) -> Result<(), String> {
+    let half = crate::surface::SLAB_HALF_EXTENT as f32;
+    let slab_half = 0.05;
+    let table = SharedShape::cuboid(half, half, slab_half as f32);
+    let table_pose = crate::world::rapier_pose(&Isometry3::translation(
+        center.x,
+        center.y,
+        center.z - slab_half,
+    ));
+    match link_inside(arm, q, &[(table, table_pose)], None) {
+        Some(name) => Err(format!(
+            "link `{name}` is inside the table around the centre (its {:.1} m square)",
+            2.0 * crate::surface::SLAB_HALF_EXTENT
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A shape at its pose in the base frame.
+pub(crate) type Placed = (SharedShape, rapier3d::math::Pose);
+
+/// The first moving link of the arm (the sponge aside) that intersects one
+/// of the `obstacles` with the arm at `q` (and, with `within`, a collision
+/// primitive of that link intersects it too), by the links' URDF collision
+/// primitives (meshes are not given to the physics). The links fixed to the
+/// base do not count: the physics does not collide them with a fixed
+/// surface.
+pub(crate) fn link_inside(
+    arm: &Arm,
+    q: &[f64],
+    obstacles: &[Placed],
+    within: Option<&Placed>,
+) -> Option<String> {
     use super::urdf::{SPONGE, pose_of};
     let robot = &arm.prepared().robot;
     let joints = arm.joint_names();
     let base = arm.link_names()[0].as_str();
-    // Each link's pose at q, and whether a chain joint moves it.
+    // Each link's pose at q, and whether a chain joint moves it; each link
+    // once (a URDF's joints could name a link as the child of two joints, or
+    // close a loop off the chain).
     let mut poses: Vec<(&str, Isometry3<f64>, bool)> = vec![(base, Isometry3::identity(), false)];
     let mut k = 0;
     while k < poses.len() {
         let (parent, at, moved) = poses[k];
         for j in robot.joints.iter().filter(|j| j.parent.link == parent) {
+            if poses.iter().any(|(name, ..)| *name == j.child.link) {
+                continue;
+            }
             let mut pose = at * pose_of(&j.origin);
             let mut moves = moved;
             if let Some(i) = joints.iter().position(|n| *n == j.name) {
@@ -357,14 +392,6 @@ fn clear_of_table(arm: &Arm, q: &[f64], center: Vector3<f64>) -> Result<(), Stri
         }
         k += 1;
     }
-    let half = crate::surface::SLAB_HALF_EXTENT as f32;
-    let slab_half = 0.05;
-    let table = SharedShape::cuboid(half, half, slab_half as f32);
-    let table_pose = crate::world::rapier_pose(&Isometry3::translation(
-        center.x,
-        center.y,
-        center.z - slab_half,
-    ));
     let cylinder_to_z =
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
     for &(name, pose, moves) in &poses {
@@ -392,20 +419,16 @@ fn clear_of_table(arm: &Arm, q: &[f64], center: Vector3<f64>) -> Result<(), Stri
                 // Not given to the physics.
                 urdf_rs::Geometry::Mesh { .. } => continue,
             };
-            let hit = intersection_test(
-                &crate::world::rapier_pose(&at),
-                shape.as_ref(),
-                &table_pose,
-                table.as_ref(),
-            )
-            .is_ok_and(|r| r.intersecting);
+            let at = crate::world::rapier_pose(&at);
+            let meets = |(other, pose): &Placed| {
+                intersection_test(&at, shape.as_ref(), pose, other.as_ref())
+                    .is_ok_and(|r| r.intersecting)
+            };
+            let hit = obstacles.iter().any(meets) && within.is_none_or(meets);
             if hit {
-                return Err(format!(
-                    "link `{name}` is inside the table around the centre (its {:.1} m square)",
-                    2.0 * crate::surface::SLAB_HALF_EXTENT
-                ));
+                return Some(name.to_owned());
             }
         }
     }
-    Ok(())
+    None
 }

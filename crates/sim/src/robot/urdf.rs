@@ -467,10 +467,11 @@ pub(crate) fn fold_off_chain(robot: &mut urdf_rs::Robot, keep: &[String]) {
         .retain(|j| !folded.contains(&j.child.link) && !folded.contains(&j.parent.link));
 }
 
-/// Every joint names links of the file, no link is its own parent, and no
-/// link has two parents (a closed loop).
+/// Every joint names links of the file, no link is its own parent, no
+/// link has two parents, and no link is its own ancestor (closed loops).
 fn check_tree(robot: &urdf_rs::Robot, rep: &Report) -> Result<(), SimError> {
     let mut parent: HashMap<&str, &str> = HashMap::new();
+    let mut up: HashMap<&str, &str> = HashMap::new();
     for j in &robot.joints {
         let element = format!("joint `{}`", j.name);
         for end in [&j.parent.link, &j.child.link] {
@@ -492,6 +493,28 @@ fn check_tree(robot: &urdf_rs::Robot, rep: &Report) -> Result<(), SimError> {
                     j.name
                 ),
             ));
+        }
+        up.insert(&j.child.link, &j.parent.link);
+    }
+    // One parent each, so a loop is a link whose parents lead back to it
+    // (the tool's last joint naming the base as its child): within as many
+    // steps as there are joints.
+    for (&start, &joint) in &parent {
+        let mut at = start;
+        for _ in 0..robot.joints.len() {
+            match up.get(at) {
+                Some(&p) if p == start => {
+                    return Err(rep.err(
+                        format!("link `{start}`"),
+                        format!(
+                            "is its own ancestor through joint `{joint}`: a closed loop, which a \
+                             serial arm cannot have"
+                        ),
+                    ));
+                }
+                Some(&p) => at = p,
+                None => break,
+            }
         }
     }
     Ok(())

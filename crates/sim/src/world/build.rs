@@ -4,7 +4,10 @@
 use super::footprint::Footprint;
 use super::*;
 use crate::robot::urdf::{PreparedArm, SPONGE, fold_off_chain};
-use rapier3d::prelude::{ActiveHooks, Collider, Group, InteractionGroups, InteractionTestMode};
+use nalgebra::Translation3;
+use rapier3d::prelude::{
+    ActiveHooks, Collider, Group, InteractionGroups, InteractionTestMode, SharedShape,
+};
 
 /// The arm's handles in the physics world.
 pub(super) struct ArmHandles {
@@ -13,6 +16,16 @@ pub(super) struct ArmHandles {
     pub(super) sponge_link: usize,
     pub(super) link_bodies: [RigidBodyHandle; MAX_DOF + 1],
     pub(super) sponge_collider: ColliderHandle,
+}
+
+/// A surface's colliders before they are inserted (`World::surface_colliders`).
+pub(super) struct SurfaceColliders {
+    colliders: Vec<Collider>,
+    /// Whether they are on a kinematic body that moves (the moving table).
+    moving: bool,
+    /// `(centre, (cos, sin) of the first axis)` of the square footprint that
+    /// the arm's contacts with a sphere or a cylinder are clipped to.
+    clip: Option<([f64; 2], [f64; 2])>,
 }
 
 /// The compliant sponge: the URDF's fixed `sponge_joint` becomes a
@@ -273,7 +286,100 @@ impl World {
         Ok(())
     }
 
+    /// Inserts the colliders of `surface` (see [`World::surface_colliders`]).
     pub(super) fn insert_surface(&mut self, surface: &Surface) {
+        let SurfaceColliders {
+            colliders,
+            moving,
+            clip,
+        } = self.surface_colliders(surface);
+        if !colliders.is_empty() {
+            self.insert_surface_body(surface, colliders, moving, clip);
+        }
+        self.set_footprint_hooks();
+    }
+
+    /// Refuses a `surface` that cuts through a moving link of the arm (the
+    /// sponge aside) at its current posture, before it is inserted: a flat
+    /// table given 0.5 m above the LWR-4's wiping centre (its heights taken
+    /// for a table's from the floor) went through the arm, which the
+    /// physics pushed down 5 cm and out of it without a word. A sphere or a
+    /// cylinder counts only inside its square, as the arm's contacts with it
+    /// (footprint.rs). A surface that only presses the sponge is allowed.
+    pub(super) fn check_surface_clear(&self, surface: &Surface) -> Result<(), SimError> {
+        let SurfaceColliders {
+            colliders,
+            moving,
+            clip,
+        } = self.surface_colliders(surface);
+        let body = if moving {
+            Isometry3::translation(
+                0.0,
+                0.0,
+                surface.moving_height(self.time) - SLAB_HALF_THICKNESS,
+            )
+        } else {
+            Isometry3::identity()
+        };
+        let body = rapier_pose(&body);
+        let obstacles: Vec<_> = colliders
+            .iter()
+            .map(|c| (c.shared_shape().clone(), body * *c.position()))
+            .collect();
+        // A sphere or a cylinder only where the footprint's square prism
+        // meets the link too.
+        let within = clip.map(|(center, [c, s])| {
+            let half = SLAB_HALF_EXTENT as f32;
+            let pose = Isometry3::from_parts(
+                Translation3::new(center[0], center[1], 0.0),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s.atan2(c)),
+            );
+            (SharedShape::cuboid(half, half, 1.0e3), rapier_pose(&pose))
+        });
+        let (q, ..) = self.read_joints();
+        let Some(link) = crate::robot::link_inside(&self.arm, &q, &obstacles, within.as_ref())
+        else {
+            return Ok(());
+        };
+        let [cx, cy, _] = self.center;
+        let tool_z = self.kin.frames(&q).tool_tip.translation.z;
+        let own_center = match *surface {
+            Surface::Tilted { center, .. }
+            | Surface::Cylinder { center, .. }
+            | Surface::Sphere { center, .. } => Some(center),
+            _ => None,
+        };
+        let reason = match own_center {
+            Some([x, y]) if (x - cx).hypot(y - cy) > SLAB_HALF_EXTENT => format!(
+                "its {:.1} m square is around its centre (x = {x:.3} m, y = {y:.3} m), and the \
+                 arm wipes around (x = {cx:.3} m, y = {cy:.3} m), where the tool is at z = \
+                 {tool_z:.3} m: give the surface that centre",
+                2.0 * SLAB_HALF_EXTENT
+            ),
+            _ => {
+                let top = surface
+                    .height_at(cx, cy, self.time)
+                    .map_or(String::new(), |z| {
+                        format!("its top is at z = {z:.3} m and ")
+                    });
+                format!(
+                    "at the wiping centre (x = {cx:.3} m, y = {cy:.3} m) {top}the tool is at z = \
+                     {tool_z:.3} m; heights are in the robot's base frame, and a surface to wipe \
+                     is below the tool"
+                )
+            }
+        };
+        Err(SimError::SurfaceThroughArm {
+            surface: surface.describe(),
+            link,
+            reason,
+        })
+    }
+
+    /// The colliders of `surface` (base frame; a moving surface's relative
+    /// to its body), whether it moves, and the square footprint to clip a
+    /// sphere or a cylinder to.
+    fn surface_colliders(&self, surface: &Surface) -> SurfaceColliders {
         let friction = self.config.sponge.friction as f32;
         let hx = SLAB_HALF_EXTENT as f32;
         let ht = SLAB_HALF_THICKNESS;
@@ -364,10 +470,11 @@ impl World {
                 colliders.push(slab(Isometry3::translation(cx, cy, 0.0), hx, hx));
             }
         }
-        if !colliders.is_empty() {
-            self.insert_surface_body(surface, colliders, moving, clip);
+        SurfaceColliders {
+            colliders,
+            moving,
+            clip,
         }
-        self.set_footprint_hooks();
     }
 
     /// The arm's link colliders (group 1: all but the sponge) carry the

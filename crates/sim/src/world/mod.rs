@@ -211,7 +211,9 @@ impl World {
     /// start configuration and adds the surface.
     ///
     /// # Errors
-    /// Any configuration or URDF problem as a [`SimError`].
+    /// Any configuration or URDF problem as a [`SimError`], and
+    /// [`SimError::SurfaceThroughArm`] for a surface that cuts through a link
+    /// of the arm at its start posture.
     pub fn new(config: SimConfig) -> Result<Self, SimError> {
         config.validate()?;
         let arm = Arm::load(&config.robot)?;
@@ -281,6 +283,7 @@ impl World {
         world.configure_multibody()?;
         world.set_configuration(&q0)?;
         let surface = world.config.surface.clone();
+        world.check_surface_clear(&surface)?;
         world.insert_surface(&surface);
         world.measure();
         Ok(world)
@@ -405,9 +408,12 @@ impl World {
     /// Replaces the surface (e.g. [`Surface::None`] to drop the table mid-run).
     ///
     /// # Errors
-    /// [`SimError::NonFinite`] / [`SimError::OutOfRange`]; the old surface stays then.
+    /// [`SimError::NonFinite`] / [`SimError::OutOfRange`], and
+    /// [`SimError::SurfaceThroughArm`] for a surface that cuts through a
+    /// link of the arm where it is now; the old surface stays then.
     pub fn set_surface(&mut self, surface: Surface) -> Result<(), SimError> {
         surface.validate()?;
+        self.check_surface_clear(&surface)?;
         for h in self.surface_bodies.drain(..) {
             self.physics.bodies.remove(
                 h,
