@@ -147,8 +147,9 @@ impl Error {
 
     /// Whether the run was refused before it started because something it
     /// needs is another process's: the robot ([`Error::Owned`]) or the
-    /// output directory ([`Error::OutDirInUse`], [`Error::OutDirHasRun`]).
-    /// The CLI exits with 2 then, as for invalid input.
+    /// output directory ([`Error::OutDirInUse`], [`Error::OutDirHasRun`]);
+    /// or because the simulator refused the surface, which cuts through the
+    /// arm where it starts. The CLI exits with 2 then, as for invalid input.
     #[must_use]
     pub fn is_refusal(&self) -> bool {
         matches!(
@@ -159,6 +160,7 @@ impl Error {
                 | Error::Transport(
                     TransportError::Owned { .. } | TransportError::NotSinglePublisher { .. }
                 )
+                | Error::Sim(perimo_sim::SimError::SurfaceThroughArm { .. })
         )
     }
 }

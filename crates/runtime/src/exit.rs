@@ -126,6 +126,21 @@ mod tests {
     }
 
     #[test]
+    fn a_surface_through_the_arm_is_a_refusal_and_a_divergence_a_failure() {
+        let through = crate::Error::Sim(perimo_sim::SimError::SurfaceThroughArm {
+            surface: "the tilted table at z = 0.088 m".into(),
+            link: "arm_tool_link".into(),
+            reason: "it rises to the link beside the tool".into(),
+        });
+        assert_eq!(through.exit_code(), REFUSED);
+        let diverged = crate::Error::Sim(perimo_sim::SimError::Diverged {
+            time: 1.0,
+            quantity: "q",
+        });
+        assert_eq!(diverged.exit_code(), FAILED);
+    }
+
+    #[test]
     fn a_closed_output_stops_the_run_instead_of_panicking() {
         let stop = Arc::new(AtomicBool::new(false));
         stop_when_output_closes(stop.clone());

@@ -275,6 +275,22 @@ fn a_surface_through_the_arm_is_refused_with_the_link_and_the_heights() {
             }
         }
     }
+    // Under the tool at the centre, but steep enough to reach the wrist.
+    let c = RobotModel::KukaLwr4.nominal_wiping_center();
+    let mut config = common::impedance_config(RobotModel::KukaLwr4);
+    config.surface = Surface::Tilted {
+        height: c[2],
+        angle_x_rad: 1.2,
+        angle_y_rad: 0.0,
+        center: [c[0], c[1]],
+    };
+    let e = World::new(config)
+        .err()
+        .expect("a 69° table reaches the wrist");
+    assert!(
+        e.to_string().contains("rises to the link beside the tool"),
+        "{e}"
+    );
     for robot in RobotModel::ALL {
         let c = robot.nominal_wiping_center();
         // Into the sponge (its 4 cm) and below the tool: taken.

@@ -356,18 +356,22 @@ impl World {
                  {tool_z:.3} m: give the surface that centre",
                 2.0 * SLAB_HALF_EXTENT
             ),
-            _ => {
-                let top = surface
-                    .height_at(cx, cy, self.time)
-                    .map_or(String::new(), |z| {
-                        format!("its top is at z = {z:.3} m and ")
-                    });
-                format!(
-                    "at the wiping centre (x = {cx:.3} m, y = {cy:.3} m) {top}the tool is at z = \
+            _ => match surface.height_at(cx, cy, self.time) {
+                Some(z) if z < tool_z => format!(
+                    "at the wiping centre (x = {cx:.3} m, y = {cy:.3} m) its top is at z = \
+                     {z:.3} m, under the tool (z = {tool_z:.3} m), but it rises to the link \
+                     beside the tool: a smaller tilt, step or curvature, or the tool mounted \
+                     further out along its axis (`--tool-mount`, `tool_mount`), clears it"
+                ),
+                top => format!(
+                    "at the wiping centre (x = {cx:.3} m, y = {cy:.3} m) {}the tool is at z = \
                      {tool_z:.3} m; heights are in the robot's base frame, and a surface to wipe \
-                     is below the tool"
-                )
-            }
+                     is below the tool",
+                    top.map_or(String::new(), |z| format!(
+                        "its top is at z = {z:.3} m and "
+                    ))
+                ),
+            },
         };
         Err(SimError::SurfaceThroughArm {
             surface: surface.describe(),
