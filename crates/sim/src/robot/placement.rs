@@ -333,7 +333,7 @@ fn tool_axis_hint(arm: &Arm) -> String {
 /// edge, and the simulation diverged in its first steps.
 fn clear_of_table(arm: &Arm, q: &[f64], center: Vector3<f64>) -> Result<(), String> {
     let half = crate::surface::SLAB_HALF_EXTENT as f32;
-    let slab_half = 0.05;
+    let slab_half = crate::surface::SLAB_HALF_THICKNESS;
     let table = SharedShape::cuboid(half, half, slab_half as f32);
     let table_pose = crate::world::rapier_pose(&Isometry3::translation(
         center.x,

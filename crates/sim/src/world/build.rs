@@ -21,8 +21,9 @@ pub(super) struct ArmHandles {
 /// A surface's colliders before they are inserted (`World::surface_colliders`).
 pub(super) struct SurfaceColliders {
     colliders: Vec<Collider>,
-    /// Whether they are on a kinematic body that moves (the moving table).
-    moving: bool,
+    /// The height of the kinematic body they are on now, for the moving
+    /// table; `None`: a fixed body at the origin.
+    moving_z: Option<f64>,
     /// `(centre, (cos, sin) of the first axis)` of the square footprint that
     /// the arm's contacts with a sphere or a cylinder are clipped to.
     clip: Option<([f64; 2], [f64; 2])>,
@@ -286,17 +287,24 @@ impl World {
         Ok(())
     }
 
-    /// Inserts the colliders of `surface` (see [`World::surface_colliders`]).
-    pub(super) fn insert_surface(&mut self, surface: &Surface) {
-        let SurfaceColliders {
-            colliders,
-            moving,
-            clip,
-        } = self.surface_colliders(surface);
-        if !colliders.is_empty() {
-            self.insert_surface_body(surface, colliders, moving, clip);
+    /// Inserts a surface's colliders (from
+    /// [`World::checked_surface_colliders`]).
+    pub(super) fn insert_surface(&mut self, surface: SurfaceColliders) {
+        if !surface.colliders.is_empty() {
+            self.insert_surface_body(surface);
         }
         self.set_footprint_hooks();
+    }
+
+    /// The colliders of `surface` ([`World::surface_colliders`]), refused
+    /// if they cut through the arm ([`World::check_surface_clear`]).
+    pub(super) fn checked_surface_colliders(
+        &self,
+        surface: &Surface,
+    ) -> Result<SurfaceColliders, SimError> {
+        let colliders = self.surface_colliders(surface);
+        self.check_surface_clear(surface, &colliders)?;
+        Ok(colliders)
     }
 
     /// Refuses a `surface` that cuts through a moving link of the arm (the
@@ -306,29 +314,24 @@ impl World {
     /// physics pushed down 5 cm and out of it without a word. A sphere or a
     /// cylinder counts only inside its square, as the arm's contacts with it
     /// (footprint.rs). A surface that only presses the sponge is allowed.
-    pub(super) fn check_surface_clear(&self, surface: &Surface) -> Result<(), SimError> {
-        let SurfaceColliders {
-            colliders,
-            moving,
-            clip,
-        } = self.surface_colliders(surface);
-        let body = if moving {
-            Isometry3::translation(
-                0.0,
-                0.0,
-                surface.moving_height(self.time) - SLAB_HALF_THICKNESS,
-            )
-        } else {
-            Isometry3::identity()
-        };
-        let body = rapier_pose(&body);
+    fn check_surface_clear(
+        &self,
+        surface: &Surface,
+        colliders: &SurfaceColliders,
+    ) -> Result<(), SimError> {
+        let body = rapier_pose(&Isometry3::translation(
+            0.0,
+            0.0,
+            colliders.moving_z.unwrap_or(0.0),
+        ));
         let obstacles: Vec<_> = colliders
+            .colliders
             .iter()
             .map(|c| (c.shared_shape().clone(), body * *c.position()))
             .collect();
         // A sphere or a cylinder only where the footprint's square prism
         // meets the link too.
-        let within = clip.map(|(center, [c, s])| {
+        let within = colliders.clip.map(|(center, [c, s])| {
             let half = SLAB_HALF_EXTENT as f32;
             let pose = Isometry3::from_parts(
                 Translation3::new(center[0], center[1], 0.0),
@@ -381,8 +384,8 @@ impl World {
     }
 
     /// The colliders of `surface` (base frame; a moving surface's relative
-    /// to its body), whether it moves, and the square footprint to clip a
-    /// sphere or a cylinder to.
+    /// to its body), the moving body's height, and the square footprint to
+    /// clip a sphere or a cylinder to.
     fn surface_colliders(&self, surface: &Surface) -> SurfaceColliders {
         let friction = self.config.sponge.friction as f32;
         let hx = SLAB_HALF_EXTENT as f32;
@@ -395,7 +398,7 @@ impl World {
                 .build()
         };
         let mut colliders = Vec::new();
-        let mut moving = false;
+        let mut moving_z = None;
         // (centre, cos/sin of the first axis) of a square footprint to clip
         // an unbounded collider to.
         let mut clip: Option<([f64; 2], [f64; 2])> = None;
@@ -470,13 +473,13 @@ impl World {
                 }
             }
             Surface::Moving { .. } => {
-                moving = true;
+                moving_z = Some(surface.moving_height(self.time) - ht);
                 colliders.push(slab(Isometry3::translation(cx, cy, 0.0), hx, hx));
             }
         }
         SurfaceColliders {
             colliders,
-            moving,
+            moving_z,
             clip,
         }
     }
@@ -502,24 +505,20 @@ impl World {
         }
     }
 
-    /// The body of `surface` (fixed, or kinematic when `moving`) with its
-    /// `colliders`, each clipped to the square footprint `clip` if given.
-    fn insert_surface_body(
-        &mut self,
-        surface: &Surface,
-        colliders: Vec<Collider>,
-        moving: bool,
-        clip: Option<([f64; 2], [f64; 2])>,
-    ) {
-        let ht = SLAB_HALF_THICKNESS;
+    /// The surface's body (fixed, or kinematic for the moving table) with
+    /// its colliders, each clipped to the square footprint if it has one.
+    fn insert_surface_body(&mut self, surface: SurfaceColliders) {
+        let SurfaceColliders {
+            colliders,
+            moving_z,
+            clip,
+        } = surface;
         let hx = SLAB_HALF_EXTENT as f32;
-        let body = if moving {
-            let z = surface.moving_height(self.time) - ht;
-            RigidBodyBuilder::kinematic_position_based()
+        let body = match moving_z {
+            Some(z) => RigidBodyBuilder::kinematic_position_based()
                 .translation(Vector::new(0.0, 0.0, z as f32))
-                .build()
-        } else {
-            RigidBodyBuilder::fixed().build()
+                .build(),
+            None => RigidBodyBuilder::fixed().build(),
         };
         let h = self.physics.bodies.insert(body);
         for c in colliders {
@@ -537,7 +536,7 @@ impl World {
             }
         }
         self.surface_bodies.push(h);
-        if moving {
+        if moving_z.is_some() {
             self.moving_surface = Some(h);
         }
     }

@@ -157,10 +157,9 @@ pub struct World {
     sensor_rng: StdRng,
     sensor_filtered: Vector6<f64>,
     sensor_primed: bool,
-    /// The tool frames and the Jacobian of [`Self::kinematics_at`], for the
-    /// joint angles (bits) they were computed at.
-    kin_q: [u64; MAX_DOF],
-    kin_frames: ToolFrames,
+    /// The joint angles (bits) and tool frames of [`Self::kinematics_at`]'s
+    /// last computation, whose Jacobian is `jacobian`.
+    kinematics: Option<([u64; MAX_DOF], ToolFrames)>,
     jacobian: SMatrix<f64, 6, MAX_DOF>,
     state: RobotState,
     time: f64,
@@ -218,7 +217,6 @@ impl World {
         config.validate()?;
         let arm = Arm::load(&config.robot)?;
         let kin = arm.kinematics().clone();
-        let kin_frames0 = kin.frames(&[0.0; MAX_DOF]);
         let (center, home) = match &config.robot {
             Robot::Preset(m) => (
                 config.wiping_center.unwrap_or(m.nominal_wiping_center()),
@@ -270,8 +268,7 @@ impl World {
             sensor_rng: StdRng::seed_from_u64(config.seed),
             sensor_filtered: Vector6::zeros(),
             sensor_primed: false,
-            kin_q: [f64::NAN.to_bits(); MAX_DOF],
-            kin_frames: kin_frames0,
+            kinematics: None,
             jacobian: SMatrix::zeros(),
             state: RobotState::default(),
             time: 0.0,
@@ -282,9 +279,8 @@ impl World {
         world.sponge_to_tip = pose_of_joint(&robot, "tool_tip_joint");
         world.configure_multibody()?;
         world.set_configuration(&q0)?;
-        let surface = world.config.surface.clone();
-        world.check_surface_clear(&surface)?;
-        world.insert_surface(&surface);
+        let surface = world.checked_surface_colliders(&world.config.surface)?;
+        world.insert_surface(surface);
         world.measure();
         Ok(world)
     }
@@ -413,7 +409,7 @@ impl World {
     /// link of the arm where it is now; the old surface stays then.
     pub fn set_surface(&mut self, surface: Surface) -> Result<(), SimError> {
         surface.validate()?;
-        self.check_surface_clear(&surface)?;
+        let colliders = self.checked_surface_colliders(&surface)?;
         for h in self.surface_bodies.drain(..) {
             self.physics.bodies.remove(
                 h,
@@ -427,7 +423,7 @@ impl World {
         }
         self.moving_surface = None;
         self.footprints.clear();
-        self.insert_surface(&surface);
+        self.insert_surface(colliders);
         self.config.surface = surface;
         Ok(())
     }

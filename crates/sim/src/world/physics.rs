@@ -90,11 +90,14 @@ impl World {
     /// same angles (bit for bit the same; one pass of the chain for both).
     pub(super) fn kinematics_at(&mut self, q: &[f64; MAX_DOF]) -> ToolFrames {
         let bits = q.map(f64::to_bits);
-        if bits != self.kin_q {
-            self.kin_frames = self.kin.frames_and_jacobian(q, &mut self.jacobian);
-            self.kin_q = bits;
+        match self.kinematics {
+            Some((at, frames)) if at == bits => frames,
+            _ => {
+                let frames = self.kin.frames_and_jacobian(q, &mut self.jacobian);
+                self.kinematics = Some((bits, frames));
+                frames
+            }
         }
-        self.kin_frames
     }
 
     /// Sets the generalized forces for one physics step: the impedance law
