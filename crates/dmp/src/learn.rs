@@ -492,15 +492,6 @@ const FUNDAMENTAL_WAIT_PERIODS: f64 = 8.0;
 /// largest DOF's period before it takes that DOF anyway, s.
 const FUNDAMENTAL_MAX_WAIT_S: f64 = 10.0;
 
-/// The DOF that drives the oscillator: the one with the largest standard
-/// deviation `std`, unless another moving DOF (at least
-/// [`FUNDAMENTAL_MIN_RATIO`] of it) has a period (from its crossing
-/// detector) 1.3–3.5 times the largest's, or the largest has none (it
-/// drifted, it did not repeat) and another moving DOF has one. Then the motion's period is
-/// that one's: a figure eight `x = a sin 2φ`, `y = b sin φ` with `a > b`
-/// repeats once per period of y, and locked on x the shared phase would
-/// run twice per period (0.8 Hz shown, 1.6 Hz learned, y not
-/// reproducible); the longest such period drives.
 /// DOF `d` moves enough to count for the drive choice: at least
 /// [`FUNDAMENTAL_MIN_RATIO`] of the largest DOF `top`'s standard deviation,
 /// and at least `min_amplitude`.
@@ -519,6 +510,15 @@ fn dof_std(demo: &Demonstration, d: usize) -> f64 {
     var.sqrt()
 }
 
+/// The DOF that drives the oscillator: the one with the largest standard
+/// deviation `std`, unless another moving DOF (at least
+/// [`FUNDAMENTAL_MIN_RATIO`] of it) has a period (from its crossing
+/// detector) 1.3–3.5 times the largest's, or the largest has none (it
+/// drifted, it did not repeat) and another moving DOF has one. Then the
+/// motion's period is that one's: a figure eight `x = a sin 2φ`,
+/// `y = b sin φ` with `a > b` repeats once per period of y, and locked on x
+/// the shared phase would run twice per period (0.8 Hz shown, 1.6 Hz
+/// learned, y not reproducible); the longest such period drives.
 fn fundamental_dof(std: &[f64], periods: &[Option<f64>], min_amplitude: f64) -> usize {
     let top = argmax(std);
     let moving = |d: usize| moving(std, top, d, min_amplitude);
