@@ -1,8 +1,9 @@
 //! Patches of the vendored rapier3d multibody
 //! (`third_party/rapier3d/PERIMO_PATCHES.md`) against references that do not
-//! share their code: `ReusableLU` (patch 1) against nalgebra's own LU, and the
+//! share their code: `ReusableLU` (patch 1) against nalgebra's own LU, the
 //! joint-space mass matrix (patch 7) against one built from finite
-//! differences of the links' poses. (The vendored crate's own unit tests need
+//! differences of the links' poses, and the skipped forward kinematics
+//! (patch 9) against the same multibody made to rerun it every step. (The vendored crate's own unit tests need
 //! rapier's dev-dependencies, which are not vendored.)
 
 use rapier3d::dynamics::ReusableLU;
@@ -38,14 +39,14 @@ fn assert_same_bits(a: &[f32], b: &[f32], what: &str) {
 /// `ReusableLU` runs nalgebra's LU on storage it keeps: its solutions must be
 /// nalgebra's to the bit, for
 /// general, symmetric positive definite (mass-matrix-like), tied-pivot and
-/// singular matrices of every size up to 12, reused across sizes, with one,
-/// several and strided right-hand sides.
+/// singular matrices of every size up to 20 (each size with each kind),
+/// reused across sizes, with one, several and strided right-hand sides.
 #[test]
 fn reusable_lu_matches_nalgebra_to_the_bit() {
     let mut rng = Lcg(7);
     let mut lu = ReusableLU::new();
-    for trial in 0..240 {
-        let n = 1 + trial % 12;
+    for trial in 0..400 {
+        let n = 1 + (trial / 4) % 20;
         let mut m = DMatrix::<f32>::from_fn(n + 1, n + 1, |_, _| rng.next());
         match trial % 4 {
             1 => {
@@ -261,6 +262,146 @@ fn multibody_mass_matrix_matches_finite_differences() {
             m_rapier[(later, 5)].abs() < 1e-6 * scale,
             "branch coupled to the chain's dof {later}"
         );
+    }
+}
+
+/// A four-link chain of skewed revolute joints under gravity, on a
+/// position-based kinematic root, in a `PhysicsWorld` at 1 kHz: its root,
+/// its links' bodies and the handle of its last joint.
+fn kinematic_rooted_chain() -> (
+    PhysicsWorld,
+    RigidBodyHandle,
+    Vec<RigidBodyHandle>,
+    MultibodyJointHandle,
+) {
+    let mut rng = Lcg(11);
+    let mut world = PhysicsWorld::new();
+    world.integration_parameters.dt = 1e-3;
+    let root = world.bodies.insert(
+        RigidBodyBuilder::kinematic_position_based().translation(Vector::new(0.1, -0.2, 0.5)),
+    );
+    let (mut parent, mut handle, mut links) = (root, None, Vec::new());
+    for _ in 0..4 {
+        let joint = RevoluteJointBuilder::new(rng.vector(1.0).normalize())
+            .local_anchor1(rng.vector(0.3))
+            .local_anchor2(rng.vector(0.1))
+            .build();
+        let (link, h) = add_link(
+            &mut world.bodies,
+            &mut world.multibody_joints,
+            &mut rng,
+            parent,
+            joint,
+        );
+        parent = link.body;
+        links.push(link.body);
+        handle = Some(h);
+    }
+    (world, root, links, handle.expect("links added"))
+}
+
+/// Every link's pose and velocity, as bits.
+fn chain_state(world: &PhysicsWorld, links: &[RigidBodyHandle]) -> Vec<f32> {
+    let mut out = Vec::new();
+    for &h in links {
+        let rb = &world.bodies[h];
+        let (t, r) = (rb.translation(), rb.rotation());
+        out.extend([t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
+        let (v, w) = (rb.linvel(), rb.angvel());
+        out.extend([v.x, v.y, v.z, w.x, w.y, w.z]);
+    }
+    out
+}
+
+/// Patch 9: a step skips the forward kinematics at its start where nothing
+/// changed the links since the step before. Two copies of a chain: one whose
+/// forward kinematics is run before every step (as upstream's step always
+/// does), one left to the patch. They stay equal to the bit through steps with no
+/// change and through each user change that moves the links: the root
+/// moved by `set_position`, once and then step by step (a kinematic root
+/// of a multibody moves only so: the multibody writes its links' next
+/// poses), a link's
+/// mass properties changed through its body, and joint coordinates changed
+/// through `get_mut`; the jumps of the root and of the joints move them at
+/// once.
+#[test]
+fn skipping_an_unchanged_forward_kinematics_changes_nothing() {
+    let (mut rerun, root, links, h_rerun) = kinematic_rooted_chain();
+    let (mut skip, _, _, h_skip) = kinematic_rooted_chain();
+    let mut before = chain_state(&skip, &links);
+    let mut turned_from = Rotation::IDENTITY;
+    for step in 0..500 {
+        for (world, handle) in [(&mut rerun, h_rerun), (&mut skip, h_skip)] {
+            match step {
+                100 => world.bodies[root].set_position(
+                    Pose::new(Vector::new(0.2, 0.1, 0.4), Vector::new(0.0, 0.3, 0.1)),
+                    true,
+                ),
+                150..250 => {
+                    let at = *world.bodies[root].position();
+                    let turn = Pose::rotation(Vector::new(0.0, 0.0, 2e-3));
+                    world.bodies[root].set_position(at * turn, true);
+                }
+                300 => world.bodies[links[1]].set_additional_mass_properties(
+                    MassProperties::with_inertia_matrix(
+                        Vector::new(0.05, 0.0, 0.02),
+                        3.0,
+                        Matrix::IDENTITY * 0.02,
+                    ),
+                    true,
+                ),
+                400 => {
+                    let (mb, _) = world.multibody_joints.get_mut(handle).expect("multibody");
+                    let dq = vec![0.2; mb.ndofs()];
+                    mb.apply_displacements(&dq);
+                }
+                _ => {}
+            }
+        }
+        // The reference: the links made current before every step, whatever
+        // the patch decides.
+        let (mb, _) = rerun.multibody_joints.get_mut(h_rerun).expect("multibody");
+        mb.forward_kinematics(&rerun.bodies, true);
+        rerun.step();
+        skip.step();
+        let now = chain_state(&skip, &links);
+        assert_same_bits(
+            &chain_state(&rerun, &links),
+            &now,
+            &format!("the links after step {step}"),
+        );
+        // A jump of the root and of the joints moves the links at once,
+        // far more than the chain's own motion over a step.
+        let jump = (0..links.len())
+            .map(|l| {
+                let i = 13 * l;
+                let d = Vector::new(
+                    now[i] - before[i],
+                    now[i + 1] - before[i + 1],
+                    now[i + 2] - before[i + 2],
+                );
+                d.length()
+            })
+            .fold(0.0f32, f32::max);
+        if step == 150 {
+            turned_from = *skip.bodies[root].rotation();
+        }
+        if (151..250).contains(&step) {
+            // The root turns (and the chain with it: compared above).
+            let turned = turned_from.angle_between(*skip.bodies[root].rotation());
+            let asked = 2e-3 * (step - 150) as f32;
+            assert!(
+                (turned - asked).abs() < 1e-4,
+                "step {step}: the root turned {turned} rad, not {asked}"
+            );
+        }
+        if step == 100 || step == 400 {
+            assert!(jump > 0.05, "step {step}: the links moved {jump} m");
+        } else if step > 0 {
+            // (Step 0 places the links, built at the origin.)
+            assert!(jump < 0.02, "step {step}: the links moved {jump} m");
+        }
+        before = now;
     }
 }
 

@@ -43,10 +43,14 @@ impl World {
     }
 
     pub(super) fn set_position_targets(&mut self, q: &[f64; MAX_DOF]) {
+        // Motor targets do not move the links: `_internal` leaves rapier's
+        // forward kinematics of the last step current (third_party/rapier3d
+        // PERIMO_PATCHES.md, 9), where `get_multibody_mut` would mark it
+        // stale for the next step to redo.
         if let Some(mb) = self
             .physics
             .multibody_joints
-            .get_multibody_mut(self.multibody)
+            .get_multibody_mut_internal(self.multibody)
         {
             for (i, &qi) in q.iter().enumerate().take(self.dof) {
                 if let Some(link) = mb.link_mut(self.joint_links[i]) {
@@ -196,10 +200,11 @@ impl World {
             sponge_rest = f.dot(&tool_axis) / self.config.sponge.stiffness_n_per_m;
         }
         let apply_springs = torque_mode || self.external_force != Vector3::zeros();
+        // Damping and springs do not move the links (see `set_position_targets`).
         if let Some(mb) = self
             .physics
             .multibody_joints
-            .get_multibody_mut(self.multibody)
+            .get_multibody_mut_internal(self.multibody)
         {
             for i in 0..n {
                 if torque_mode {
