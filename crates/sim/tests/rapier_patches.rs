@@ -40,7 +40,9 @@ fn assert_same_bits(a: &[f32], b: &[f32], what: &str) {
 /// nalgebra's to the bit, for
 /// general, symmetric positive definite (mass-matrix-like), tied-pivot and
 /// singular matrices of every size up to 20 (each size with each kind),
-/// reused across sizes, with one, several and strided right-hand sides.
+/// reused across sizes, with several right-hand sides, one (alone and as a
+/// view into a longer vector: patch 12's own solve) and one with a row
+/// stride of 2.
 #[test]
 fn reusable_lu_matches_nalgebra_to_the_bit() {
     let mut rng = Lcg(7);
@@ -66,7 +68,38 @@ fn reusable_lu_matches_nalgebra_to_the_bit() {
         assert_eq!(lu.solve_mut(&mut x), reference.solve_mut(&mut y), "{what}");
         assert_same_bits(x.as_slice(), y.as_slice(), &what);
 
-        // A row of a wider matrix, seen as a column (a stride of 2).
+        // One column: on its own, and as a `rows_mut` view of a longer vector
+        // (how rapier calls it).
+        let mut expected = b.column(0).into_owned();
+        let ok = reference.solve_mut(&mut expected);
+        let mut alone = b.column(0).into_owned();
+        assert_eq!(lu.solve_mut(&mut alone), ok, "{what}");
+        assert_same_bits(alone.as_slice(), expected.as_slice(), &what);
+        let mut longer = rapier3d::na::DVector::<f32>::from_fn(n + 3, |_, _| rng.next());
+        longer.rows_mut(2, n).copy_from(&b.column(0));
+        assert_eq!(lu.solve_mut(&mut longer.rows_mut(2, n)), ok, "{what}");
+        assert_same_bits(&longer.as_slice()[2..2 + n], expected.as_slice(), &what);
+
+        // A column with a row stride of 2 (nalgebra's own solve).
+        let mut data: Vec<f32> = (0..2 * n).map(|_| rng.next()).collect();
+        for (r, v) in b.column(1).iter().enumerate() {
+            data[2 * r] = *v;
+        }
+        let mut expected = b.column(1).into_owned();
+        let ok = reference.solve_mut(&mut expected);
+        let mut view =
+            rapier3d::na::DVectorViewMut::<f32, rapier3d::na::Dyn, rapier3d::na::Dyn>::from_slice_with_strides_generic(
+                &mut data,
+                rapier3d::na::Dyn(n),
+                rapier3d::na::U1,
+                rapier3d::na::Dyn(2),
+                rapier3d::na::Dyn(2 * n),
+            );
+        assert_eq!(lu.solve_mut(&mut view), ok, "{what}");
+        let every_other: Vec<f32> = data.iter().step_by(2).copied().collect();
+        assert_same_bits(&every_other, expected.as_slice(), &what);
+
+        // A row of a wider matrix, copied into a column.
         let mut wide = DMatrix::<f32>::from_fn(2, n, |_, _| rng.next());
         let mut expected = wide.row(1).transpose();
         let ok = reference.solve_mut(&mut expected);
