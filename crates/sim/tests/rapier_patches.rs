@@ -333,7 +333,8 @@ fn kinematic_rooted_chain() -> (
     (world, root, links, handle.expect("links added"))
 }
 
-/// Every link's pose and velocity, as bits.
+/// Every link's pose and velocity (first), world centre of mass and inverse
+/// inertia, as bits.
 fn chain_state(world: &PhysicsWorld, links: &[RigidBodyHandle]) -> Vec<f32> {
     let mut out = Vec::new();
     for &h in links {
@@ -343,6 +344,13 @@ fn chain_state(world: &PhysicsWorld, links: &[RigidBodyHandle]) -> Vec<f32> {
         let (v, w) = (rb.linvel(), rb.angvel());
         out.extend([v.x, v.y, v.z, w.x, w.y, w.z]);
     }
+    for &h in links {
+        let m = world.bodies[h].mass_properties();
+        let c = m.world_com;
+        out.extend([c.x, c.y, c.z]);
+        let i = &m.effective_world_inv_inertia;
+        out.extend([i.m11, i.m12, i.m13, i.m22, i.m23, i.m33]);
+    }
     out
 }
 
@@ -350,7 +358,8 @@ fn chain_state(world: &PhysicsWorld, links: &[RigidBodyHandle]) -> Vec<f32> {
 /// changed the links since the step before. Two copies of a chain: one whose
 /// forward kinematics is run before every step (as upstream's step always
 /// does), one left to the patch. They stay equal to the bit through steps with no
-/// change and through each user change that moves the links: the root
+/// change (patch 13 leaves the links' bodies, already there, as they are)
+/// and through each user change that moves the links: the root
 /// moved by `set_position`, once and then step by step (a kinematic root
 /// of a multibody moves only so: the multibody writes its links' next
 /// poses), a link's
