@@ -23,6 +23,7 @@ Before timing, the MJCF's forward kinematics is checked against perimo's
 sides report that they are in contact and the mean contact force.
 
 Usage: python mujoco_lwr4.py OUT.json
+       python mujoco_lwr4.py --interleave ROUNDS   (the loops in turn, ratios per round)
 """
 
 from __future__ import annotations
@@ -224,7 +225,91 @@ def bench_perimo(rows: list) -> dict:
             "perimo_mean_force_n": force / PERIOD_STEPS}
 
 
+def interleaved(rounds: int) -> None:
+    """The four loops in turn, `rounds` times, so that the machine's speed
+    (a shared VM's varies by tens of percent within minutes) is the same for
+    every ratio: MuJoCo's `rollout` against `World.run_impedance` (both loops
+    in native code, recording the states), and the two Python loops. Prints
+    each round's steps/s and the median ratios."""
+    import mujoco
+    from mujoco import rollout
+
+    import perimo
+
+    m = mujoco.MjModel.from_xml_path(XML)
+    d = mujoco.MjData(m)
+    Q = ik_table(m, d)
+    d.qpos[:] = 0.0
+    d.qpos[:7] = HOME
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(m, d)
+    for k in range(2 * PERIOD_STEPS):
+        d.ctrl[:] = Q[k % PERIOD_STEPS]
+        mujoco.mj_step(m, d)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    nstate = mujoco.mj_stateSize(m, spec)
+    state_out = np.zeros((1, STEPS, nstate))
+    sens_out = np.zeros((1, STEPS, m.nsensordata))
+    init = np.zeros((1, nstate))
+    ctrl = np.zeros((1, STEPS, m.nu))
+    ctrl[0] = Q[np.arange(STEPS) % PERIOD_STEPS]
+
+    surface = perimo.Surface.tilted(float(CENTRE[2]), TILT, 0.0, (float(CENTRE[0]), float(CENTRE[1])))
+    w = perimo.World("kuka_lwr4", surface, RATE)
+    orientation = np.array(w.state.tool_orientation)
+    stiffness = np.array([2000.0, 2000.0, 2000.0, 150.0, 150.0, 150.0])
+    targets = np.array([target(k * DT) for k in range(PERIOD_STEPS)])
+    for k in range(2 * PERIOD_STEPS):
+        w.step_impedance(targets[k % PERIOD_STEPS], orientation, stiffness, 0.9)
+    rows = targets[np.arange(STEPS) % PERIOD_STEPS]
+
+    def mj_c():
+        mujoco.mj_getState(m, d, init[0], spec)
+        t0 = CLOCK()
+        rollout.rollout(m, d, init, ctrl, state=state_out, sensordata=sens_out)
+        return CLOCK() - t0
+
+    def mj_py():
+        t0 = CLOCK()
+        for i in range(STEPS):
+            d.ctrl[:] = Q[i % PERIOD_STEPS]
+            mujoco.mj_step(m, d)
+        return CLOCK() - t0
+
+    def pe_native():
+        t0 = CLOCK()
+        w.run_impedance(STEPS, rows, orientation, stiffness, 0.9)
+        return CLOCK() - t0
+
+    def pe_py():
+        t0 = CLOCK()
+        for i in range(STEPS):
+            w.step_impedance(rows[i], orientation, stiffness, 0.9)
+        return CLOCK() - t0
+
+    loops = [("MuJoCo rollout", mj_c), ("perimo run_impedance", pe_native),
+             ("MuJoCo Python loop", mj_py), ("perimo Python loop", pe_py)]
+    for _, f in loops:
+        f()  # one untimed pass each
+    rates = {name: [] for name, _ in loops}
+    for r in range(rounds):
+        for name, f in loops:
+            rates[name].append(STEPS / f())
+        print(f"round {r + 1}: " + ", ".join(f"{n} {rates[n][-1]:,.0f}" for n, _ in loops))
+    native = [a / b for a, b in zip(rates["perimo run_impedance"], rates["MuJoCo rollout"])]
+    python = [a / b for a, b in zip(rates["perimo Python loop"], rates["MuJoCo Python loop"])]
+    for n, _ in loops:
+        print(f"{n}: median {np.median(rates[n]):,.0f} steps/s")
+    print(f"perimo run_impedance / MuJoCo rollout, per round: median {np.median(native):.2f}, "
+          f"range {min(native):.2f}-{max(native):.2f}")
+    print(f"perimo Python loop / MuJoCo Python loop, per round: median {np.median(python):.2f}, "
+          f"range {min(python):.2f}-{max(python):.2f}")
+
+
 def main() -> None:
+    if len(sys.argv) > 2 and sys.argv[1] == "--interleave":
+        interleaved(int(sys.argv[2]))
+        return
     out = sys.argv[1] if len(sys.argv) > 1 else "mujoco_lwr4.json"
     rows: list = []
     extra = bench_mujoco(rows)
