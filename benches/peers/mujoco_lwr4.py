@@ -194,7 +194,9 @@ def bench_mujoco(rows: list) -> dict:
             "mujoco_solver": "Newton (default), integrator implicitfast, dt 1 ms"}
 
 
-def bench_perimo(rows: list) -> dict:
+def perimo_world():
+    """perimo's World on the scene after the 2 s warm-up, with its tool's
+    orientation, the impedance stiffness and one period of targets."""
     import perimo
 
     surface = perimo.Surface.tilted(float(CENTRE[2]), TILT, 0.0, (float(CENTRE[0]), float(CENTRE[1])))
@@ -204,6 +206,11 @@ def bench_perimo(rows: list) -> dict:
     targets = np.array([target(k * DT) for k in range(PERIOD_STEPS)])
     for k in range(2 * PERIOD_STEPS):
         w.step_impedance(targets[k % PERIOD_STEPS], orientation, stiffness, 0.9)
+    return w, orientation, stiffness, targets
+
+
+def bench_perimo(rows: list) -> dict:
+    w, orientation, stiffness, targets = perimo_world()
     clock = {"k": 2 * PERIOD_STEPS}
 
     def python_loop():
@@ -234,8 +241,6 @@ def interleaved(rounds: int) -> None:
     import mujoco
     from mujoco import rollout
 
-    import perimo
-
     m = mujoco.MjModel.from_xml_path(XML)
     d = mujoco.MjData(m)
     Q = ik_table(m, d)
@@ -254,13 +259,7 @@ def interleaved(rounds: int) -> None:
     ctrl = np.zeros((1, STEPS, m.nu))
     ctrl[0] = Q[np.arange(STEPS) % PERIOD_STEPS]
 
-    surface = perimo.Surface.tilted(float(CENTRE[2]), TILT, 0.0, (float(CENTRE[0]), float(CENTRE[1])))
-    w = perimo.World("kuka_lwr4", surface, RATE)
-    orientation = np.array(w.state.tool_orientation)
-    stiffness = np.array([2000.0, 2000.0, 2000.0, 150.0, 150.0, 150.0])
-    targets = np.array([target(k * DT) for k in range(PERIOD_STEPS)])
-    for k in range(2 * PERIOD_STEPS):
-        w.step_impedance(targets[k % PERIOD_STEPS], orientation, stiffness, 0.9)
+    w, orientation, stiffness, targets = perimo_world()
     rows = targets[np.arange(STEPS) % PERIOD_STEPS]
 
     def mj_c():
