@@ -23,7 +23,10 @@
 //! needs `RigidBodySet::get_mut`, and rapier dropped that change list every
 //! step), now handed back for reuse; as it moves, it also makes a new
 //! broad-phase pair now and then (1 allocation on that step), now collected
-//! into a kept buffer. perimo-sim's own per-step code never allocated. The tests below run in the dev profile, so they cover the
+//! into a kept buffer. With joints faster than `10⁻³ / dt` rad/s (0.5 rad/s
+//! at 500 Hz) rapier's energy guard on the implicit Coriolis solve built 9
+//! vectors per step; they are kept now too. perimo-sim's own per-step code
+//! never allocated. The tests below run in the dev profile, so they cover the
 //! debug-assertion checks too; `examples/steps_per_second.rs` prints the
 //! release count (0).
 
@@ -99,6 +102,62 @@ fn step_in_contact_allocates_nothing() {
             max, 0,
             "{robot:?}: World::step allocated {min}..{max} times per step"
         );
+    }
+}
+
+/// Fast joints: above `dt · max |q̇| ≥ 10⁻³` (0.5 rad/s at 500 Hz) rapier's
+/// `Multibody::update_acceleration` runs its energy guard on the implicit
+/// Coriolis solve, which built eight `DVector`s per step
+/// (`third_party/rapier3d/PERIMO_PATCHES.md`, 14). Each arm is sent a
+/// joint-space jump of 0.08 rad on every joint, back and forth in free space,
+/// which moves its joints at 1–2 rad/s (its URDF's limits are 2 rad/s); after
+/// the first jump (the kept vectors sized) no step allocates.
+#[test]
+fn fast_joints_allocate_nothing() {
+    for robot in RobotModel::ALL {
+        let mut config = SimConfig::for_robot(robot);
+        config.surface = Surface::None;
+        config.control = ControlMode::JointPosition {
+            stiffness_nm_per_rad: 400.0,
+            damping_nms_per_rad: 20.0,
+        };
+        let dt = 1.0 / config.rate_hz;
+        let mut world = World::new(config).expect("world");
+        let dof = world.dof();
+        let home = robot.home_configuration();
+        let mut far = home;
+        for (i, q) in far.iter_mut().enumerate().take(dof) {
+            *q += if i % 2 == 0 { 0.08 } else { -0.08 };
+        }
+        let (hold, jump) = (
+            Command::JointPosition { q: home },
+            Command::JointPosition { q: far },
+        );
+        for cmd in [&hold, &jump, &hold] {
+            for _ in 0..300 {
+                world.step(cmd).expect("warm-up step");
+            }
+        }
+        let (mut fast_steps, mut max, mut peak) = (0, 0, 0.0f64);
+        for cmd in [&jump, &hold] {
+            for _ in 0..300 {
+                let before = allocations();
+                world.step(cmd).expect("step");
+                let a = allocations() - before;
+                let s = world.state();
+                let speed = s.qd[..dof].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                peak = peak.max(speed);
+                if speed * dt >= 1e-3 {
+                    fast_steps += 1;
+                    max = max.max(a);
+                }
+            }
+        }
+        assert!(
+            fast_steps > 20 && peak <= 2.0,
+            "{robot:?}: {fast_steps} fast steps, at most {peak} rad/s"
+        );
+        assert_eq!(max, 0, "{robot:?}: a fast step allocated {max} times");
     }
 }
 
