@@ -107,9 +107,11 @@ def ik_table(m, d) -> np.ndarray:
     return out
 
 
-def bench_mujoco(rows: list) -> dict:
+def mujoco_scene():
+    """MuJoCo's model and data on the scene after the 2 s warm-up (untimed),
+    the IK table of joint targets and the MJCF's largest forward-kinematics
+    difference from the URDF's (checked)."""
     import mujoco
-    from mujoco import rollout
 
     import perimo
 
@@ -119,17 +121,33 @@ def bench_mujoco(rows: list) -> dict:
     fk_err = check_kinematics(m, d, kin)
     assert fk_err < 1e-9, f"the MJCF's kinematics differ from the URDF's by {fk_err}"
     Q = ik_table(m, d)
-
     d.qpos[:] = 0.0
     d.qpos[:7] = HOME
     d.qvel[:] = 0.0
     mujoco.mj_forward(m, d)
-    k = 0
-    for _ in range(2 * PERIOD_STEPS):  # 2 s warm-up, untimed
+    for k in range(2 * PERIOD_STEPS):
         d.ctrl[:] = Q[k % PERIOD_STEPS]
         mujoco.mj_step(m, d)
-        k += 1
-    clock = {"k": k}
+    return m, d, Q, fk_err
+
+
+def rollout_buffers(m):
+    """`mujoco.rollout`'s state spec and its arrays for one STEPS-long rollout:
+    initial state, controls, recorded states and sensors."""
+    import mujoco
+
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    nstate = mujoco.mj_stateSize(m, spec)
+    return (spec, np.zeros((1, nstate)), np.zeros((1, STEPS, m.nu)),
+            np.zeros((1, STEPS, nstate)), np.zeros((1, STEPS, m.nsensordata)))
+
+
+def bench_mujoco(rows: list) -> dict:
+    import mujoco
+    from mujoco import rollout
+
+    m, d, Q, fk_err = mujoco_scene()
+    clock = {"k": 2 * PERIOD_STEPS}
 
     def python_loop():
         kk = clock["k"]
@@ -142,12 +160,7 @@ def bench_mujoco(rows: list) -> dict:
     rows.append(row("sim", f"MuJoCo {mujoco.__version__} (Python loop)", "steps/s, LWR-4 in contact",
                     STEPS / t_py, "steps/s", "d.ctrl = q; mj_step per step"))
 
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    nstate = mujoco.mj_stateSize(m, spec)
-    state_out = np.zeros((1, STEPS, nstate))
-    sens_out = np.zeros((1, STEPS, m.nsensordata))
-    ctrl = np.zeros((1, STEPS, m.nu))
-    init = np.zeros((1, nstate))
+    spec, init, ctrl, state_out, sens_out = rollout_buffers(m)
 
     def prepare():
         kk = clock["k"]
@@ -241,22 +254,8 @@ def interleaved(rounds: int) -> None:
     import mujoco
     from mujoco import rollout
 
-    m = mujoco.MjModel.from_xml_path(XML)
-    d = mujoco.MjData(m)
-    Q = ik_table(m, d)
-    d.qpos[:] = 0.0
-    d.qpos[:7] = HOME
-    d.qvel[:] = 0.0
-    mujoco.mj_forward(m, d)
-    for k in range(2 * PERIOD_STEPS):
-        d.ctrl[:] = Q[k % PERIOD_STEPS]
-        mujoco.mj_step(m, d)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    nstate = mujoco.mj_stateSize(m, spec)
-    state_out = np.zeros((1, STEPS, nstate))
-    sens_out = np.zeros((1, STEPS, m.nsensordata))
-    init = np.zeros((1, nstate))
-    ctrl = np.zeros((1, STEPS, m.nu))
+    m, d, Q, _ = mujoco_scene()
+    spec, init, ctrl, state_out, sens_out = rollout_buffers(m)
     ctrl[0] = Q[np.arange(STEPS) % PERIOD_STEPS]
 
     w, orientation, stiffness, targets = perimo_world()

@@ -333,8 +333,12 @@ fn kinematic_rooted_chain() -> (
     (world, root, links, handle.expect("links added"))
 }
 
-/// Every link's pose and velocity (first), world centre of mass and inverse
-/// inertia, as bits.
+/// Entries per link at the start of [`chain_state`]: translation, rotation,
+/// linear and angular velocity.
+const MOTION_PER_LINK: usize = 13;
+
+/// Every link's pose and velocity (first, [`MOTION_PER_LINK`] each), world
+/// centre of mass and inverse inertia, as bits.
 fn chain_state(world: &PhysicsWorld, links: &[RigidBodyHandle]) -> Vec<f32> {
     let mut out = Vec::new();
     for &h in links {
@@ -357,15 +361,14 @@ fn chain_state(world: &PhysicsWorld, links: &[RigidBodyHandle]) -> Vec<f32> {
 /// Patch 9: a step skips the forward kinematics at its start where nothing
 /// changed the links since the step before. Two copies of a chain: one whose
 /// forward kinematics is run before every step (as upstream's step always
-/// does), one left to the patch. They stay equal to the bit through steps with no
-/// change (patch 13 leaves the links' bodies, already there, as they are)
-/// and through each user change that moves the links: the root
-/// moved by `set_position`, once and then step by step (a kinematic root
-/// of a multibody moves only so: the multibody writes its links' next
-/// poses), a link's
-/// mass properties changed through its body, and joint coordinates changed
-/// through `get_mut`; the jumps of the root and of the joints move them at
-/// once.
+/// does), one left to the patch. They stay equal to the bit through steps
+/// with no change (patch 13 leaves the links' bodies, already there, as they
+/// are) and through each user change that moves the links: the root moved by
+/// `set_position`, once and then step by step (a kinematic root of a
+/// multibody moves only so: the multibody writes its links' next poses), a
+/// link's mass properties changed through its body, and joint coordinates
+/// changed through `get_mut`; the jumps of the root and of the joints move
+/// them at once.
 #[test]
 fn skipping_an_unchanged_forward_kinematics_changes_nothing() {
     let (mut rerun, root, links, h_rerun) = kinematic_rooted_chain();
@@ -416,7 +419,7 @@ fn skipping_an_unchanged_forward_kinematics_changes_nothing() {
         // far more than the chain's own motion over a step.
         let jump = (0..links.len())
             .map(|l| {
-                let i = 13 * l;
+                let i = MOTION_PER_LINK * l;
                 let d = Vector::new(
                     now[i] - before[i],
                     now[i + 1] - before[i + 1],
